@@ -1,0 +1,71 @@
+cmake_minimum_required(VERSION 3.25)
+project(widebvh LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+find_package(Vulkan REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
+find_program(GLSLANG glslangValidator REQUIRED)
+
+# --- Shaders: every shaders/**/*.comp is compiled to SPIR-V at build time and
+# embedded in the binary, keyed by its path without extension ("build/morton").
+file(GLOB_RECURSE SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.comp)
+set(SPIRV_DIR ${CMAKE_CURRENT_BINARY_DIR}/spirv)
+set(SHADER_HEADERS)
+set(SHADER_TABLE "")
+set(SHADER_INCLUDES "")
+foreach(src ${SHADER_SOURCES})
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR}/shaders ${src})
+  string(REGEX REPLACE "\\.comp$" "" key ${rel})
+  string(MAKE_C_IDENTIFIER "spirv_${key}" var)
+  set(out ${SPIRV_DIR}/${key}.h)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SPIRV_DIR}/${rel}/..
+    COMMAND ${GLSLANG} -V --target-env vulkan1.2 -I${CMAKE_CURRENT_SOURCE_DIR}/shaders
+            --vn ${var} --depfile ${out}.d -o ${out} ${src}
+    DEPENDS ${src}
+    DEPFILE ${out}.d
+    COMMENT "glslang ${rel}"
+    VERBATIM)
+  list(APPEND SHADER_HEADERS ${out})
+  string(APPEND SHADER_INCLUDES "#include \"${out}\"\n")
+  string(APPEND SHADER_TABLE "    {\"${key}\", std::span<const std::uint32_t>(${var}, std::size(${var}))},\n")
+endforeach()
+configure_file(src/device/embedded_shaders.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp @ONLY)
+
+# --- Core library: everything in src/ except the CLI entry point and tests.
+file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+list(FILTER CORE_SOURCES EXCLUDE REGEX "_test\\.cpp$")
+list(FILTER CORE_SOURCES EXCLUDE REGEX "/src/cli/")
+add_library(wbvh_core STATIC ${CORE_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp ${SHADER_HEADERS})
+target_include_directories(wbvh_core PUBLIC src shaders)
+target_link_libraries(wbvh_core PUBLIC Vulkan::Vulkan nlohmann_json::nlohmann_json embree Threads::Threads OpenSSL::Crypto)
+# Same float results on host and device: no fused multiply-add contraction.
+target_compile_options(wbvh_core PUBLIC -ffp-contract=off -Wall -Wextra)
+
+file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+list(FILTER CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")
+add_executable(wbvh ${CLI_SOURCES})
+target_link_libraries(wbvh PRIVATE wbvh_core CLI11::CLI11)
+
+# --- Tests: every *_test.cpp (beside the code or in tests/) in one binary.
+enable_testing()
+file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS src/*_test.cpp tests/*_test.cpp)
+add_executable(wbvh_tests ${TEST_SOURCES})
+target_link_libraries(wbvh_tests PRIVATE wbvh_core GTest::gtest_main)
+target_compile_definitions(wbvh_tests PRIVATE WBVH_BINARY="$<TARGET_FILE:wbvh>")
+add_dependencies(wbvh_tests wbvh)
+include(GoogleTest)
+gtest_discover_tests(wbvh_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,76 @@
+// Data layouts shared by the C++ host code and the GLSL shaders.
+// Included by both: C++ sees plain structs (std430-compatible: scalars only,
+// so no vec3 padding rules apply), GLSL sees the same fields.
+#ifndef WBVH_LAYOUT_H
+#define WBVH_LAYOUT_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace wbvh::gpu {
+using uint = std::uint32_t;
+#define WBVH_CONST constexpr uint
+#else
+#define WBVH_CONST const uint
+#endif
+
+// ---------------------------------------------------------------------------
+// Triangles: three vertices, 9 floats (36 bytes), in the order the BVH leaves
+// reference them after the layout stage.
+struct Triangle {
+  float v0x, v0y, v0z;
+  float v1x, v1y, v1z;
+  float v2x, v2y, v2z;
+};
+
+// Axis-aligned box, 24 bytes.
+struct Aabb {
+  float min_x, min_y, min_z;
+  float max_x, max_y, max_z;
+};
+
+// ---------------------------------------------------------------------------
+// Binary BVH produced by the builders (PLOC++, LBVH), 2N-1 nodes for N
+// triangles. Leaves occupy [0, N): leaf i is the triangle at sorted (Morton)
+// position i. Internal nodes occupy [N, 2N-1). 32 bytes per node.
+WBVH_CONST kInvalidIndex = 0xFFFFFFFFu;
+struct BinaryNode {
+  float min_x, min_y, min_z;
+  uint left;   // child node index; for a leaf: the original triangle index
+  float max_x, max_y, max_z;
+  uint right;  // child node index; kInvalidIndex for a leaf
+};
+
+// ---------------------------------------------------------------------------
+// Wide (k-ary) BVH for traversal. A node of arity K is a flat run of
+// kWideHeaderWords + K * kWideChildWords 32-bit words:
+//   word 0: child count (1..K); word 1: reserved, always 0;
+//   then per child c (7 words): min_x min_y min_z max_x max_y max_z ref.
+// Bytes per node: 8 + 28*K  -> K=2: 64, K=4: 120, K=6: 176, K=8: 232
+// (the paper's 8-ary node is 232 bytes).
+// Children of one node that are internal nodes are stored contiguously.
+WBVH_CONST kWideHeaderWords = 2u;
+WBVH_CONST kWideChildWords = 7u;
+// ref: internal child -> its node index (bit 31 clear);
+//      leaf child -> bit 31 set, bits 27..30 triangle count (1..15),
+//      bits 0..26 first triangle in the reordered triangle buffer.
+WBVH_CONST kLeafFlag = 0x80000000u;
+WBVH_CONST kLeafCountShift = 27u;
+WBVH_CONST kLeafCountMask = 0xFu;
+WBVH_CONST kLeafFirstMask = 0x07FFFFFFu;
+WBVH_CONST kMaxLeafSize = 15u;
+
+#ifdef __cplusplus
+constexpr uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
+constexpr uint wide_node_bytes(uint arity) { return 4u * wide_node_words(arity); }
+constexpr uint make_leaf_ref(uint first, uint count) {
+  return kLeafFlag | (count << kLeafCountShift) | first;
+}
+static_assert(sizeof(Triangle) == 36 && sizeof(Aabb) == 24 && sizeof(BinaryNode) == 32);
+static_assert(wide_node_bytes(8) == 232);
+}  // namespace wbvh::gpu
+#undef WBVH_CONST
+#else
+uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
+#endif
+
+#endif  // WBVH_LAYOUT_H

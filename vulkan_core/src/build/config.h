@@ -1,0 +1,23 @@
+#pragma once
+#include <cstdint>
+#include <string>
+
+namespace wbvh {
+
+enum class Builder { kPloc, kLbvh };
+
+// Parameters of one BVH build. Defaults are the paper's.
+struct BuildConfig {
+  Builder builder = Builder::kPloc;
+  std::uint32_t arity = 4;          // 2, 4, 6 or 8
+  float ct = 2.0f;                  // SAH traversal cost c_t (leaf collapse)
+  float ci = 2.0f;                  // SAH intersection cost c_i per triangle
+  std::uint32_t ploc_radius = 16;   // PLOC++ search radius r
+  std::uint32_t max_leaf_size = 15; // at most 15: the leaf reference has 4 count bits
+};
+
+std::string to_string(Builder b);
+Builder builder_from_string(const std::string& name);  // throws wbvh::Error
+void validate(const BuildConfig& config);              // throws wbvh::Error naming the field
+
+}  // namespace wbvh

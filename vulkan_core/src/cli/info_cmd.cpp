@@ -1,0 +1,59 @@
+// `wbvh info`: every Vulkan device present and what it can do.
+#include <cstdio>
+
+#include "cli/command.h"
+#include "common/json_output.h"
+#include "device/context.h"
+#include "device/info.h"
+
+namespace wbvh::cli {
+namespace {
+
+void print_text(const nlohmann::ordered_json& d, bool is_default) {
+  auto yes = [](bool b) { return b ? "yes" : "no"; };
+  std::printf("[%u] %s%s\n", d["index"].get<unsigned>(), d["name"].get<std::string>().c_str(),
+              is_default ? "  (default)" : "");
+  std::printf("    vendor %s (0x%04x), type %s, Vulkan %s\n", d["vendor"].get<std::string>().c_str(),
+              d["vendor_id"].get<unsigned>(), d["type"].get<std::string>().c_str(),
+              d["api_version"].get<std::string>().c_str());
+  std::printf("    driver %s: %s\n", d["driver"].get<std::string>().c_str(),
+              d["driver_info"].get<std::string>().c_str());
+  const auto& sc = d["subgroup_size_control"];
+  std::printf("    subgroup size %u (size control %s, %u..%u)\n", d["subgroup_size"].get<unsigned>(),
+              yes(sc["supported"]), sc["min"].get<unsigned>(), sc["max"].get<unsigned>());
+  std::printf("    timestamps %.3f ns/tick, %u valid bits\n", d["timestamp_period_ns"].get<double>(),
+              d["timestamp_valid_bits"].get<unsigned>());
+  std::printf("    shader clock %s (subgroup %s, device %s)\n", yes(d["shader_clock"]["supported"]),
+              yes(d["shader_clock"]["subgroup"]), yes(d["shader_clock"]["device"]));
+  std::printf("    pipeline executable properties %s, ray query %s\n",
+              yes(d["pipeline_executable_properties"]), yes(d["ray_query"]));
+  const auto& wg = d["max_workgroup_size"];
+  std::printf("    max workgroup %ux%ux%u, %u invocations, %u bytes shared\n", wg[0].get<unsigned>(),
+              wg[1].get<unsigned>(), wg[2].get<unsigned>(), d["max_workgroup_invocations"].get<unsigned>(),
+              d["max_shared_memory_bytes"].get<unsigned>());
+  for (const auto& h : d["memory_heaps"])
+    std::printf("    heap %.1f GiB%s\n", h["size_bytes"].get<double>() / (1 << 30),
+                h["device_local"].get<bool>() ? " device-local" : "");
+}
+
+CommandAction setup(CLI::App&, GlobalOptions& global) {
+  return [&global] {
+    VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
+    VkInstance instance = create_instance(false, &messenger);
+    const auto devices = enumerate_devices(instance);
+    const std::uint32_t chosen = select_device(devices, global.device);
+    nlohmann::ordered_json list = nlohmann::ordered_json::array();
+    for (std::uint32_t i = 0; i < devices.size(); ++i) list.push_back(describe_device(devices[i], i));
+    vkDestroyInstance(instance, nullptr);
+    if (global.json) {
+      emit_json({{"selected_device", chosen}, {"devices", list}});
+    } else {
+      for (const auto& d : list) print_text(d, d["index"] == chosen);
+    }
+    return 0;
+  };
+}
+
+}  // namespace
+WBVH_COMMAND("info", "List Vulkan devices and their capabilities", setup);
+}  // namespace wbvh::cli

@@ -1,0 +1,87 @@
+#pragma once
+#include <vulkan/vulkan.h>
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace wbvh {
+
+// What the instance is created with and how a physical device is chosen.
+struct ContextConfig {
+  bool validate = false;      // Khronos validation layer; messages are counted
+  std::string device;         // index or name substring; empty = best present
+  double timeout_s = 120.0;   // every fence wait
+};
+
+// Optional capabilities found on the chosen device (and enabled when present).
+struct DeviceCapabilities {
+  std::uint32_t subgroup_size = 0;
+  bool subgroup_size_control = false;
+  std::uint32_t min_subgroup_size = 0, max_subgroup_size = 0;
+  bool shader_subgroup_clock = false;
+  bool shader_device_clock = false;
+  bool pipeline_executable_properties = false;
+  bool ray_query = false;
+  bool shader_int64 = false;
+  float timestamp_period_ns = 1.0f;
+  std::uint32_t timestamp_valid_bits = 0;
+};
+
+// Instance, the chosen physical device, one compute queue and a command pool.
+class Context {
+ public:
+  explicit Context(const ContextConfig& config);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkInstance instance() const { return instance_; }
+  VkPhysicalDevice physical_device() const { return physical_device_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+  std::uint32_t queue_family() const { return queue_family_; }
+  VkCommandPool command_pool() const { return command_pool_; }
+  const VkPhysicalDeviceProperties& properties() const { return properties_; }
+  const DeviceCapabilities& capabilities() const { return capabilities_; }
+  std::uint32_t device_index() const { return device_index_; }
+  double timeout_s() const { return timeout_s_; }
+  PFN_vkCmdPushDescriptorSetKHR push_descriptor_set() const { return push_descriptor_set_; }
+
+  // Finds a memory type with all `required` flags, preferring `preferred`.
+  std::uint32_t find_memory_type(std::uint32_t type_bits, VkMemoryPropertyFlags required,
+                                 VkMemoryPropertyFlags preferred) const;
+
+  // Waits for `fence` at most timeout_s(); a timeout ends the process with
+  // ExitCode::kFenceTimeout naming `label` (see exit_hung_dispatch).
+  void wait(VkFence fence, const std::string& label) const;
+
+ private:
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_device_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  std::uint32_t queue_family_ = 0;
+  std::uint32_t device_index_ = 0;
+  VkCommandPool command_pool_ = VK_NULL_HANDLE;
+  VkPhysicalDeviceProperties properties_{};
+  VkPhysicalDeviceMemoryProperties memory_properties_{};
+  DeviceCapabilities capabilities_{};
+  double timeout_s_ = 120.0;
+  PFN_vkCmdPushDescriptorSetKHR push_descriptor_set_ = nullptr;
+};
+
+// Instance without a device, for listing devices (`wbvh info`).
+VkInstance create_instance(bool validate, VkDebugUtilsMessengerEXT* messenger);
+std::vector<VkPhysicalDevice> enumerate_devices(VkInstance instance);
+// Index of the device `selector` names (index or name substring), or the
+// best one present when it is empty: discrete, then integrated, virtual, CPU.
+std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector);
+bool has_device_extension(VkPhysicalDevice device, const char* name);
+
+// Validation-layer messages (warnings and errors) seen so far in this process.
+std::uint32_t validation_message_count();
+
+}  // namespace wbvh
