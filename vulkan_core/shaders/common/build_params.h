@@ -1,0 +1,67 @@
+// Push-constant blocks of the build shaders, shared by C++ and GLSL.
+// A shader declares: layout(push_constant) uniform Push { XxxParams p; };
+#ifndef WBVH_BUILD_PARAMS_H
+#define WBVH_BUILD_PARAMS_H
+
+#ifdef __cplusplus
+#include <cstdint>
+namespace wbvh::gpu {
+using uint = std::uint32_t;
+#endif
+
+// Workgroup size of every build kernel (one invocation per element unless
+// a shader says otherwise); dispatches beyond the X limit wrap into Y.
+#define WBVH_BUILD_WORKGROUP 256u
+
+struct CountParams {  // kernels that only need an element count
+  uint count;
+};
+
+struct MortonParams {
+  uint count;
+  float cmin_x, cmin_y, cmin_z;  // centroid bounds' minimum
+  float scale_x, scale_y, scale_z;  // 1024 / extent, computed on the host (correctly rounded)
+};
+
+// LSD radix sort: each invocation owns a chunk of kRadixChunk consecutive
+// elements; counts are stored digit-major: counts[digit * chunks + chunk].
+#define WBVH_RADIX_BITS 8u
+#define WBVH_RADIX_DIGITS 256u
+#define WBVH_RADIX_CHUNK 64u
+struct RadixParams {
+  uint count;
+  uint chunks;
+  uint shift;
+};
+
+struct ScanParams {
+  uint count;       // elements to scan
+  uint total_slot;  // where the block's total goes (top level only)
+  uint write_total; // 1 for the last level: write the grand total
+};
+
+struct PlocParams {
+  uint count;       // clusters in the current list
+  uint radius;
+  uint next_node;   // index of the first node this iteration creates
+};
+
+struct CollapseParams {
+  uint leaf_count;  // N
+  uint root;
+  float ct, ci;
+  uint max_leaf_size;
+};
+
+struct WidenParams {
+  uint entries;       // wide nodes made at this level
+  uint arity;
+  uint leaf_count;    // N: binary nodes >= N are internal
+  uint next_base;     // wide index of the next level's first node
+  uint triangle_base; // first reordered triangle of this level's leaves
+};
+
+#ifdef __cplusplus
+}  // namespace wbvh::gpu
+#endif
+#endif  // WBVH_BUILD_PARAMS_H

@@ -1,0 +1,94 @@
+// `wbvh build`: builds the BVH of a scene on the device and reports its
+// statistics and per-stage device times; --check validates the result.
+#include <chrono>
+#include <cstdio>
+
+#include "build/check.h"
+#include "build/device_build.h"
+#include "build/stats.h"
+#include "cli/build_options.h"
+#include "cli/session.h"
+#include "common/error.h"
+#include "common/json_output.h"
+#include "device/info.h"
+#include "scene/ply.h"
+
+namespace wbvh::cli {
+namespace {
+
+struct Options {
+  std::string scene;
+  BuildConfig config;
+  std::string builder;
+  bool check = false;
+  std::string inject_fault;
+};
+
+// Damages the built BVH the way a buggy stage could, so tests can show that
+// --check notices (kinds: box, triangle, ref).
+void inject_fault(WideBvh& bvh, const std::string& kind) {
+  const std::uint32_t child0 = gpu::kWideHeaderWords;
+  if (kind == "box") {
+    bvh.nodes[child0 + 3] = bvh.nodes[child0 + 0];  // max_x = min_x: the box loses its extent
+  } else if (kind == "triangle") {
+    std::swap(bvh.triangle_ids.front(), bvh.triangle_ids.back());
+  } else if (kind == "ref") {
+    bvh.nodes[child0 + 6] = bvh.nodes[child0 + gpu::kWideChildWords + 6];  // two slots, one subtree
+  }
+}
+
+CommandAction setup(CLI::App& sub, GlobalOptions& global) {
+  auto o = std::make_shared<Options>();
+  sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
+  add_build_options(sub, o->config, o->builder);
+  sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
+  sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
+      ->check(CLI::IsMember({"box", "triangle", "ref"}));
+  return [&global, o] {
+    o->config.builder = builder_from_string(o->builder);
+    validate(o->config);
+    const auto load_start = std::chrono::steady_clock::now();
+    const Mesh mesh = load_ply(o->scene);
+    const double load_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+    DeviceSession session(global);
+    const auto host_start = std::chrono::steady_clock::now();
+    const DeviceBuildResult result = build_on_device(session.context, session.pipelines, mesh.triangles, o->config,
+                                                     {.keep_intermediates = true});
+    const double host_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - host_start).count();
+    WideBvh wide = result.bvh.download();
+    const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, o->config.ct, o->config.ci);
+
+    std::string violation;
+    if (o->check) {
+      if (!o->inject_fault.empty()) inject_fault(wide, o->inject_fault);
+      if (auto found = check_wide_bvh(wide, mesh.triangles, o->config.max_leaf_size)) violation = *found;
+    }
+    if (global.json) {
+      auto scene = scene_json(mesh);
+      scene["load_ms"] = load_ms;
+      auto build = build_json(o->config, result, stats);
+      build["host_ms"] = host_ms;
+      nlohmann::ordered_json doc{
+          {"device", describe_device(session.context.physical_device(), session.context.device_index())},
+          {"scene", scene},
+          {"build", build}};
+      if (o->check) doc["check"] = {{"passed", violation.empty()}, {"violation", violation}};
+      emit_json(doc);
+    } else {
+      std::printf("%s: %zu triangles, %s arity %u: %llu nodes, %.2f children/node, %.2f triangles/leaf, SAH %.3f\n",
+                  o->scene.c_str(), mesh.triangles.size(), o->builder.c_str(), o->config.arity,
+                  static_cast<unsigned long long>(stats.internal_nodes), stats.avg_children_per_node,
+                  stats.avg_prims_per_leaf, stats.sah_cost);
+      for (const auto& [stage, ms] : result.stage_ms) std::printf("  %-10s %9.3f ms\n", stage.c_str(), ms);
+      if (o->check && violation.empty()) std::printf("check passed\n");
+    }
+    if (!violation.empty()) throw Error("--check: " + violation, ExitCode::kCheckFailed);
+    return 0;
+  };
+}
+
+}  // namespace
+WBVH_COMMAND("build", "Build the BVH of a scene on the device and report its statistics", setup);
+}  // namespace wbvh::cli
