@@ -10,7 +10,7 @@ APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libvulkan-dev vulkan-tools vulkan-validationlayers
   glslang-tools spirv-tools
-  libembree-dev nlohmann-json3-dev libcli11-dev libgtest-dev
+  libembree-dev nlohmann-json3-dev libcli11-dev libgtest-dev libssl-dev
   poppler-utils libegl1 libosmesa6
 )
 # From bookworm-backports: Debian 12's own Mesa 22.3 lavapipe silently cuts

@@ -16,7 +16,7 @@ void main() {
   if (chunk >= p.chunks) return;
   uint next[WBVH_RADIX_DIGITS];
   for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) next[d] = offsets[d * p.chunks + chunk];
-  const uint begin = chunk * WBVH_RADIX_CHUNK, end = min(begin + WBVH_RADIX_CHUNK, p.count);
+  const uint begin = chunk * p.chunk_size, end = min(begin + p.chunk_size, p.count);
   for (uint i = begin; i < end; ++i) {
     const uint key = keys_in[i];
     const uint slot = next[(key >> p.shift) & (WBVH_RADIX_DIGITS - 1u)]++;

@@ -23,14 +23,15 @@ struct MortonParams {
   float scale_x, scale_y, scale_z;  // 1024 / extent, computed on the host (correctly rounded)
 };
 
-// LSD radix sort: each invocation owns a chunk of kRadixChunk consecutive
+// LSD radix sort: each invocation owns a chunk of `chunk_size` consecutive
 // elements; counts are stored digit-major: counts[digit * chunks + chunk].
+// (A stable sort has one result, so the chunk size never changes the BVH.)
 #define WBVH_RADIX_BITS 8u
 #define WBVH_RADIX_DIGITS 256u
-#define WBVH_RADIX_CHUNK 64u
 struct RadixParams {
   uint count;
   uint chunks;
+  uint chunk_size;
   uint shift;
 };
 
@@ -40,6 +41,8 @@ struct ScanParams {
   uint write_total; // 1 for the last level: write the grand total
 };
 
+// PLOC++ keeps a workgroup's neighbourhood in shared memory, which bounds r.
+#define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
   uint count;       // clusters in the current list
   uint radius;

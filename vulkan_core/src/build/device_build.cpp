@@ -81,7 +81,10 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   StageTimer timer(context, result.stage_ms);
   auto groups = [&](std::uint64_t invocations) { return groups_for(context, invocations); };
 
-  const uint chunks = (n + WBVH_RADIX_CHUNK - 1) / WBVH_RADIX_CHUNK;
+  // Long chunks suit CPU drivers (few, sequential invocations); GPUs want
+  // many invocations.
+  const uint chunk_size = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU ? 1024 : 64;
+  const uint chunks = (n + chunk_size - 1) / chunk_size;
   Scanner scanner(context, cache, std::max(n, WBVH_RADIX_DIGITS * chunks));
   Buffer totals(context, 4 * 4, "scan totals");
   Buffer triangles(context, std::uint64_t(n) * sizeof(gpu::Triangle), "triangles");
@@ -132,7 +135,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     const Buffer& keys_out = even ? codes_b : codes_a;
     const Buffer& values_in = even ? order_a : order_b;
     const Buffer& values_out = even ? order_b : order_a;
-    const gpu::RadixParams radix{n, chunks, pass * WBVH_RADIX_BITS};
+    const gpu::RadixParams radix{n, chunks, chunk_size, pass * WBVH_RADIX_BITS};
     commands.dispatch(pipelines.get<gpu::RadixParams>("build/radix_histogram", 2), {&keys_in, &radix_counts}, radix,
                       gc.x, gc.y);
     commands.barrier();

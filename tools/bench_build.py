@@ -1,0 +1,93 @@
+"""Build benchmark (`make bench-build`): the device BVH build against Embree's
+own build of the same mesh and thread count, and the SAH cost of the PLOC++
+tree against a CPU binned-SAH build. Not a test: it prints figures.
+
+Meshes are uniformly random triangles (the build's cost hardly depends on
+the scene's look) plus, when the harness can make one, a procedural scene.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def write_random_mesh(path: Path, triangles: int, seed: int = 1) -> None:
+    """Binary little-endian PLY of random small triangles in the unit cube."""
+    rng = np.random.default_rng(seed)
+    centres = rng.random((triangles, 1, 3), dtype=np.float32)
+    size = np.float32(2.0 / np.cbrt(triangles))
+    vertices = (centres + size * (rng.random((triangles, 3, 3), dtype=np.float32) - 0.5)).reshape(-1, 3)
+    faces = np.empty(triangles, dtype=[("n", "u1"), ("v", "<i4", 3)])
+    faces["n"] = 3
+    faces["v"] = np.arange(3 * triangles, dtype=np.int32).reshape(-1, 3)
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"element vertex {3 * triangles}\nproperty float x\nproperty float y\nproperty float z\n"
+        f"element face {triangles}\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+    with open(path, "wb") as f:
+        f.write(header.encode())
+        f.write(vertices.astype("<f4").tobytes())
+        f.write(faces.tobytes())
+
+
+def run_build(wbvh: Path, scene: Path, extra: list[str], timeout: float) -> dict:
+    cmd = [str(wbvh), "--timeout-s", str(timeout), "build", "--scene", str(scene), "--json", *extra]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr}")
+    return json.loads(out.stdout)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--wbvh", type=Path, default=REPO / "build" / "wbvh")
+    parser.add_argument("--sizes", default="100000,1000000,10000000", help="triangle counts, comma-separated")
+    parser.add_argument("--large", type=int, default=15_000_000, help="memory check: build once at this size (0: skip)")
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--cache", type=Path, default=REPO / "scenes" / "cache" / "bench")
+    args = parser.parse_args()
+    args.cache.mkdir(parents=True, exist_ok=True)
+
+    rows = []
+    for size in [int(s) for s in args.sizes.split(",")]:
+        scene = args.cache / f"random_{size}.ply"
+        if not scene.exists():
+            write_random_mesh(scene, size)
+        for arity in (2, 4, 6, 8):
+            compare = "embree,binned-sah" if arity == 4 else "embree"
+            doc = run_build(args.wbvh, scene, ["--arity", str(arity), "--repeat", str(args.repeat),
+                                               "--compare", compare], timeout=600)
+            rows.append((size, arity, doc))
+    device = rows[0][2]["device"]
+    print(f"device: {device['name']} ({device['driver_info']}); medians of {args.repeat} builds after a warm-up\n")
+    stages = ["bounds", "morton", "sort", "ploc", "collapse", "widen", "total"]
+    print(f"{'triangles':>10} {'k':>2} " + " ".join(f"{s:>9}" for s in stages) +
+          f" {'embree':>9} {'ratio':>6} {'ch/node':>7} {'tri/leaf':>8} {'SAH':>8} {'SAH/binned':>10}")
+    for size, arity, doc in rows:
+        b = doc["build"]
+        t = b["times_ms"]
+        e = doc["compare"]["embree"]
+        binned = doc["compare"].get("binned_sah")
+        print(f"{size:>10} {arity:>2} " + " ".join(f"{t.get(s, 0):9.1f}" for s in stages) +
+              f" {e['build_ms']:9.1f} {e['device_over_embree']:6.2f} {b['stats']['avg_children_per_node']:7.2f}"
+              f" {b['stats']['avg_prims_per_leaf']:8.2f} {b['stats']['binary_sah_cost']:8.2f}"
+              f" {binned['ours_over_binned'] if binned else float('nan'):10.3f}")
+    if args.large:
+        scene = args.cache / f"random_{args.large}.ply"
+        if not scene.exists():
+            write_random_mesh(scene, args.large)
+        doc = run_build(args.wbvh, scene, ["--arity", "8", "--check"], timeout=600)
+        print(f"\n{args.large} triangles, arity 8: built and checked, total {doc['build']['times_ms']['total']:.0f} ms "
+              f"(first build, kernels compiled), {doc['build']['stats']['node_bytes'] / 2**20:.0f} MiB of nodes")
+
+
+if __name__ == "__main__":
+    main()
