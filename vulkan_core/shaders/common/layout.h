@@ -59,6 +59,64 @@ WBVH_CONST kLeafCountMask = 0xFu;
 WBVH_CONST kLeafFirstMask = 0x07FFFFFFu;
 WBVH_CONST kMaxLeafSize = 15u;
 
+// ---------------------------------------------------------------------------
+// Path tracing (trace/*.comp). A ray covers [tmin, tmax]; both finite or +inf.
+struct Ray {
+  float ox, oy, oz, tmin;
+  float dx, dy, dz, tmax;
+};
+// Closest hit of one ray: triangle is the index into the reordered triangle
+// buffer, kInvalidIndex for a miss (then t is the ray's tmax).
+struct Hit {
+  float t;
+  uint triangle;
+};
+// What travels with a path between bounces: its pixel and its throughput.
+struct PathState {
+  uint pixel;
+  float throughput_r, throughput_g, throughput_b;
+};
+// Exact 64-bit event counts without 64-bit atomics: the low word is added to
+// atomically and a carry out of it increments the high word.
+struct Counter64 {
+  uint lo, hi;
+};
+// One traversal launch: sample s, bounce b is slot s * (bounces + 1) + b.
+// The state buffer is a TraceGlobals followed by one TraceSlot per launch,
+// zero-filled before a view is rendered.
+struct TraceSlot {
+  uint ray_count;       // rays issued for this launch (by generate or shade)
+  uint next_ray;        // persistent threads' fetch counter
+  uint finished;        // rays whose closest hit was written
+  uint clock_base;      // shader clock base (0 = unset), see trace/clock.glsl
+  uint clock_start_inv; // ~min(start - base): atomicMax on a zero-filled word
+  uint clock_end;       // max(end - base)
+  Counter64 nodes_visited, boxes_tested, triangles_tested;  // only with COUNTERS
+};
+struct TraceGlobals {
+  uint stack_overflows;    // rays that needed more than STACK_SIZE entries
+  uint barrier_arrived;    // single kernel: workgroups at the device-wide barrier
+  uint barrier_generation; // single kernel: barriers passed so far
+};
+// Push constants of every trace kernel (at most 128 bytes).
+struct TracePush {
+  float origin_x, origin_y, origin_z;  // pinhole camera position
+  float ray_offset;                    // secondary origins move this far off the surface
+  float corner_x, corner_y, corner_z;  // direction through the top-left image corner
+  float albedo;                        // diffuse reflectance of every triangle
+  float right_x, right_y, right_z;     // direction step per pixel to the right
+  uint width;
+  float down_x, down_y, down_z;        // direction step per pixel downwards
+  uint height;
+  uint spp, bounces, sample_index, bounce;  // sample_index/bounce: the launch (separated kernels)
+  uint ray_regions;   // ray and path buffers hold this many launches (2, or all when recording)
+  uint hit_regions;   // hit buffer likewise (1, or all when recording)
+  uint max_rays;      // rays per region = width * height
+  uint workgroups;    // single kernel: workgroups taking part in device-wide barriers
+};
+WBVH_CONST kTraceSlotWords = 12u;
+WBVH_CONST kTraceGlobalsWords = 3u;
+
 #ifdef __cplusplus
 constexpr uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
 constexpr uint wide_node_bytes(uint arity) { return 4u * wide_node_words(arity); }
@@ -67,6 +125,9 @@ constexpr uint make_leaf_ref(uint first, uint count) {
 }
 static_assert(sizeof(Triangle) == 36 && sizeof(Aabb) == 24 && sizeof(BinaryNode) == 32);
 static_assert(wide_node_bytes(8) == 232);
+static_assert(sizeof(Ray) == 32 && sizeof(Hit) == 8 && sizeof(PathState) == 16);
+static_assert(sizeof(TraceSlot) == 4 * kTraceSlotWords && sizeof(TraceGlobals) == 4 * kTraceGlobalsWords);
+static_assert(sizeof(TracePush) <= 128);
 }  // namespace wbvh::gpu
 #undef WBVH_CONST
 #else

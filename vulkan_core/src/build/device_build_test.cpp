@@ -57,12 +57,19 @@ void expect_equal(const DeviceBuildResult& device, const cpu::BuildOutput& cpu, 
   ASSERT_EQ(device.collapse->cost, cpu.collapse.cost) << label;
   const WideBvh wide = device.bvh.download();
   ASSERT_EQ(wide.node_count, cpu.wide.node_count) << label;
-  // Boxes are copied, never computed, in the wide stage: compare all bits.
+  // Header and reference words exactly; box words as float values (a zero's
+  // sign may depend on the operand order of min/max).
   ASSERT_EQ(wide.nodes.size(), cpu.wide.nodes.size()) << label;
-  for (std::size_t i = 0; i < wide.nodes.size(); ++i)
-    ASSERT_EQ(wide.nodes[i], cpu.wide.nodes[i])
-        << label << ": wide node " << i / gpu::wide_node_words(wide.arity) << " word "
-        << i % gpu::wide_node_words(wide.arity);
+  const std::uint32_t words = gpu::wide_node_words(wide.arity);
+  for (std::size_t i = 0; i < wide.nodes.size(); ++i) {
+    const std::uint32_t word = i % words;
+    const bool box_word = word >= gpu::kWideHeaderWords && (word - gpu::kWideHeaderWords) % gpu::kWideChildWords < 6;
+    float a, b;
+    std::memcpy(&a, &wide.nodes[i], 4);
+    std::memcpy(&b, &cpu.wide.nodes[i], 4);
+    ASSERT_TRUE(box_word ? a == b : wide.nodes[i] == cpu.wide.nodes[i])
+        << label << ": wide node " << i / words << " word " << word;
+  }
   ASSERT_EQ(wide.triangle_ids, cpu.wide.triangle_ids) << label;
   ASSERT_TRUE(same_bits(wide.triangles.data(), cpu.wide.triangles.data(), wide.triangles.size() * sizeof(gpu::Triangle)))
       << label;
@@ -125,8 +132,15 @@ TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {
   BuildConfig config;
   config.ploc_radius = 2;
   run(triangles, config, "radius 2");
-  config.ploc_radius = 40;
-  run(triangles, config, "radius 40");
+  const auto narrow = cpu::build(triangles, config);
+  config.ploc_radius = 64;
+  run(triangles, config, "radius 64");
+  EXPECT_NE(narrow.binary.ploc_iterations, cpu::build(triangles, config).binary.ploc_iterations);
+}
+
+TEST_F(DeviceBuild, CoincidentTrianglesNeedFewIterations) {
+  const auto device = build_on_device(*context_, *pipelines_, test::coincident_triangles(4096), BuildConfig{});
+  EXPECT_LE(device.ploc_iterations, 16u);  // halving: log2(4096) + a few
 }
 
 }  // namespace
