@@ -117,14 +117,16 @@ TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
 TEST_F(DeviceBuild, EqualsCpuReferenceAt100kTriangles) {
   const auto triangles = test::random_triangles(100000, 100);
   for (Builder builder : {Builder::kPloc, Builder::kLbvh})
-    for (std::uint32_t arity : {2u, 4u, 6u, 8u}) {
-      BuildConfig config;
-      config.builder = builder;
-      config.arity = arity;
-      config.ct = static_cast<float>(arity / 2 + 1);
-      run(triangles, config, "random100k " + to_string(builder) + " k=" + std::to_string(arity));
-      if (HasFatalFailure()) return;
-    }
+    for (std::uint32_t arity : {2u, 4u, 6u, 8u})
+      for (float ct : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f}) {
+        BuildConfig config;
+        config.builder = builder;
+        config.arity = arity;
+        config.ct = ct;
+        run(triangles, config,
+            "random100k " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
+        if (HasFatalFailure()) return;
+      }
 }
 
 TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {

@@ -1,5 +1,7 @@
 #include "cli/build_options.h"
 
+#include "common/layout.h"
+
 namespace wbvh::cli {
 
 void add_build_options(CLI::App& app, BuildConfig& config, std::string& builder) {
@@ -26,6 +28,7 @@ nlohmann::ordered_json build_json(const BuildConfig& config, const DeviceBuildRe
           {"ploc_radius", config.ploc_radius},
           {"max_leaf_size", config.max_leaf_size},
           {"widen_mode", "dispatch_per_level"},
+          {"node_size_bytes", gpu::wide_node_bytes(config.arity)},
           {"morton_bits", 30},
           {"times_ms", times},
           {"ploc_iterations", result.ploc_iterations},
