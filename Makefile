@@ -30,3 +30,8 @@ demo: setup
 
 clean:
 	rm -rf $(BUILD_DIR)
+
+.PHONY: bench-build
+# Build benchmark: device build vs Embree, SAH vs binned SAH (figures, not a test).
+bench-build: setup
+	$(PYTHON) tools/bench_build.py --wbvh $(WBVH)

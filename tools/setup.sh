@@ -7,7 +7,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 APT_PACKAGES=(
-  build-essential cmake ninja-build pkg-config
+  build-essential cmake ninja-build pkg-config python3-venv
   libvulkan-dev vulkan-tools vulkan-validationlayers
   glslang-tools spirv-tools
   libembree-dev nlohmann-json3-dev libcli11-dev libgtest-dev libssl-dev
@@ -87,7 +87,6 @@ setup_python() {
   log "python venv: installing requirements.lock into .venv"
   [ -x .venv/bin/python ] || python3 -m venv .venv
   .venv/bin/python -m pip install -q --disable-pip-version-check -r requirements.lock
-  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
   echo "$want" > "$stamp"
 }
 
