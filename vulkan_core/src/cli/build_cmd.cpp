@@ -2,8 +2,14 @@
 // statistics and per-stage device times; --check validates the result.
 #include <chrono>
 #include <cstdio>
+#include <map>
+#include <optional>
 
 #include "build/check.h"
+#include "build/cpu/binned_sah.h"
+#include "build/cpu/reference.h"
+#include "build/embree_build.h"
+#include "common/statistics.h"
 #include "build/device_build.h"
 #include "build/stats.h"
 #include "cli/build_options.h"
@@ -22,6 +28,8 @@ struct Options {
   std::string builder;
   bool check = false;
   std::string inject_fault;
+  std::uint32_t repeat = 1;
+  std::vector<std::string> compare;
 };
 
 // Damages the built BVH the way a buggy stage could, so tests can show that
@@ -44,6 +52,14 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
   sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
       ->check(CLI::IsMember({"box", "triangle", "ref"}));
+  sub.add_option("--repeat", o->repeat, "Timed builds after one warm-up build (which compiles the kernels)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  sub.add_option("--compare", o->compare,
+                 "References built from the same mesh: embree (rtcCommitScene time, same thread count as a CPU "
+                 "driver), binned-sah (SAH cost of a CPU 32-bin top-down build, collapsed alike)")
+      ->check(CLI::IsMember({"embree", "binned-sah"}))
+      ->delimiter(',');
   return [&global, o] {
     o->config.builder = builder_from_string(o->builder);
     validate(o->config);
@@ -52,13 +68,46 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     const double load_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
     DeviceSession session(global);
-    const auto host_start = std::chrono::steady_clock::now();
-    const DeviceBuildResult result = build_on_device(session.context, session.pipelines, mesh.triangles, o->config,
-                                                     {.keep_intermediates = true});
-    const double host_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - host_start).count();
+    // Repetitions: the first build compiles the kernels (CPU drivers do it
+    // at the first dispatch) and is not timed when --repeat > 1... unless
+    // it is the only one.
+    std::map<std::string, std::vector<double>> samples;
+    std::vector<double> host_samples;
+    std::optional<DeviceBuildResult> built;
+    const std::uint32_t builds = o->repeat > 1 || !o->compare.empty() ? o->repeat + 1 : 1;
+    for (std::uint32_t r = 0; r < builds; ++r) {
+      const auto host_start = std::chrono::steady_clock::now();
+      built.emplace(build_on_device(session.context, session.pipelines, mesh.triangles, o->config,
+                                    {.keep_intermediates = r + 1 == builds}));
+      const double host_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - host_start).count();
+      if (builds > 1 && r == 0) continue;
+      host_samples.push_back(host_ms);
+      for (const auto& [stage, ms] : built->stage_ms) samples[stage].push_back(ms);
+    }
+    DeviceBuildResult& result = *built;
+    for (auto& [stage, ms] : result.stage_ms) ms = median(samples[stage]);
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, o->config.ct, o->config.ci);
+
+    nlohmann::ordered_json compare;
+    for (const auto& reference : o->compare) {
+      if (reference == "embree") {
+        const std::uint32_t threads = cpu_driver_threads();
+        const auto ms = time_embree_build(mesh.triangles, threads, o->repeat);
+        compare["embree"] = {{"threads", threads},
+                             {"build_ms", median(ms)},
+                             {"samples_ms", ms},
+                             {"device_over_embree", result.stage_ms.at("total") / median(ms)}};
+      } else {
+        const BinaryBvh binned = cpu::build_binned_sah(mesh.triangles);
+        const CollapseResult collapsed = cpu::collapse(binned, o->config.ct, o->config.ci, o->config.max_leaf_size);
+        const double binned_cost = binary_sah_cost(binned, collapsed, o->config.ct, o->config.ci);
+        compare["binned_sah"] = {{"bins", 32},
+                                 {"binary_sah_cost", binned_cost},
+                                 {"ours_over_binned", stats.binary_sah_cost / binned_cost}};
+      }
+    }
 
     std::string violation;
     if (o->check) {
@@ -69,11 +118,16 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
       auto build = build_json(o->config, result, stats);
-      build["host_ms"] = host_ms;
+      build["host_ms"] = median(host_samples);
+      build["repetitions"] = host_samples.size();
+      nlohmann::ordered_json stage_samples;
+      for (const auto& [stage, ms] : samples) stage_samples[stage] = ms;
+      build["samples_ms"] = stage_samples;
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene},
           {"build", build}};
+      if (!compare.empty()) doc["compare"] = compare;
       if (o->check) doc["check"] = {{"passed", violation.empty()}, {"violation", violation}};
       emit_json(doc);
     } else {
