@@ -1,5 +1,10 @@
 """Shared pytest fixtures. The core binary comes from $WBVH (make sets it)."""
+import json
 import os
+import stat
+import sys
+import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -15,3 +20,91 @@ def wbvh() -> Path:
     if not path.exists():
         pytest.fail(f"the core binary {path} is missing: run `make build` (or set WBVH)")
     return path
+
+
+# --- A fake `wbvh` for the harness's runner and store tests --------------------------
+# It answers `wbvh ... run ...` with a JSON document of the shape the core prints, and
+# can be told (through a plan file) to fail, exit 3, print garbage, or hang.
+
+
+FAKE_WBVH_SOURCE = textwrap.dedent('''
+    import argparse, json, os, pathlib, sys, time
+    here = pathlib.Path(__file__).parent
+    plan = json.loads((here / "plan.json").read_text()) if (here / "plan.json").exists() else {}
+    parser = argparse.ArgumentParser()
+    for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
+                 "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
+                 "--resolution", "--repeat", "--language"):
+        parser.add_argument(flag)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--counters", action="store_true")
+    parser.add_argument("command")
+    args = parser.parse_args()
+    with open(here / "calls.jsonl", "a") as log:
+        call = sum(1 for _ in open(here / "calls.jsonl")) + 1 if (here / "calls.jsonl").exists() else 1
+        log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(args)}) + "\\n")
+    if plan.get("hang_on_call") == call or plan.get("hang"):
+        time.sleep(3600)
+    code = plan.get("exit_by_arity", {}).get(args.arity)
+    if code is not None:
+        print(f"wbvh: error: arity {args.arity} refused by the plan", file=sys.stderr)
+        sys.exit(code)
+    if plan.get("garbage"):
+        print("this is not JSON")
+        sys.exit(0)
+    views = [v["name"] for v in json.loads(pathlib.Path(args.views).read_text())["views"]]
+    repeat = int(args.repeat)
+    arity = int(args.arity)
+    def kind(base):
+        ms = [base * (1 + 0.01 * r) for r in range(repeat)]
+        return {"rays": 4096, "ms": ms, "mrps": [4096 / (m * 1e3) for m in ms]}
+    document = {
+        "schema_version": 1,
+        "device": {"name": "llvmpipe (LLVM 15.0.6, 256 bits)", "driver": "llvmpipe",
+                   "driver_info": "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)", "api_version": "1.4.305",
+                   "type": "cpu", "subgroup_size": 8},
+        "scene": {"path": args.scene, "sha256": "ab" * 32, "triangles": 10000, "degenerate": 0,
+                  "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}},
+        "build": {"builder": args.builder, "arity": arity, "ct": float(args.ct), "ci": float(args.ci),
+                  "ploc_radius": int(args.ploc_radius), "max_leaf_size": int(args.max_leaf_size),
+                  "times_ms": {"morton": 0.1, "sort": 0.2, "ploc": 0.3, "collapse": 0.1, "widen": 0.1, "total": 0.8},
+                  "ploc_iterations": 12,
+                  "stats": {"internal_nodes": 100, "leaves": 300, "avg_children_per_node": arity - 0.5,
+                            "avg_prims_per_leaf": 2.1, "sah_cost": 40.0, "max_leaf_depth": 12, "avg_leaf_depth": 8.5,
+                            "node_bytes": 6400, "triangle_bytes": 480000, "leaf_size_histogram": [0, 10, 20, 5]}},
+        "trace": {"language": args.language or "glsl", "kernel": args.kernel,
+                  "workgroup": [int(x) for x in args.workgroup.split("x")], "stack_size": int(args.stack_size),
+                  "spp": int(args.spp), "bounces": int(args.bounces),
+                  "resolution": [int(x) for x in args.resolution.split("x")],
+                  "views": [{"view": v, "primary": kind(1.0 + arity / 10), "secondary": kind(2.0 + arity / 10)}
+                            for v in views],
+                  "rays_issued": 8192 * len(views) * repeat, "rays_finished": 8192 * len(views) * repeat,
+                  "counters": {"primary": {"nodes_visited": 10, "boxes_tested": 40, "triangles_tested": 20},
+                               "secondary": {"nodes_visited": 30, "boxes_tested": 90, "triangles_tested": 50}}},
+        "pipeline": {"available": False},
+    }
+    print(json.dumps(document))
+''')
+
+
+@dataclass
+class FakeWbvh:
+    path: Path
+
+    def plan(self, **plan) -> None:
+        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True; {} behaves."""
+        (self.path.parent / "plan.json").write_text(json.dumps(plan))
+
+    def calls(self) -> list[dict]:
+        log = self.path.parent / "calls.jsonl"
+        return [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
+
+
+@pytest.fixture
+def fake_wbvh(tmp_path: Path) -> FakeWbvh:
+    folder = tmp_path / "fake_wbvh"
+    folder.mkdir()
+    script = folder / "wbvh"
+    script.write_text(f"#!{sys.executable}\n" + FAKE_WBVH_SOURCE)
+    script.chmod(script.stat().st_mode | stat.S_IEXEC)
+    return FakeWbvh(script)

@@ -1,0 +1,20 @@
+# CI smoke sweep: every GLSL arity on two small scenes, on lavapipe in well under 5 minutes.
+name: ci
+scenes:
+  - {kind: interior, triangles: 10000, seed: 1}
+  - {kind: forest, triangles: 10000, seed: 1}
+views: {count: 2, seed: 0}
+resolution: [64, 64]
+spp: 1
+bounces: 2
+repetitions: 3
+timeout_s: 120
+defaults:
+  language: glsl
+  kernel: separated
+  workgroup: 32x2
+methods:
+  Binary: {arity: 2}
+  Wide4: {arity: 4}
+  Wide6: {arity: 6}
+  Wide8: {arity: 8}

@@ -1,0 +1,1 @@
+"""widebvh harness: scenes, sweeps over the wbvh core, results and reports."""

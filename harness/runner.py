@@ -1,0 +1,167 @@
+"""One run = one `wbvh run` subprocess, with its own wall-clock limit; executors decide
+where and how many at a time.
+
+A run that hangs is killed with its whole process group (the core waits on fences with
+its own --timeout-s, but a driver can hang outside a fence wait too). Exit codes of the
+core (vulkan_core/src/common/error.h) map to statuses: 0 done, 3 unsupported, any other
+failed; no exit before the limit is a timeout.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from enum import StrEnum
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Protocol
+
+from harness.config import Run
+from harness.scenes.library import PreparedScene
+
+EXIT_CODE_NAMES = {0: "ok", 1: "error", 2: "usage", 3: "unsupported", 4: "check failed", 10: "fence timeout",
+                   11: "device lost", 12: "out of memory"}
+EXIT_UNSUPPORTED = 3
+STDERR_TAIL_CHARS = 2000
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+class Status(StrEnum):
+    DONE = "done"
+    FAILED = "failed"
+    TIMEOUT = "timeout"
+    UNSUPPORTED = "unsupported"
+
+
+@dataclass(frozen=True)
+class Task:
+    run: Run
+    scene: PreparedScene
+
+
+@dataclass(frozen=True)
+class Outcome:
+    run: Run
+    status: Status
+    exit_code: int | None
+    reason: str  # one line for people; empty when done
+    stderr_tail: str
+    document: dict[str, Any] | None  # the parsed JSON of a done run
+    wall_s: float
+    finished_at: str  # ISO 8601, UTC
+
+    def failed_instead(self, reason: str) -> "Outcome":
+        """This outcome as a failure (its output could not be used)."""
+        return Outcome(self.run, Status.FAILED, self.exit_code, reason, self.stderr_tail, None, self.wall_s,
+                       self.finished_at)
+
+
+def find_wbvh(explicit: Path | None) -> Path:
+    """--wbvh, else $WBVH, else build/wbvh, else wbvh on PATH."""
+    candidates = [explicit, os.environ.get("WBVH"), "build/wbvh", shutil.which("wbvh")]
+    for candidate in candidates:
+        if candidate and Path(candidate).is_file() and os.access(candidate, os.X_OK):
+            return Path(candidate).resolve()
+    if explicit:
+        raise FileNotFoundError(f"--wbvh {explicit}: no executable there")
+    raise FileNotFoundError("no wbvh binary: build the core (make build), or pass --wbvh PATH or set WBVH")
+
+
+def wbvh_command(wbvh: Path, task: Task) -> list[str]:
+    run, parameters = task.run, task.run.parameters
+    command = [str(wbvh)]
+    if run.device is not None:
+        command += ["--device", str(run.device)]
+    command += ["--timeout-s", f"{run.timeout_s:g}", "--json", "run",
+                "--scene", str(task.scene.ply), "--views", str(task.scene.views),
+                "--arity", str(parameters.arity), "--kernel", parameters.kernel,
+                "--workgroup", parameters.workgroup, "--ct", f"{parameters.ct:g}", "--ci", f"{parameters.ci:g}",
+                "--builder", parameters.builder, "--ploc-radius", str(parameters.ploc_radius),
+                "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
+                "--spp", str(run.spp), "--bounces", str(run.bounces),
+                "--resolution", f"{run.resolution[0]}x{run.resolution[1]}", "--repeat", str(run.repetitions),
+                "--counters"]
+    # The core has GLSL kernels only so far and no --language flag: ask for others alone.
+    if parameters.language != "glsl":
+        command += ["--language", parameters.language]
+    return command
+
+
+def execute(wbvh: Path, task: Task) -> Outcome:
+    """Runs one task to its end, its time limit, or an interrupt (which kills it and re-raises)."""
+    started = time.monotonic()
+    process = subprocess.Popen(wbvh_command(wbvh, task), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True,  # its own process group, to kill everything it started
+                               preexec_fn=_die_with_parent)
+    try:
+        stdout, stderr = process.communicate(timeout=task.run.timeout_s)
+    except subprocess.TimeoutExpired:
+        _kill_group(process)
+        stdout, stderr = process.communicate()
+        return _outcome(task, Status.TIMEOUT, None, f"no result within {task.run.timeout_s:g} s: killed", stderr,
+                        None, started)
+    except BaseException:
+        _kill_group(process)
+        process.communicate()
+        raise
+    code = process.returncode
+    if code == 0:
+        try:
+            document = json.loads(stdout)
+        except json.JSONDecodeError as error:
+            return _outcome(task, Status.FAILED, code, f"exit 0 but stdout is not JSON ({error})", stderr, None,
+                            started)
+        return _outcome(task, Status.DONE, code, "", stderr, document, started)
+    status = Status.UNSUPPORTED if code == EXIT_UNSUPPORTED else Status.FAILED
+    name = EXIT_CODE_NAMES.get(code, "signal" if code < 0 else "unknown")
+    # The last line that says what went wrong (CLI11 ends a usage error with a hint to --help).
+    last_line = next((line for line in reversed(stderr.strip().splitlines())
+                      if line.strip() and not line.startswith("Run with --help")), "")
+    reason = f"exit {code} ({name})" + (f": {last_line}" if last_line else "")
+    return _outcome(task, status, code, reason, stderr, None, started)
+
+
+def _die_with_parent() -> None:
+    """Runs in the child before exec: the kernel kills it when the harness dies, even by
+    kill -9, so that no orphaned run disturbs the timings of the next sweep."""
+    if sys.platform == "linux":
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+
+
+def _kill_group(process: subprocess.Popen) -> None:
+    try:
+        os.killpg(process.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+
+
+def _outcome(task: Task, status: Status, code: int | None, reason: str, stderr: str, document: Any,
+             started: float) -> Outcome:
+    return Outcome(task.run, status, code, reason, (stderr or "")[-STDERR_TAIL_CHARS:], document,
+                   round(time.monotonic() - started, 3), datetime.now(timezone.utc).isoformat(timespec="seconds"))
+
+
+class Executor(Protocol):
+    """Runs tasks and yields their outcomes as they finish (in any order). Stopping the
+    iteration early (fail-fast, Ctrl-C) must stop the runs it started."""
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]: ...
+
+
+@dataclass(frozen=True)
+class LocalExecutor:
+    """One run at a time on this machine: runs on one GPU must not overlap, or they would
+    disturb each other's timings."""
+
+    wbvh: Path
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
+        for task in tasks:
+            yield execute(self.wbvh, task)

@@ -1,0 +1,170 @@
+"""Camera views of a scene, generated deterministically from its geometry and a seed, or
+given explicitly; stored as JSON next to the scene's PLY:
+{"views": [{"name", "position": [x, y, z], "look_at": [x, y, z], "up": [x, y, z], "fov_y_deg"}]}
+
+A generated camera stands inside the scene, in its open space, at about eye height above
+the geometry below it, and looks across the scene at geometry far away: the views are
+what a person walking through the scene would see, never a look at it from outside.
+Open space is found on a voxel grid: voxels hit by triangles (grown by one voxel so that
+thin walls leak no space) are solid; the largest connected region of the others is the
+open space (the room, the street, the air above the forest floor); closed cavities such
+as the inside of a building or a box are not.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from harness.files import atomic_write
+from harness.scenes.geometry import bounds
+
+VIEWS_VERSION = 1  # bump when generated views change, so cached view files are remade
+DEFAULT_FOV_Y_DEG = 60.0
+UP = (0.0, 1.0, 0.0)
+GRID_CELLS = 128  # along the longest side of the bounds
+EYE_HEIGHT = 1.7  # metres, or a quarter of the scene's height when that is less
+DIRECTIONS_TRIED = 96
+
+
+def generate_views(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int,
+                   fov_y_deg: float = DEFAULT_FOV_Y_DEG) -> list[dict]:
+    rng = np.random.Generator(np.random.PCG64(seed))
+    grid = _VoxelGrid(vertices, faces, rng)
+    cameras = grid.spread(grid.eye_height_candidates(), count, rng)
+    views = []
+    for index, voxel in enumerate(cameras):
+        position = grid.center(voxel) + rng.uniform(-0.25, 0.25, 3) * grid.voxel
+        views.append({
+            "name": f"view{index}",
+            "position": _rounded(position),
+            "look_at": _rounded(grid.far_target(position, rng)),
+            "up": list(UP),
+            "fov_y_deg": fov_y_deg,
+        })
+    return views
+
+
+def write_views(path: Path, views: list[dict]) -> None:
+    atomic_write(Path(path), (json.dumps({"views": views}, indent=1) + "\n").encode())
+
+
+def read_views(path: Path) -> list[dict]:
+    return json.loads(Path(path).read_text())["views"]
+
+
+def _rounded(point: np.ndarray) -> list[float]:
+    return [round(float(c), 5) for c in point]
+
+
+class _VoxelGrid:
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, rng: np.random.Generator):
+        low, high = bounds(vertices, faces)
+        self.low, self.high = low.astype(np.float64), high.astype(np.float64)
+        extent = np.maximum(self.high - self.low, 1e-9)
+        self.voxel = extent.max() / GRID_CELLS
+        self.shape = np.maximum(np.ceil(extent / self.voxel).astype(int), 1)
+        solid = np.zeros(self.shape, dtype=bool)
+        for points in _surface_samples(vertices, faces, self.voxel, rng):
+            solid[tuple(self.index(points).T)] = True
+        self.solid = solid
+        grown = ndimage.binary_dilation(solid, iterations=1)
+        labels, regions = ndimage.label(~grown)
+        if regions == 0:  # geometry everywhere: stand anywhere not solid
+            self.open = ~solid
+        else:
+            sizes = np.bincount(labels.ravel())[1:]
+            self.open = labels == 1 + int(np.argmax(sizes))
+        height = self.high[1] - self.low[1]
+        self.eye_cells = max(1, int(round(min(EYE_HEIGHT, height / 4) / self.voxel)))
+
+    def index(self, points: np.ndarray) -> np.ndarray:
+        cells = np.floor((points - self.low) / self.voxel).astype(int)
+        return np.clip(cells, 0, self.shape - 1)
+
+    def center(self, voxel: np.ndarray) -> np.ndarray:
+        return np.minimum(self.low + (np.asarray(voxel) + 0.5) * self.voxel, self.high)
+
+    def eye_height_candidates(self) -> np.ndarray:
+        """Open voxels with solid ground about eye height below them; all open voxels when
+        there are none (a scene without a floor)."""
+        open_voxels = np.argwhere(self.open)
+        if len(open_voxels) == 0:
+            open_voxels = np.argwhere(~self.solid)
+        # Height above the highest solid voxel below each voxel of the column.
+        y = np.arange(self.shape[1])
+        solid_height = np.where(self.solid, y[None, :, None], -1)
+        ground_below = np.maximum.accumulate(solid_height, axis=1)
+        x, yy, z = open_voxels.T
+        ground = ground_below[x, yy, z]
+        above = yy - ground
+        near_eye = (ground >= 0) & (above >= self.eye_cells) & (above <= 2 * self.eye_cells + 1)
+        if not near_eye.any():
+            return open_voxels
+        # Stand on the lower levels (the street, not the roofs): ground within a few metres
+        # (or a quarter of the scene's height) of the lowest ground found.
+        lowest = ground[near_eye].min()
+        low_level = ground <= lowest + max(3.0, (self.high[1] - self.low[1]) / 4) / self.voxel
+        candidates = open_voxels[near_eye & low_level]
+        # Away from the sides of the scene and from nearby geometry, so that a camera does
+        # not face a wall at arm's length or look out of the scene from its edge.
+        margin = 0.1 * (self.shape[[0, 2]] - 1)
+        horizontal = candidates[:, [0, 2]]
+        inner = np.all((horizontal >= margin) & (horizontal <= self.shape[[0, 2]] - 1 - margin), axis=1)
+        clearance = ndimage.distance_transform_edt(~self.solid)[tuple(candidates.T)]
+        roomy = inner & (clearance >= 0.5 * self.eye_cells + 1)
+        return candidates[roomy] if roomy.any() else candidates
+
+    def spread(self, candidates: np.ndarray, count: int, rng: np.random.Generator) -> np.ndarray:
+        """count candidates far from each other (farthest-point sampling from a random start)."""
+        chosen = [int(rng.integers(len(candidates)))]
+        distance = np.linalg.norm(candidates - candidates[chosen[0]], axis=1)
+        for _ in range(count - 1):
+            jitter = rng.uniform(0.9, 1.0, len(candidates))  # spreads ties between equally far voxels
+            chosen.append(int(np.argmax(distance * jitter)))
+            distance = np.minimum(distance, np.linalg.norm(candidates - candidates[chosen[-1]], axis=1))
+        return candidates[chosen]
+
+    def far_target(self, position: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """A solid point that the camera sees far away: rays in random near-horizontal
+        directions are marched through the grid; one of the farther hits is the target."""
+        azimuth = rng.uniform(0, 2 * np.pi, DIRECTIONS_TRIED)
+        elevation = rng.uniform(np.radians(-20), np.radians(10), DIRECTIONS_TRIED)
+        directions = np.stack([np.cos(elevation) * np.cos(azimuth), np.sin(elevation),
+                               np.cos(elevation) * np.sin(azimuth)], 1)
+        steps = np.arange(1, int(2 * np.linalg.norm(self.shape)) + 1) * (self.voxel / 2)
+        points = position + directions[:, None, :] * steps[None, :, None]
+        inside = np.all((points >= self.low) & (points <= self.high), axis=2)
+        cells = self.index(points.reshape(-1, 3)).reshape(points.shape)
+        hit = self.solid[cells[..., 0], cells[..., 1], cells[..., 2]] & inside
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+        if (first < 0).all():
+            return (self.low + self.high) / 2
+        reach = np.where(first >= 0, steps[np.maximum(first, 0)], 0.0)
+        far = np.flatnonzero(reach >= np.quantile(reach[first >= 0], 0.75))
+        pick = far[rng.integers(len(far))]
+        return points[pick, first[pick]]
+
+
+def _surface_samples(vertices: np.ndarray, faces: np.ndarray, spacing: float, rng: np.random.Generator,
+                     chunk: int = 1 << 21):
+    """Points on every triangle: one corner of each (a triangle within a voxel is then
+    marked to within the one voxel that solid space grows by), and points spread over the
+    bigger ones (walls, floors), about four per voxel face, so that every voxel they cross is
+    marked. In chunks, to bound the memory for 15M triangles."""
+    for start in range(0, len(faces), chunk):
+        corners = vertices[faces[start : start + chunk]]
+        a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+        yield a
+        area = 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+        samples = np.where(area > 0.25 * spacing**2, np.ceil(area / (0.25 * spacing**2)), 0).astype(np.int64)
+        owner = np.repeat(np.arange(len(samples)), samples)
+        for first in range(0, len(owner), chunk):
+            part = owner[first : first + chunk]
+            u, v = rng.random(len(part), dtype=np.float32), rng.random(len(part), dtype=np.float32)
+            flip = u + v > 1
+            u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+            yield a[part] + u[:, None] * (b - a)[part] + v[:, None] * (c - a)[part]

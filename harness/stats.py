@@ -1,0 +1,48 @@
+"""Statistics over the repetitions of one measurement: the median, a bootstrap confidence
+interval of the median, and a flag for runs too noisy to compare."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+DEFAULT_UNSTABLE_THRESHOLD = 0.25
+CONFIDENCE = 0.95
+BOOTSTRAP_RESAMPLES = 2000
+# Fixed, so that the same samples always give the same interval (results are reproducible).
+BOOTSTRAP_SEED = 20250405
+
+
+@dataclass(frozen=True)
+class Summary:
+    samples: int
+    median: float
+    ci_low: float
+    ci_high: float
+    spread: float  # (max - min) / median
+    unstable: bool
+
+
+def summarize(samples: Sequence[float], unstable_threshold: float = DEFAULT_UNSTABLE_THRESHOLD) -> Summary:
+    """Median and its percentile-bootstrap 95% interval. A run is unstable when the range
+    of its samples exceeds unstable_threshold relative to the median (the range, not the
+    interval: a bootstrap interval of the median lies within the range, and with the few
+    repetitions a benchmark affords it says little more)."""
+    values = np.asarray(samples, dtype=np.float64)
+    if values.size == 0:
+        nan = float("nan")
+        return Summary(0, nan, nan, nan, nan, True)
+    median = float(np.median(values))
+    if values.size == 1:
+        return Summary(1, median, median, median, 0.0, False)
+    rng = np.random.Generator(np.random.PCG64(BOOTSTRAP_SEED))
+    resampled = np.median(rng.choice(values, size=(BOOTSTRAP_RESAMPLES, values.size)), axis=1)
+    tail = (1 - CONFIDENCE) / 2 * 100
+    ci_low, ci_high = (float(x) for x in np.percentile(resampled, [tail, 100 - tail]))
+    if median == 0:
+        spread = 0.0 if values.max() == values.min() else float("inf")
+    else:
+        spread = float((values.max() - values.min()) / abs(median))
+    return Summary(int(values.size), median, ci_low, ci_high, spread, spread > unstable_threshold)

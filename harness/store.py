@@ -1,0 +1,227 @@
+"""The results of a sweep, under results/<sweep name>/:
+
+  runs/<run_key>-<binary>.parquet    the rows of one finished run (one per view x ray kind)
+  status/<run_key>-<binary>.parquet  one row per attempted run: done, failed, timeout, unsupported
+  results.parquet, status.parquet    all parts in one table each, rebuilt at the end of a sweep
+
+Each part is written atomically, the status last: a sweep killed at any moment loses only
+the run in flight, and a run counts as done only when its rows are complete. Runs are
+keyed by (run_key, sha256 of the wbvh binary): a new core build measures again. One sweep
+at a time writes a directory: it holds an exclusive lock file.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import socket
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import filelock
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from harness.files import atomic_write
+from harness.runner import Outcome, Status
+from harness.stats import summarize
+
+RAY_KINDS = ("primary", "secondary")
+
+
+class StoreLocked(Exception):
+    """Another sweep is writing the same results directory."""
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """Where results come from, the same for every run of a sweep."""
+
+    binary_sha256: str
+    git_commit: str | None
+    git_dirty: bool | None
+    config_sha256: str
+    host: str
+
+    @classmethod
+    def collect(cls, binary_sha256: str, config_sha256: str) -> "Provenance":
+        repository = Path(__file__).resolve().parents[1]
+        commit = _git(repository, "rev-parse", "HEAD")
+        status = _git(repository, "status", "--porcelain") if commit else None
+        return cls(binary_sha256, commit, None if status is None else bool(status), config_sha256,
+                   socket.gethostname())
+
+
+def _git(repository: Path, *arguments: str) -> str | None:
+    try:
+        result = subprocess.run(["git", "-C", str(repository), *arguments], capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    return result.stdout.strip() if result.returncode == 0 else None
+
+
+def mesa_version(driver_info: str | None) -> str | None:
+    """'Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)' -> '25.0.7'; None for other drivers."""
+    match = re.search(r"Mesa (\d+\.\d+(?:\.\d+)?)", driver_info or "")
+    return match[1] if match else None
+
+
+def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: float) -> list[dict[str, Any]]:
+    """The rows of one finished run: one per view and ray kind, with every parameter, all
+    repetition samples (list columns) and their statistics, the build statistics and the
+    provenance. The only place that knows the layout of `wbvh run --json`."""
+    document = outcome.document
+    version = document.get("schema_version") if isinstance(document, dict) else None
+    if version != 1:
+        raise ValueError(f"wbvh JSON schema_version {version!r}; the harness reads 1")
+    device = document["device"]
+    trace = dict(document["trace"])
+    views = trace.pop("views")
+    counters = trace.pop("counters", {}) or {}
+    common = {
+        **outcome.run.columns(),
+        **_flat("device", device),
+        "mesa_version": mesa_version(device.get("driver_info")),
+        **_flat("scene", document["scene"]),
+        **_flat("build", document["build"]),
+        **_flat("trace", trace),
+        **_flat("pipeline", document.get("pipeline") or {}),
+        **_provenance_columns(outcome, provenance),
+    }
+    rows = []
+    for view in views:
+        for ray_kind in RAY_KINDS:
+            measured = view.get(ray_kind)
+            if measured is None:
+                continue
+            row = {**common, "view": view["view"], "ray_kind": ray_kind, "rays": measured.get("rays"),
+                   **_flat("view", {k: v for k, v in view.items() if k not in ("view", *RAY_KINDS)})}
+            for measure in ("ms", "mrps"):
+                # A repetition the core could not time is null: kept as a null sample, not summarized.
+                samples = [None if x is None else float(x) for x in measured.get(measure, [])]
+                summary = summarize([x for x in samples if x is not None], unstable_threshold)
+                row.update({measure: samples, f"{measure}_median": summary.median,
+                            f"{measure}_ci_low": summary.ci_low, f"{measure}_ci_high": summary.ci_high})
+                if measure == "mrps":
+                    row.update({"spread": summary.spread, "unstable": summary.unstable})
+            # The core counts over all views of the run: the same totals on each view's row.
+            row.update(_flat("counters", counters.get(ray_kind) or {}))
+            rows.append(row)
+    if not rows:
+        raise ValueError("wbvh JSON has no measured views")
+    return rows
+
+
+def status_row(outcome: Outcome, provenance: Provenance) -> dict[str, Any]:
+    return {**outcome.run.columns(), "status": str(outcome.status), "exit_code": outcome.exit_code,
+            "reason": outcome.reason, "stderr_tail": outcome.stderr_tail,
+            **_provenance_columns(outcome, provenance)}
+
+
+def _provenance_columns(outcome: Outcome, provenance: Provenance) -> dict[str, Any]:
+    return {"binary_sha256": provenance.binary_sha256, "git_commit": provenance.git_commit,
+            "git_dirty": provenance.git_dirty, "config_sha256": provenance.config_sha256, "host": provenance.host,
+            "finished_at": outcome.finished_at, "wall_s": outcome.wall_s}
+
+
+def _flat(prefix: str, value: Any) -> dict[str, Any]:
+    """Nested mappings as prefix_key columns; lists of numbers or text stay list columns;
+    anything else nested (lists of objects) becomes JSON text."""
+    if isinstance(value, dict):
+        columns = {}
+        for key, item in value.items():
+            columns.update(_flat(f"{prefix}_{key}", item))
+        return columns
+    if isinstance(value, list) and not all(isinstance(x, (int, float, str, bool)) for x in value):
+        return {prefix: json.dumps(value)}
+    return {prefix: value}
+
+
+class ResultStore:
+    """The results directory of one sweep, held under its lock."""
+
+    def __init__(self, directory: Path):
+        self.directory = Path(directory)
+        self.runs_dir = self.directory / "runs"
+        self.status_dir = self.directory / "status"
+        self._lock = filelock.FileLock(self.directory / ".lock", blocking=False)
+        self._owner = self.directory / ".lock.owner"
+
+    def __enter__(self) -> "ResultStore":
+        self.directory.mkdir(parents=True, exist_ok=True)
+        try:
+            self._lock.acquire()
+        except filelock.Timeout:
+            raise StoreLocked(f"{self.directory} is being written by another sweep ({self._holder()}); "
+                              "wait for it to finish or stop it") from None
+        atomic_write(self._owner, json.dumps({"pid": os.getpid(), "host": socket.gethostname(),
+                                              "since": time.strftime("%Y-%m-%d %H:%M:%S")}).encode())
+        self.runs_dir.mkdir(exist_ok=True)
+        self.status_dir.mkdir(exist_ok=True)
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        self._owner.unlink(missing_ok=True)
+        self._lock.release()
+
+    def _holder(self) -> str:
+        try:
+            owner = json.loads(self._owner.read_text())
+        except (OSError, ValueError):
+            return "pid unknown"
+        return f"pid {owner['pid']} on {owner['host']}, since {owner['since']}"
+
+    def _part(self, directory: Path, run_key: str, binary_sha256: str) -> Path:
+        return directory / f"{run_key}-{binary_sha256[:16]}.parquet"
+
+    def statuses(self) -> pd.DataFrame:
+        return _read_parts(sorted(self.status_dir.glob("*.parquet")))
+
+    def attempted(self, binary_sha256: str) -> dict[str, str]:
+        """run_key -> status of the runs attempted with this binary."""
+        table = self.statuses()
+        if table.empty:
+            return {}
+        mine = table[table["binary_sha256"] == binary_sha256]
+        return dict(zip(mine["run_key"], mine["status"]))
+
+    def record(self, outcome: Outcome, provenance: Provenance, rows: list[dict[str, Any]] | None) -> None:
+        """Stores a finished run: its rows first (when done), then its status."""
+        key, binary = outcome.run.run_key, provenance.binary_sha256
+        if rows is not None:
+            _write_part(self._part(self.runs_dir, key, binary), rows)
+        _write_part(self._part(self.status_dir, key, binary), [status_row(outcome, provenance)])
+
+    def consolidate(self) -> None:
+        """Rebuilds results.parquet (the rows of every done run) and status.parquet."""
+        statuses = self.statuses()
+        if statuses.empty:
+            return
+        done = statuses[statuses["status"] == str(Status.DONE)]
+        parts = [self._part(self.runs_dir, key, binary) for key, binary in zip(done["run_key"], done["binary_sha256"])]
+        _write_table(self.directory / "results.parquet", _read_parts([p for p in parts if p.exists()]))
+        _write_table(self.directory / "status.parquet", statuses)
+
+
+def _write_part(path: Path, rows: list[dict[str, Any]]) -> None:
+    buffer = pa.BufferOutputStream()
+    pq.write_table(pa.Table.from_pylist(rows), buffer)
+    atomic_write(path, buffer.getvalue().to_pybytes())
+
+
+def _write_table(path: Path, table: pd.DataFrame) -> None:
+    buffer = io.BytesIO()
+    table.to_parquet(buffer, index=False)
+    atomic_write(path, buffer.getvalue())
+
+
+def _read_parts(paths: list[Path]) -> pd.DataFrame:
+    if not paths:
+        return pd.DataFrame()
+    return pd.concat([pd.read_parquet(path) for path in paths], ignore_index=True)

@@ -1,0 +1,157 @@
+"""The sweep config: every mistake names file, line and key; expansion counts."""
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from harness.config import ConfigError, expand, load_config
+
+REPO = Path(__file__).resolve().parent.parent
+
+VALID = """\
+name: test
+scenes:
+  - {kind: interior, triangles: 10000, seed: 1}
+views: {count: 2}
+resolution: [64, 64]
+methods:
+  Binary: {arity: 2}
+  Wide4: {arity: 4}
+"""
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "x.yaml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def problems_of(tmp_path: Path, text: str) -> list[str]:
+    path = write(tmp_path, text)
+    with pytest.raises(ConfigError) as raised:
+        load_config(path)
+    return [problem.replace(str(path), "x.yaml") for problem in raised.value.problems]
+
+
+def test_a_valid_config_loads(tmp_path):
+    loaded = load_config(write(tmp_path, VALID))
+    assert loaded.config.name == "test"
+    assert loaded.config.spp == 15 and loaded.config.bounces == 8  # the paper's defaults
+
+
+@pytest.mark.parametrize("lines, expected", [
+    ("methods:\n  Binary: {arity: 2}\n  Wide4:\n    arty: 4\n",
+     "x.yaml:9: methods.Wide4.arty: unknown key (did you mean 'arity'?)"),
+    ("methods:\n  Wide5: {arity: 5}\n",
+     "x.yaml:7: methods.Wide5.arity: input should be 2, 4, 6 or 8 (got 5)"),
+    ("methods:\n  Wide4: {arity: 4, workgroup: '0x3'}\n",
+     "x.yaml:7: methods.Wide4.workgroup: both sizes must be positive, not '0x3'"),
+    ("methods:\n  Wide4: {arity: 4, workgroup: 0x3}\n",
+     "x.yaml:7: methods.Wide4.workgroup: must be text XxY, for example \"32x2\"; YAML reads an unquoted 0x3 or 32 "
+     "as a number"),
+    ("methods:\n  Wide4: {arity: 4, ct: 0}\n",
+     "x.yaml:7: methods.Wide4.ct: input should be greater than 0 (got 0)"),
+    ("methods:\n  Wide4: {arity: 4, ct: -1.5}\n",
+     "x.yaml:7: methods.Wide4.ct: input should be greater than 0 (got -1.5)"),
+    ("methods:\n  Wide4: {arity: 4, language: hlsl}\n",
+     "x.yaml:7: methods.Wide4.language: input should be 'glsl' or 'slang' (got hlsl)"),
+    ("methods:\n  Wide4: {arity: 4}\n  Wide4: {arity: 4, kernel: single}\n",
+     "x.yaml:8: methods.Wide4: duplicate key (first at line 7)"),
+    ("methods:\n  Wide4: {ct: 2}\n",
+     "x.yaml:7: methods.Wide4: missing key 'arity' (2, 4, 6 or 8; here or in defaults)"),
+    ("methods:\n  Wide4: {arity: 4}\nspp: many\n",
+     "x.yaml:8: spp: input should be a valid integer (got many)"),
+    ("methods:\n  Wide4: {arity: 4}\ncolour: red\n",
+     "x.yaml:8: colour: unknown key"),
+    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  ct: [1, 2]\nzip:\n  ci: [1, 2, 3]\n  stack_size: [64, 96]\n",
+     "x.yaml:12: zip.stack_size: zip axes must have equal lengths: stack_size has 2 values, ci has 3"),
+    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  artiy: [2, 4]\n",
+     "x.yaml:9: sweep.artiy: unknown key (did you mean 'arity'?)"),
+    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  workgroup:\n    - 32x2\n    - 64x64\n",
+     "x.yaml:11: sweep.workgroup[1]: 64x64 is 4096 invocations; a workgroup has at most 1024"),
+    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  ct: [1, 2, 2]\n",
+     "x.yaml:9: sweep.ct[2]: 2.0 is listed twice"),
+])
+def test_every_mistake_names_file_line_and_key(tmp_path, lines, expected):
+    base = VALID[: VALID.index("methods:")]
+    assert expected in problems_of(tmp_path, base + lines)
+
+
+def test_scene_mistakes_name_the_scene(tmp_path):
+    problems = problems_of(tmp_path, """\
+        name: test
+        scenes:
+          - {kind: forrest, triangles: 10000}
+          - {kind: interior, triangles: 10}
+          - {path: missing.obj}
+          - {registry: stanford-dragon, resolution: 7}
+          - {triangles: 5}
+          - kind: street
+            triangles: 1000
+            views:
+              - {position: [0, 1], look_at: [1, 1, 1]}
+        methods:
+          Wide4: {arity: 4}
+        """)
+    assert problems[0].startswith("x.yaml:3: scenes[0].kind: unknown scene kind 'forrest' (did you mean 'forest'?)")
+    assert "x.yaml:4: scenes[1].triangles: input should be greater than or equal to 100 (got 10)" in problems
+    assert any(p.startswith("x.yaml:5: scenes[2].path: file not found: ") for p in problems)
+    assert "x.yaml:6: scenes[3].resolution: stanford-dragon has resolutions [1, 2, 3, 4], not 7" in problems
+    assert any(p.startswith("x.yaml:7: scenes[4]: a scene needs one of kind") for p in problems)
+    assert any(p.startswith("x.yaml:11: scenes[5].views[0].position: list should have at least 3 items")
+               for p in problems)
+
+
+def test_duplicate_scene_names_are_refused(tmp_path):
+    problems = problems_of(tmp_path, """\
+        name: test
+        scenes:
+          - {kind: interior, triangles: 10000}
+          - {kind: interior, triangles: 20000}
+        methods:
+          Wide4: {arity: 4}
+        """)
+    assert problems == ["x.yaml:4: scenes[1]: duplicate scene name 'interior' (also scenes[0]); "
+                        "give each scene its own name"]
+
+
+def test_yaml_syntax_errors_name_the_line(tmp_path):
+    problems = problems_of(tmp_path, "name: test\nscenes: [\n  {kind: interior\nmethods: {}\n")
+    assert problems[0].startswith("x.yaml:") and "YAML syntax error" in problems[0]
+
+
+def expansion(tmp_path: Path, extra: str, scenes: int = 1) -> list:
+    scene_lines = "".join(f"  - {{kind: interior, triangles: 10000, seed: {i}, name: s{i}}}\n" for i in range(scenes))
+    text = f"name: test\nscenes:\n{scene_lines}methods:\n  Binary: {{arity: 2}}\n  Wide4: {{arity: 4}}\n" \
+           f"  Wide8: {{arity: 8}}\n{extra}"
+    return expand(load_config(write(tmp_path, text)))
+
+
+def test_expansion_is_scenes_times_methods_times_sweep_product_times_zip_rows(tmp_path):
+    assert len(expansion(tmp_path, "")) == 3
+    assert len(expansion(tmp_path, "", scenes=2)) == 6
+    sweep = "sweep:\n  ct: [1, 2, 3]\n  workgroup: [32x2, 32x4]\n"
+    assert len(expansion(tmp_path, sweep, scenes=2)) == 2 * 3 * 3 * 2
+    zipped = "zip:\n  ci: [1, 2, 3, 4]\n  max_leaf_size: [4, 8, 12, 15]\n"
+    runs = expansion(tmp_path, sweep + zipped, scenes=2)
+    assert len(runs) == 2 * 3 * (3 * 2) * 4
+    assert {(r.parameters.ci, r.parameters.max_leaf_size) for r in runs} == {(1, 4), (2, 8), (3, 12), (4, 15)}
+    assert len({r.run_key for r in runs}) == len(runs)
+
+
+def test_values_override_in_order_builtin_defaults_method_sweep(tmp_path):
+    runs = expansion(tmp_path, "defaults: {ct: 3, stack_size: 32}\nsweep:\n  ct: [5]\n")
+    assert all(r.parameters.ct == 5 and r.parameters.stack_size == 32 for r in runs)
+    assert all(r.parameters.workgroup == "32x2" and r.parameters.max_leaf_size == 15 for r in runs)
+
+
+def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
+    first = [r.run_key for r in expansion(tmp_path, "")]
+    assert first == [r.run_key for r in expansion(tmp_path, "")]
+    assert not set(first) & {r.run_key for r in expansion(tmp_path, "spp: 3\n")}
+
+
+def test_the_shipped_configs_load(tmp_path):
+    counts = {name: len(expand(load_config(REPO / "configs" / f"{name}.yaml"))) for name in ("ci", "demo", "paper")}
+    assert counts == {"ci": 8, "demo": 25, "paper": 5 * 5 * 6 * 9 * 2}
