@@ -43,6 +43,64 @@ foreach(src ${SHADER_SOURCES})
   string(APPEND SHADER_INCLUDES "#include \"${out}\"\n")
   string(APPEND SHADER_TABLE "    {\"${key}\", std::span<const std::uint32_t>(${var}, std::size(${var}))},\n")
 endforeach()
+
+# --- Slang shaders: every shaders/**/*.slang that declares a
+# [shader("compute")] entry point is compiled to SPIR-V at build time and
+# embedded like the GLSL ones, keyed by its path without extension
+# ("trace/slang/traverse"); the other .slang files are modules they import.
+# The compiler is the Slang library of the slangpy wheel in the project's
+# virtual environment (tools/setup.sh), driven by tools/slang_compile.cpp:
+# the wheel ships libslang-compiler and slang.h but no slangc.
+set(SLANG_ROOT "" CACHE PATH
+    "Directory with the Slang compiler library (libslang-compiler.so*) and include/slang.h (default: the slangpy package in ../.venv)")
+if(NOT SLANG_ROOT)  # looked up again on every configure until found
+  file(GLOB slang_roots LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/../.venv/lib/python3*/site-packages/slangpy)
+  if(slang_roots)
+    list(GET slang_roots 0 slang_root)
+    get_filename_component(slang_root ${slang_root} ABSOLUTE)
+    set(SLANG_ROOT ${slang_root} CACHE PATH "Directory with the Slang compiler library and include/slang.h" FORCE)
+  endif()
+endif()
+file(GLOB SLANG_COMPILER_CANDIDATES ${SLANG_ROOT}/libslang-compiler.so*)
+if(NOT SLANG_ROOT OR NOT SLANG_COMPILER_CANDIDATES OR NOT EXISTS ${SLANG_ROOT}/include/slang.h)
+  message(FATAL_ERROR
+    "Slang compiler library not found (SLANG_ROOT='${SLANG_ROOT}'): the Slang kernels are compiled with "
+    "libslang-compiler.so and include/slang.h from the slangpy wheel in .venv. Run `make setup` "
+    "(tools/setup.sh installs it), or point -DSLANG_ROOT at a directory holding both.")
+endif()
+list(GET SLANG_COMPILER_CANDIDATES 0 SLANG_COMPILER_LIBRARY)
+add_executable(slang_compile tools/slang_compile.cpp)
+target_include_directories(slang_compile PRIVATE ${SLANG_ROOT}/include)
+target_link_libraries(slang_compile PRIVATE ${SLANG_COMPILER_LIBRARY})
+target_compile_options(slang_compile PRIVATE -Wall -Wextra)
+# Runs from the build tree only: find the library (and the libslang-glslang /
+# glsl-module libraries it loads beside itself) where the wheel put it.
+set_target_properties(slang_compile PROPERTIES BUILD_RPATH ${SLANG_ROOT})
+
+file(GLOB_RECURSE SLANG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.slang)
+foreach(src ${SLANG_SOURCES})
+  file(STRINGS ${src} entry_points REGEX "\\[shader\\(\"compute\"\\)\\]")
+  if(NOT entry_points)
+    continue()  # a module, compiled where it is imported
+  endif()
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR}/shaders ${src})
+  string(REGEX REPLACE "\\.slang$" "" key ${rel})
+  string(MAKE_C_IDENTIFIER "spirv_${key}" var)
+  set(out ${SPIRV_DIR}/${key}.h)
+  add_custom_command(
+    OUTPUT ${out}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${SPIRV_DIR}/${rel}/..
+    COMMAND slang_compile -I${CMAKE_CURRENT_SOURCE_DIR}/shaders --profile spirv_1_5
+            --vn ${var} --depfile ${out}.d -o ${out} ${src}
+    DEPENDS ${src} slang_compile
+    DEPFILE ${out}.d
+    COMMENT "slang ${rel}"
+    VERBATIM)
+  list(APPEND SHADER_HEADERS ${out})
+  string(APPEND SHADER_INCLUDES "#include \"${out}\"\n")
+  string(APPEND SHADER_TABLE "    {\"${key}\", std::span<const std::uint32_t>(${var}, std::size(${var}))},\n")
+endforeach()
+
 configure_file(src/device/embedded_shaders.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp @ONLY)
 
 # --- Core library: everything in src/ except the CLI entry point and tests.

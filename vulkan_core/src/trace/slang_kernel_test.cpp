@@ -1,0 +1,306 @@
+// The Slang traversal kernel (shaders/trace/slang/, compiled at build time by
+// tools/slang_compile) against the GLSL one (shaders/trace/traverse.comp):
+// its pipelines build from the same PipelineDesc as the GLSL kernel's (same
+// bindings, push constants, specialization constants) without a validation
+// message, and it returns the same hits, bit for bit, for the same rays.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "../../tests/procedural_meshes.h"
+#include "build/device_build.h"
+#include "common/layout.h"
+#include "device/buffer.h"
+#include "device/commands.h"
+#include "device/context.h"
+#include "device/embedded_shaders.h"
+#include "device/pipeline.h"
+
+namespace wbvh {
+namespace {
+
+constexpr std::uint32_t kTraceBuffers = 7;  // bindings 0..6 of trace/resources.glsl
+constexpr std::uint32_t kArities[] = {2, 4, 6, 8};
+constexpr std::uint32_t kGroupX = 32, kGroupY = 2;
+
+// What the trace host code passes to "trace/traverse" (gpu_tracer.cpp),
+// the shader name aside: workgroup x/y, arity, stack size, counters, fetch
+// threshold as specialization constants 0..5.
+PipelineDesc traversal_desc(const std::string& shader, std::uint32_t arity, std::uint32_t stack_size, bool counters,
+                            std::uint32_t fetch_threshold) {
+  return {shader,
+          {kGroupX, kGroupY, arity, stack_size, counters ? 1u : 0u, fetch_threshold},
+          kTraceBuffers,
+          static_cast<std::uint32_t>(sizeof(gpu::TracePush))};
+}
+
+bool has_shader(const std::string& name) {
+  for (const auto& s : embedded_shaders())
+    if (s.name == name) return true;
+  return false;
+}
+
+// A 32 x 32 grid of quads in the plane z = 0.5 over [0, 1]^2, two triangles
+// each: shared edges and vertices that rays below aim at exactly.
+std::vector<gpu::Triangle> grid_triangles(std::uint32_t n) {
+  std::vector<gpu::Triangle> out;
+  const float step = 1.0f / static_cast<float>(n);
+  for (std::uint32_t j = 0; j < n; ++j)
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const float x0 = step * static_cast<float>(i), x1 = step * static_cast<float>(i + 1);
+      const float y0 = step * static_cast<float>(j), y1 = step * static_cast<float>(j + 1);
+      out.push_back(test::make_triangle(x0, y0, 0.5f, x1, y0, 0.5f, x1, y1, 0.5f));
+      out.push_back(test::make_triangle(x0, y0, 0.5f, x1, y1, 0.5f, x0, y1, 0.5f));
+    }
+  return out;
+}
+
+std::vector<gpu::Triangle> test_scene() {
+  std::vector<gpu::Triangle> t = test::random_triangles(3000, 11, 0.05f);
+  for (const auto& v : grid_triangles(32)) t.push_back(v);
+  for (const auto& v : test::sliver_triangles(300, 12)) t.push_back(v);
+  for (const auto& v : test::coincident_triangles(20)) t.push_back(v);
+  for (const auto& v : test::degenerate_triangles(30, 13)) t.push_back(v);
+  return t;
+}
+
+gpu::Ray make_ray(float ox, float oy, float oz, float dx, float dy, float dz, float tmin = 0.0f,
+                  float tmax = INFINITY) {
+  return {ox, oy, oz, tmin, dx, dy, dz, tmax};
+}
+
+// Rays of every kind the path tracer casts and then some: through grid
+// vertices and edges (watertightness), random, axis-aligned (zero direction
+// components), from inside the scene, with tmin > 0 and finite tmax.
+std::vector<gpu::Ray> test_rays() {
+  std::vector<gpu::Ray> rays;
+  test::SplitMix64 rng(99);
+  for (std::uint32_t j = 0; j <= 32; ++j)
+    for (std::uint32_t i = 0; i <= 32; ++i) {  // at grid vertices, then mid-edges
+      const float x = static_cast<float>(i) / 32.0f, y = static_cast<float>(j) / 32.0f;
+      rays.push_back(make_ray(0.3f, 0.6f, -1.0f, x - 0.3f, y - 0.6f, 1.5f));
+      rays.push_back(make_ray(x + 1.0f / 64.0f, y, 2.0f, 0.0f, 0.0f, -1.0f));
+    }
+  for (int k = 0; k < 3000; ++k) {  // random origins around the scene, random directions
+    const float ox = 2.0f * rng.unit() - 0.5f, oy = 2.0f * rng.unit() - 0.5f, oz = 2.0f * rng.unit() - 0.5f;
+    float dx = rng.signed_unit(), dy = rng.signed_unit(), dz = rng.signed_unit();
+    const float len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (len > 0.0f) dx /= len, dy /= len, dz /= len;
+    rays.push_back(make_ray(ox, oy, oz, dx, dy, dz));
+  }
+  for (int k = 0; k < 300; ++k) {  // axis-aligned, both signs
+    const float p = rng.unit(), q = rng.unit();
+    const float s = (k & 1) ? 1.0f : -1.0f;
+    const float o = (k & 1) ? -0.5f : 1.5f;
+    switch (k % 3) {
+      case 0: rays.push_back(make_ray(o, p, q, s, 0.0f, 0.0f)); break;
+      case 1: rays.push_back(make_ray(p, o, q, 0.0f, s, 0.0f)); break;
+      default: rays.push_back(make_ray(p, q, o, 0.0f, 0.0f, s)); break;
+    }
+  }
+  for (int k = 0; k < 300; ++k) {  // bounded segments
+    const float ox = rng.unit(), oy = rng.unit();
+    rays.push_back(make_ray(ox, oy, -0.5f, 0.01f * rng.signed_unit(), 0.01f * rng.signed_unit(), 1.0f,
+                            0.2f * rng.unit(), 0.5f + rng.unit()));
+  }
+  return rays;
+}
+
+struct TraceRun {
+  std::vector<gpu::Hit> hits;
+  std::vector<std::uint32_t> state;  // TraceGlobals + one TraceSlot
+  const gpu::TraceSlot& slot() const {
+    return *reinterpret_cast<const gpu::TraceSlot*>(state.data() + gpu::kTraceGlobalsWords);
+  }
+  std::uint32_t stack_overflows() const { return state[0]; }
+};
+
+bool same_bits(const gpu::Hit& a, const gpu::Hit& b) { return std::memcmp(&a, &b, sizeof(gpu::Hit)) == 0; }
+
+class SlangKernel : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    context_ = new Context({/*validate=*/true, "", 30.0});
+    pipelines_ = new PipelineCache(*context_);
+  }
+  static void TearDownTestSuite() {
+    delete pipelines_;
+    delete context_;
+  }
+
+  static std::uint32_t fetch_threshold() {
+    // As effective_fetch_threshold (trace_config.cpp): the paper's 20 of 32 lanes.
+    return std::max(1u, (20u * context_->capabilities().subgroup_size + 16u) / 32u);
+  }
+
+  // Traces `rays` through `bvh` with the traversal kernel `shader` in one
+  // dispatch of `workgroups` persistent workgroups, as the separated kernels'
+  // stage 2 does for one launch (slot 0).
+  static TraceRun trace(const std::string& shader, const DeviceBvh& bvh, const std::vector<gpu::Ray>& rays,
+                        std::uint32_t stack_size, bool counters, std::uint32_t workgroups) {
+    const Pipeline& pipeline =
+        pipelines_->get(traversal_desc(shader, bvh.arity, stack_size, counters, fetch_threshold()));
+    const auto count = static_cast<std::uint32_t>(rays.size());
+    Buffer ray_buffer(*context_, sizeof(gpu::Ray) * rays.size(), "rays");
+    Buffer hit_buffer(*context_, sizeof(gpu::Hit) * rays.size(), "hits");
+    Buffer paths(*context_, sizeof(gpu::PathState), "paths");
+    Buffer image(*context_, 16, "image");
+    const std::uint32_t state_words = gpu::kTraceGlobalsWords + gpu::kTraceSlotWords;
+    Buffer state(*context_, 4 * state_words, "trace state");
+    ray_buffer.upload(std::span<const gpu::Ray>(rays));
+    std::vector<std::uint32_t> words(state_words, 0);
+    words[gpu::kTraceGlobalsWords + 0] = count;  // slot 0: ray_count
+    state.upload(std::span<const std::uint32_t>(words));
+
+    gpu::TracePush push{};
+    push.spp = 1;
+    push.bounces = 0;
+    push.ray_regions = 1;
+    push.hit_regions = 1;
+    push.max_rays = count;
+    push.workgroups = workgroups;
+    const VkDeviceAddress nodes = bvh.nodes->address(), triangles = bvh.triangles->address();
+    push.nodes_address_lo = static_cast<std::uint32_t>(nodes);
+    push.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
+    push.triangles_address_lo = static_cast<std::uint32_t>(triangles);
+    push.triangles_address_hi = static_cast<std::uint32_t>(triangles >> 32);
+
+    Commands commands(*context_);
+    commands.fill(hit_buffer, 0xFFFFFFFFu);  // NaN distances: a hit never written shows
+    commands.barrier();
+    commands.dispatch(pipeline, {&*bvh.nodes, &*bvh.triangles, &ray_buffer, &hit_buffer, &paths, &state, &image}, push,
+                      workgroups);
+    commands.submit_and_wait(shader + " k=" + std::to_string(bvh.arity));
+    return {hit_buffer.download_vector<gpu::Hit>(rays.size()), state.download_vector<std::uint32_t>(state_words)};
+  }
+
+  static Context* context_;
+  static PipelineCache* pipelines_;
+};
+Context* SlangKernel::context_ = nullptr;
+PipelineCache* SlangKernel::pipelines_ = nullptr;
+
+TEST_F(SlangKernel, IsEmbeddedBesideTheGlslKernel) {
+  EXPECT_TRUE(has_shader("trace/traverse"));
+  EXPECT_TRUE(has_shader("trace/slang/traverse"));
+  EXPECT_TRUE(has_shader("trace/traverse_clock"));
+  EXPECT_TRUE(has_shader("trace/slang/traverse_clock"));
+}
+
+// The GLSL kernel's PipelineDesc with the Slang shader name: every arity,
+// the paper's stack sizes, with and without counters, with and without the
+// shader clock when the device has it.
+TEST_F(SlangKernel, PipelinesBuildWithoutValidationMessages) {
+  const std::uint32_t before = validation_message_count();
+  std::vector<std::string> shaders{"trace/slang/traverse"};
+  if (context_->capabilities().shader_device_clock) shaders.push_back("trace/slang/traverse_clock");
+  for (const auto& shader : shaders)
+    for (std::uint32_t arity : kArities)
+      for (std::uint32_t stack : {64u, 96u})
+        for (bool counters : {false, true}) {
+          const Pipeline& p = pipelines_->get(traversal_desc(shader, arity, stack, counters, fetch_threshold()));
+          EXPECT_NE(p.pipeline, VK_NULL_HANDLE) << shader << " k=" << arity;
+        }
+  EXPECT_EQ(validation_message_count(), before);
+}
+
+// One persistent workgroup makes the lanes' ray order, and so every
+// traversal decision, deterministic on a CPU driver: the Slang kernel must
+// then agree with the GLSL kernel exactly, hits and event counters alike.
+TEST_F(SlangKernel, SameHitsAndCountersAsGlslForEveryArity) {
+  const auto triangles = test_scene();
+  const auto rays = test_rays();
+  const std::uint32_t before = validation_message_count();
+  for (std::uint32_t arity : kArities) {
+    BuildConfig config;
+    config.arity = arity;
+    const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
+    const std::string k = "k=" + std::to_string(arity);
+    const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 64, /*counters=*/true, 1);
+    const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 64, /*counters=*/true, 1);
+    ASSERT_EQ(glsl.slot().finished, rays.size()) << k;
+    ASSERT_EQ(slang.slot().finished, rays.size()) << k;
+    EXPECT_EQ(glsl.stack_overflows(), 0u) << k;
+    EXPECT_EQ(slang.stack_overflows(), 0u) << k;
+    std::size_t hit_count = 0, differ = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      if (glsl.hits[i].triangle != gpu::kInvalidIndex) ++hit_count;
+      if (!same_bits(glsl.hits[i], slang.hits[i]) && differ++ < 5)
+        ADD_FAILURE() << k << " ray " << i << ": glsl t=" << glsl.hits[i].t << " tri=" << glsl.hits[i].triangle
+                      << ", slang t=" << slang.hits[i].t << " tri=" << slang.hits[i].triangle;
+    }
+    EXPECT_EQ(differ, 0u) << k;
+    EXPECT_GT(hit_count, rays.size() / 4) << k << ": the rays should mostly hit";
+    EXPECT_EQ(slang.slot().nodes_visited.lo, glsl.slot().nodes_visited.lo) << k;
+    EXPECT_EQ(slang.slot().boxes_tested.lo, glsl.slot().boxes_tested.lo) << k;
+    EXPECT_EQ(slang.slot().triangles_tested.lo, glsl.slot().triangles_tested.lo) << k;
+    EXPECT_GT(slang.slot().nodes_visited.lo, 0u) << k;
+  }
+  EXPECT_EQ(validation_message_count(), before);
+}
+
+// With many workgroups the lanes' ray order varies, and with it which of two
+// triangles at exactly the same distance is kept; the distances still agree
+// bit for bit and every ray finishes.
+TEST_F(SlangKernel, SameDistancesAsGlslWithManyWorkgroups) {
+  const auto triangles = test_scene();
+  const auto rays = test_rays();
+  BuildConfig config;
+  config.arity = 4;
+  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
+  const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 64, false, 16);
+  const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 96, false, 16);
+  ASSERT_EQ(slang.slot().finished, rays.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const bool same_t = std::memcmp(&glsl.hits[i].t, &slang.hits[i].t, 4) == 0;
+    const bool same_miss = (glsl.hits[i].triangle == gpu::kInvalidIndex) == (slang.hits[i].triangle == gpu::kInvalidIndex);
+    if (!(same_t && same_miss) && differ++ < 5)
+      ADD_FAILURE() << "ray " << i << ": glsl t=" << glsl.hits[i].t << ", slang t=" << slang.hits[i].t;
+  }
+  EXPECT_EQ(differ, 0u);
+}
+
+// STACK_SIZE is a specialization constant in both kernels: a stack too small
+// for the tree overflows the same rays in both (deterministic, one workgroup).
+TEST_F(SlangKernel, StackSizeIsASpecializationConstant) {
+  const auto triangles = test::random_triangles(20000, 21, 0.05f);
+  const auto rays = test_rays();
+  BuildConfig config;
+  config.arity = 2;
+  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
+  const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 2, false, 1);
+  const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 2, false, 1);
+  EXPECT_GT(glsl.stack_overflows(), 0u);
+  EXPECT_EQ(slang.stack_overflows(), glsl.stack_overflows());
+  EXPECT_EQ(slang.slot().finished, rays.size());
+  const TraceRun roomy = trace("trace/slang/traverse", build.bvh, rays, 96, false, 1);
+  EXPECT_EQ(roomy.stack_overflows(), 0u);
+}
+
+// The clock variant traces the same and records a launch interval.
+TEST_F(SlangKernel, ClockVariantSameHitsAndRecordsTheLaunch) {
+  if (!context_->capabilities().shader_device_clock) GTEST_SKIP() << "no device shader clock";
+  const auto triangles = test_scene();
+  const auto rays = test_rays();
+  BuildConfig config;
+  config.arity = 4;
+  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
+  const TraceRun glsl = trace("trace/traverse_clock", build.bvh, rays, 64, false, 1);
+  const TraceRun slang = trace("trace/slang/traverse_clock", build.bvh, rays, 64, false, 1);
+  ASSERT_EQ(slang.slot().finished, rays.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < rays.size(); ++i) differ += same_bits(glsl.hits[i], slang.hits[i]) ? 0 : 1;
+  EXPECT_EQ(differ, 0u);
+  EXPECT_NE(slang.slot().clock_base, 0u);
+  EXPECT_NE(slang.slot().clock_start_inv, 0u);
+  EXPECT_GE(slang.slot().clock_end, ~slang.slot().clock_start_inv);
+}
+
+}  // namespace
+}  // namespace wbvh
