@@ -1,4 +1,4 @@
-"""python -m harness: scenes | sweep (| report | regress, added the same way).
+"""python -m harness: scenes | sweep | report | regress.
 
 A command is one function that adds its subparser and sets `handler` (args -> exit
 code); COMMANDS lists them.
@@ -153,7 +153,54 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_OK if summary.ok else EXIT_FAILURES
 
 
-COMMANDS = [add_scenes_command, add_sweep_command]
+def add_report_command(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("report", help="a PDF of the paper's tables and figures from results (runs nothing)")
+    parser.add_argument("results", nargs="+", type=Path,
+                        help="results.parquet files or results/<sweep> folders (several devices: side by side)")
+    parser.add_argument("-o", "--output", type=Path, required=True,
+                        help="the PDF, e.g. reports/NAME.pdf (sources in reports/generated/NAME/)")
+    parser.set_defaults(handler=_report)
+
+
+def _report(args: argparse.Namespace) -> int:
+    from harness.report.document import build_report
+
+    try:
+        with console.status("writing the report"):
+            output = build_report(args.results, args.output)
+    except (FileNotFoundError, ValueError) as error:
+        error_console.print(str(error), markup=False)
+        return EXIT_FAILURES
+    console.print(str(output))
+    return EXIT_OK
+
+
+def add_regress_command(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("regress", help="check results against a baseline: exact statistics and counters, "
+                                                 "Embree agreement, relative speed")
+    parser.add_argument("results", type=Path, help="a results.parquet or results/<sweep> folder")
+    parser.add_argument("--baseline", type=Path, required=True, help="e.g. results/baselines/ci.parquet")
+    parser.add_argument("--write-baseline", action="store_true",
+                        help="replace the baseline with these results instead (deliberately: make baseline)")
+    parser.set_defaults(handler=_regress)
+
+
+def _regress(args: argparse.Namespace) -> int:
+    from harness.regress import check, print_regression, write_baseline
+
+    try:
+        if args.write_baseline:
+            console.print(f"{args.baseline}: baseline written, {write_baseline(args.results, args.baseline)} rows")
+            return EXIT_OK
+        regression = check(args.results, args.baseline)
+    except (FileNotFoundError, ValueError) as error:
+        error_console.print(str(error), markup=False)
+        return EXIT_FAILURES
+    print_regression(regression, console)
+    return EXIT_OK if regression.passed else EXIT_FAILURES
+
+
+COMMANDS = [add_scenes_command, add_sweep_command, add_report_command, add_regress_command]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,184 @@
+"""The results tables as reports and the regression check read them: several sweeps in one
+frame (one source per device), each configuration's latest run, the runs a table compares,
+and MRays/s over the views of a run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Iterable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from harness.config import BUILTIN_DEFAULTS, PARAMETERS
+from harness.store import RAY_KINDS
+
+RESULTS_FILE = "results.parquet"
+RENDER_SETTINGS = ("resolution", "spp", "bounces")
+CONFIGURATION = (*PARAMETERS, *RENDER_SETTINGS)
+# One run of one source: the same configuration measured again is the same run.
+RUN_IDENTITY = ("source", "scene", "method", *CONFIGURATION)
+PAPER_REFERENCE_METHOD = "Binary"
+
+
+def results_file(path: Path) -> Path:
+    """A results.parquet, or the results/<sweep> folder that holds one."""
+    path = Path(path)
+    return path / RESULTS_FILE if path.is_dir() else path
+
+
+def load_results(paths: Iterable[Path]) -> pd.DataFrame:
+    """The rows of every results table, labelled with their device as `source` (tables of
+    one device pool into one source), each configuration at its latest run."""
+    frames = []
+    for path in paths:
+        file = results_file(path)
+        if not file.is_file():
+            raise FileNotFoundError(f"{path}: no results table ({RESULTS_FILE}) there")
+        frame = pd.read_parquet(file)
+        if frame.empty:
+            raise ValueError(f"{file}: the results table has no rows")
+        frames.append(frame)
+    if not frames:
+        raise ValueError("no results tables given")
+    frame = pd.concat(frames, ignore_index=True)
+    frame["source"] = frame["device_name"]
+    return latest_runs(frame)
+
+
+def latest_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """A configuration measured more than once (by another core binary, or in another
+    sweep on the same device) counts with its latest run only; a table given twice, once."""
+    run = ["source", "run_key", "binary_sha256"]
+    frame = frame.drop_duplicates([*run, "view", "ray_kind"])
+    latest = frame.drop_duplicates(run).sort_values("finished_at").drop_duplicates(list(RUN_IDENTITY), keep="last")
+    return frame.merge(latest[run], on=run)
+
+
+def sources(frame: pd.DataFrame) -> list[str]:
+    """The devices in the order their tables were given."""
+    return list(dict.fromkeys(frame["source"]))
+
+
+def method_order(frame: pd.DataFrame) -> list[str]:
+    """Methods by arity, then language, then name: the paper's Binary, Wide4, Wide4 Slang,
+    Wide6, Wide8."""
+    methods = frame.drop_duplicates("method")[["method", "arity", "language"]]
+    return list(methods.sort_values(["arity", "language", "method"])["method"])
+
+
+def scene_order(frame: pd.DataFrame) -> list[str]:
+    """Scenes by triangle count, as the paper lists them."""
+    scenes = frame.drop_duplicates("scene")[["scene", "scene_triangles"]]
+    return list(scenes.sort_values(["scene_triangles", "scene"])["scene"])
+
+
+def reference_method(frame: pd.DataFrame) -> str | None:
+    """The method the others are relative to: the paper's Binary, else the first binary
+    (arity 2) GLSL method; None when there is no binary method."""
+    binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl"), "method"].unique())
+    if PAPER_REFERENCE_METHOD in binary:
+        return PAPER_REFERENCE_METHOD
+    return binary[0] if binary else None
+
+
+def reference_configuration(frame: pd.DataFrame) -> dict[tuple[str, str], dict[str, object]]:
+    """(source, method) -> the value of each configuration parameter a table holds fixed:
+    the harness's built-in default where that was measured, else the value measured most
+    (the smallest of equals)."""
+    reference = {}
+    for (source, method), rows in frame.groupby(["source", "method"], sort=False):
+        values = {}
+        for parameter in CONFIGURATION:
+            counts = rows[parameter].value_counts()
+            default = BUILTIN_DEFAULTS.get(parameter)
+            if default is not None and default in counts.index:
+                values[parameter] = default
+            else:
+                values[parameter] = sorted(counts.index[counts == counts.max()], key=_sort_key)[0]
+        reference[(source, method)] = values
+    return reference
+
+
+def configuration_slice(frame: pd.DataFrame, vary: Sequence[str] = ()) -> pd.DataFrame:
+    """The rows of each method at its reference configuration, the parameters in vary
+    left free."""
+    keep = pd.Series(False, index=frame.index)
+    for (source, method), values in reference_configuration(frame).items():
+        selected = (frame["source"] == source) & (frame["method"] == method)
+        for parameter, value in values.items():
+            if parameter not in vary:
+                selected &= frame[parameter] == value
+        keep |= selected
+    return frame[keep]
+
+
+def workgroup_order(workgroups: Iterable[str]) -> list[str]:
+    return sorted(set(workgroups), key=_sort_key)
+
+
+def _sort_key(value: object) -> tuple:
+    """Workgroups "XxY" by invocations, then X; anything else by itself."""
+    if isinstance(value, str) and "x" in value and value.replace("x", "").isdigit():
+        x, y = (int(part) for part in value.split("x"))
+        return (x * y, x)
+    return (value,)
+
+
+def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
+    """MRays/s of each repetition over all given rows (views, ray kinds): their rays over
+    their summed traversal time. A repetition the core could not time in some row is left
+    out."""
+    ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows["ms"]], dtype=float)
+    rates = rows["rays"].to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
+    return rates[np.isfinite(rates)]
+
+
+def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:
+    """One row per run: `mrps`, the median over repetitions of MRays/s over all its views
+    and the given ray kinds (the paper's "average taken from all path samples and views":
+    total rays over total time)."""
+    rows = frame[frame["ray_kind"].isin(ray_kinds)]
+    throughput = []
+    for key, run in rows.groupby(list(RUN_IDENTITY), sort=False, dropna=False):
+        samples = pooled_mrps(run)
+        throughput.append({**dict(zip(RUN_IDENTITY, key)), "mrps": float(np.median(samples)) if samples.size
+                           else float("nan")})
+    return pd.DataFrame(throughput, columns=[*RUN_IDENTITY, "mrps"])
+
+
+def scene_method_summary(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per source, scene and method at the reference configuration: triangles, build time,
+    tree shape, primary and secondary MRays/s, each also relative to the reference method
+    of the same source and scene (Table 5, Figure 5)."""
+    chosen = configuration_slice(frame)
+    runs = chosen.drop_duplicates(list(RUN_IDENTITY))[[
+        "source", "scene", "method", "scene_triangles", "build_times_ms_total",
+        "build_stats_avg_children_per_node", "build_stats_avg_prims_per_leaf"]]
+    summary = runs.rename(columns={"scene_triangles": "triangles", "build_times_ms_total": "build_ms",
+                                   "build_stats_avg_children_per_node": "children",
+                                   "build_stats_avg_prims_per_leaf": "prims"})
+    for kind in RAY_KINDS:
+        throughput = run_throughput(chosen, (kind,))[["source", "scene", "method", "mrps"]]
+        summary = summary.merge(throughput.rename(columns={"mrps": kind}), on=["source", "scene", "method"])
+    reference = reference_method(frame)
+    base = summary[summary["method"] == reference].set_index(["source", "scene"])
+    for column in ("build_ms", *RAY_KINDS):
+        denominators = [base[column].get((s, c), np.nan) for s, c in zip(summary["source"], summary["scene"])]
+        summary[f"{column}_rel"] = summary[column].to_numpy(dtype=float) / np.asarray(denominators, dtype=float)
+    return summary.reset_index(drop=True)
+
+
+def is_true(value: object) -> bool:
+    """True for a boolean cell that is true; False for false, None and NaN (a column that
+    some tables lack)."""
+    return isinstance(value, (bool, np.bool_)) and bool(value)
+
+
+def resolve(path: object) -> Path | None:
+    """A file the results name (scene PLY, image), relative to the folder the sweep ran in
+    (the repository root) unless absolute; None when it names none or it is gone."""
+    if path is None or (isinstance(path, float) and np.isnan(path)) or path == "":
+        return None
+    resolved = Path(str(path))
+    return resolved if resolved.is_file() else None

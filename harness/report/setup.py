@@ -1,0 +1,82 @@
+"""The report's setup section: where the numbers come from (device, driver, commit,
+config, dates, sweep size), the scenes, and the runs flagged unstable."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from harness.report.data import CONFIGURATION, RUN_IDENTITY, is_true, scene_order, sources
+from harness.report.layout import Cell, Row, Table, cells, triangle_count
+
+UNSTABLE_LISTED = 40  # beyond this many, the table says how many more
+
+
+def setup_table(frame: pd.DataFrame) -> Table:
+    """One column per source (device), side by side."""
+    columns = [frame[frame["source"] == source] for source in sources(frame)]
+    facts = {
+        "Device": lambda rows: _values(rows, "device_name"),
+        "Type": lambda rows: _values(rows, "device_type"),
+        "Driver": lambda rows: " ".join(filter(None, (_values(rows, "device_driver"),
+                                                       _values(rows, "device_driver_info")))),
+        "Vulkan": lambda rows: _values(rows, "device_api_version"),
+        "Host": lambda rows: _values(rows, "host"),
+        "Commit": _commits,
+        "wbvh binary (sha256)": lambda rows: _values(rows, "binary_sha256", 12),
+        "Sweep (config sha256)": lambda rows: ", ".join(
+            f"{sweep} ({config[:12]})" for sweep, config in
+            rows.drop_duplicates(["sweep", "config_sha256"])[["sweep", "config_sha256"]].itertuples(index=False)),
+        "Measured (UTC)": lambda rows: f"{rows['finished_at'].min()[:16]} to {rows['finished_at'].max()[:16]}",
+        "Sweep size": lambda rows: (f"{rows.drop_duplicates(list(RUN_IDENTITY)).shape[0]} runs, {len(rows)} rows "
+                                    f"(view × ray kind), {_values(rows, 'repetitions')} repetitions"),
+        "Unstable rows": lambda rows: f"{int(rows['unstable'].map(is_true).sum())} of {len(rows)}",
+    }
+    rows = tuple(Row((Cell(name), *(Cell(fact(source_rows)) for source_rows in columns)))
+                 for name, fact in facts.items())
+    return Table("Setup", "The devices the results come from, side by side.", ("", *sources(frame)), rows,
+                 labels=1 + len(columns))
+
+
+def scenes_table(frame: pd.DataFrame) -> Table:
+    rows = []
+    for scene in scene_order(frame):
+        scene_rows = frame[frame["scene"] == scene]
+        rows.append(Row(cells(scene, triangle_count(int(scene_rows["scene_triangles"].iloc[0])),
+                              _values(scene_rows, "scene_path", transform=lambda path: Path(path).name),
+                              _values(scene_rows, "scene_sha256", 12), str(scene_rows["view"].nunique()))))
+    return Table("Scenes", "The scenes, as the core loaded them.", ("Scene", "Triangles", "File", "sha256", "Views"),
+                 tuple(rows), labels=5)
+
+
+def unstable_table(frame: pd.DataFrame) -> Table:
+    """The rows whose repetitions spread wider than the sweep's threshold (their medians
+    are in the tables all the same)."""
+    flagged = frame[frame["unstable"].map(is_true)].sort_values("spread", ascending=False)
+    varied = [p for p in CONFIGURATION if frame.groupby("method")[p].nunique().max() > 1]
+    rows = [Row(cells(row["source"], row["scene"], row["method"],
+                      ", ".join(f"{p} {row[p]:g}" if isinstance(row[p], float) else f"{p} {row[p]}" for p in varied),
+                      row["view"], row["ray_kind"], f"{row['spread']:.0%}"))
+            for _, row in flagged.head(UNSTABLE_LISTED).iterrows()]
+    if len(flagged) > UNSTABLE_LISTED:
+        rows.append(Row((Cell(f"… and {len(flagged) - UNSTABLE_LISTED} more (the results' `unstable` column)",
+                              colspan=7),)))
+    caption = ("Rows flagged unstable: the range of their repetitions exceeds the sweep's threshold relative to "
+               "the median." if rows else "No row is flagged unstable.")
+    return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "View", "Ray kind",
+                                            "Spread"), tuple(rows), labels=6)
+
+
+def _values(rows: pd.DataFrame, column: str, length: int | None = None, transform=str) -> str:
+    """The distinct values of a column, comma-separated; — where the table lacks it."""
+    if column not in rows:
+        return "—"
+    values = [transform(value)[:length] for value in dict.fromkeys(rows[column].dropna())]
+    return ", ".join(values) or "—"
+
+
+def _commits(rows: pd.DataFrame) -> str:
+    commits = rows.drop_duplicates(["git_commit", "git_dirty"])
+    return ", ".join(f"{str(commit)[:12]}{' (uncommitted changes)' if is_true(dirty) else ''}"
+                     for commit, dirty in zip(commits["git_commit"], commits["git_dirty"])) or "—"

@@ -1,0 +1,109 @@
+"""The regression check on copies of the results fixture: unchanged passes; a changed
+counter, BVH statistic, Embree verdict or missing run fails naming what moved; a large
+significant speed drop fails while a small noisy one passes."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness.regress import compare
+from harness.report.data import load_results
+
+REPO = Path(__file__).resolve().parent.parent
+FIXTURE = REPO / "tests" / "fixtures" / "results"
+
+
+@pytest.fixture(scope="module")
+def baseline():
+    return load_results([FIXTURE])
+
+
+def one_run(frame, scene="bistro_ext", method="Wide6", ct=2.0):
+    return ((frame["scene"] == scene) & (frame["method"] == method) & (frame["ct"] == ct)
+            & (frame["kernel"] == "separated") & (frame["workgroup"] == "32x2"))
+
+
+def test_an_unchanged_copy_passes(baseline):
+    regression = compare(baseline.copy(), baseline)
+    assert regression.passed, regression.failures
+    assert len(regression.speed) == len(baseline[baseline["method"] != "Binary"]) / 2  # per run and ray kind
+    assert not regression.speed["failed"].any()
+
+
+def test_a_changed_counter_fails_naming_it(baseline):
+    results = baseline.copy()
+    changed = one_run(results) & (results["ray_kind"] == "primary")
+    results.loc[changed, "counters_nodes_visited"] += 1
+    regression = compare(results, baseline)
+    assert not regression.passed
+    [failure] = regression.failures  # the counter is a total over views: named once, not per view
+    assert failure.startswith("bistro_ext / Wide6 (kernel separated, workgroup 32x2, ct 2) / primary: "
+                              "counters_nodes_visited ")
+    before = int(baseline.loc[changed, "counters_nodes_visited"].iloc[0])
+    assert f"{before} → {before + 1}" in failure
+
+
+def test_bvh_statistics_compare_to_a_millionth(baseline):
+    results = baseline.copy()
+    results.loc[one_run(results), "build_stats_sah_cost"] *= 1 + 1e-8
+    assert compare(results, baseline).passed
+    results.loc[one_run(results), "build_stats_sah_cost"] *= 1 + 1e-5
+    [failure] = compare(results, baseline).failures
+    assert "bistro_ext / Wide6" in failure and "build_stats_sah_cost" in failure and "+0.0010%" in failure
+
+
+def test_a_failed_embree_agreement_and_a_missing_run_fail(baseline):
+    results = baseline.assign(verify_passed=True)
+    results.loc[one_run(results, method="Wide8"), "verify_passed"] = False
+    results = results[~one_run(results, scene="san_miguel", method="Binary", ct=6.0)]
+    failures = compare(results, baseline).failures
+    assert any("bistro_ext / Wide8" in f and "Embree agreement (wbvh verify) failed" in f for f in failures)
+    assert any(f.startswith("san_miguel / Binary (kernel separated, workgroup 32x2, ct 6): in the baseline, "
+                            "missing from the results") for f in failures)
+
+
+def sped_up(frame, method, factors):
+    """frame with the traversal times of method's rows divided by factors() (one per row)."""
+    return frame.assign(ms=[np.asarray(samples) / factors() if row_method == method else samples
+                            for samples, row_method in zip(frame["ms"], frame["method"])])
+
+
+def test_a_large_significant_speed_drop_fails(baseline):
+    regression = compare(sped_up(baseline, "Wide4", lambda: 0.5), baseline)
+    assert not regression.passed
+    assert all("/ Wide4 " in f and "MRays/s relative to Binary" in f and "(-50%, p = 0.0005)" in f
+               for f in regression.failures)
+    assert len(regression.failures) == len(baseline[baseline["method"] == "Wide4"]) / 2  # per run and ray kind
+
+
+def test_a_small_noisy_speed_change_passes(baseline):
+    rng = np.random.Generator(np.random.PCG64(7))
+    noisy = sped_up(baseline, "Wide4", lambda: rng.uniform(0.7, 1.25, size=3))
+    regression = compare(noisy, baseline)
+    assert regression.passed, regression.failures
+    wide4 = regression.speed[regression.speed["method"] == "Wide4"]
+    assert (wide4["now"] != wide4["baseline"]).all()
+
+
+def run_harness(*arguments):
+    return subprocess.run([sys.executable, "-m", "harness", *map(str, arguments)], cwd=REPO, capture_output=True,
+                          text=True, timeout=60)
+
+
+def test_the_command_writes_a_baseline_and_exits_non_zero_on_a_change(tmp_path, baseline):
+    written = run_harness("regress", FIXTURE, "--baseline", tmp_path / "ci.parquet", "--write-baseline")
+    assert written.returncode == 0 and f"{len(baseline)} rows" in written.stdout
+    same = run_harness("regress", FIXTURE, "--baseline", tmp_path / "ci.parquet")
+    assert same.returncode == 0 and "regression check passed" in same.stdout
+    changed = baseline.drop(columns=["source"])
+    changed.loc[one_run(changed), "build_stats_internal_nodes"] += 2
+    changed.to_parquet(tmp_path / "changed.parquet", index=False)
+    failed = run_harness("regress", tmp_path / "changed.parquet", "--baseline", tmp_path / "ci.parquet")
+    assert failed.returncode == 1
+    assert ("FAIL bistro_ext / Wide6 (kernel separated, workgroup 32x2, ct 2): build_stats_internal_nodes"
+            in failed.stdout)
+    missing = run_harness("regress", FIXTURE, "--baseline", tmp_path / "none.parquet")
+    assert missing.returncode == 1 and "no baseline at" in missing.stderr

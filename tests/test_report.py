@@ -1,0 +1,138 @@
+"""The report on the results fixture and on a second device beside it: every paper table
+and figure in the PDF, the best values bold in the Typst source and present in the PDF's
+text, the paper's values beside ours, 'not reported' where a driver reports no pipeline
+statistics; made from the results alone, running nothing."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pypdf
+import pytest
+
+from harness.report.data import load_results
+from harness.report.document import build_report, generated_dir, typst_pictures
+from harness.report.render import scene_renders
+from harness.report.tables import table2_ct, table3_workgroups, table4_kernel_modes, table5_results
+
+REPO = Path(__file__).resolve().parent.parent
+FIXTURE = REPO / "tests" / "fixtures" / "results"
+LLVMPIPE = "llvmpipe (LLVM 15.0.6, 256 bits)"
+
+
+def second_device(folder: Path) -> Path:
+    """The fixture as measured by a CPU driver: 100 times slower, no pipeline statistics,
+    no images."""
+    frame = pd.read_parquet(FIXTURE / "results.parquet")
+    frame = frame.assign(device_name=LLVMPIPE, device_driver="llvmpipe", device_type="cpu", pipeline_available=False,
+                         image_path=None, ms=[np.asarray(ms) * 100 for ms in frame["ms"]])
+    frame = frame.drop(columns=[c for c in frame.columns if c.startswith("pipeline_pipelines_")])
+    folder.mkdir()
+    frame.to_parquet(folder / "results.parquet", index=False)
+    return folder
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """(Typst source, PDF text, generated folder) of the report on both devices, built
+    in-process with the core forbidden: a report runs nothing (pyvista may ask xset)."""
+    folder = tmp_path_factory.mktemp("report")
+    llvmpipe = second_device(folder / "llvmpipe")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(REPO)  # results name their files relative to where the sweep ran
+
+        popen = subprocess.Popen
+
+        def no_core(command, *args, **kwargs):
+            assert "wbvh" not in str(command), f"the report ran the core: {command}"
+            return popen(command, *args, **kwargs)
+
+        patch.setattr(subprocess, "Popen", no_core)
+        pdf = build_report([FIXTURE, llvmpipe], folder / "both.pdf")
+    source = (generated_dir(pdf) / "main.typ").read_text()
+    text = " ".join(" ".join(page.extract_text() for page in pypdf.PdfReader(pdf).pages).split())
+    return source, text, generated_dir(pdf)
+
+
+def reference_mrps(scene: str, kind: str) -> pd.Series:
+    """Per method, the fixture's MRps of a scene at the reference configuration recomputed
+    here: total rays of the views over their total time, per repetition, then the median."""
+    frame = pd.read_parquet(FIXTURE / "results.parquet")
+    rows = frame[(frame["scene"] == scene) & (frame["ray_kind"] == kind) & (frame["kernel"] == "separated")
+                 & (frame["workgroup"] == "32x2") & (frame["ct"] == 2.0)]
+    return rows.groupby("method").apply(
+        lambda runs: np.median(runs["rays"].sum() / (np.stack(runs["ms"].to_numpy()).sum(axis=0) * 1e3)))
+
+
+def test_every_paper_table_and_figure_is_in_the_pdf(report):
+    _, text, _ = report
+    for heading in ("Table 1.", "Table 2.", "Table 3.", "Table 4.", "Table 5.", "Figure 4.", "Figure 5.", "BVH.",
+                    "Setup.", "Scenes.", "Unstable runs."):
+        assert heading in text
+    for header in ("Build time (ms)", "Avg. children per node", "Avg. primitives per leaf", "Primary rays (MRps)",
+                   "Secondary rays (MRps)", "c_t = 1", "c_t = 6", "32x2", "32x24", "32x32", "Primary rays",
+                   "Registers", "Local memory (bytes)", "Shared memory (bytes)"):
+        assert header in text, header
+
+
+def test_the_best_values_are_bold_in_the_source_and_in_the_pdf(report):
+    source, text, _ = report
+    for kind in ("primary", "secondary"):
+        mrps = reference_mrps("bistro_ext", kind)
+        best = f"{mrps.max():.0f} ({mrps.max() / mrps['Binary']:.2f})"
+        assert f'best("{best}")' in source and best in text
+        slowest = f"{mrps.min():.0f} ({mrps.min() / mrps['Binary']:.2f})"
+        assert f'"{slowest}"' in source and f'best("{slowest}")' not in source
+    assert 'best("1.00")' in source  # each method's best c_t, and Table 3's reference workgroup
+    assert 'alarm("0.76")' in source and "0.76" in text  # Wide4 at 32x24, below 0.9: red
+
+
+def test_the_paper_stands_beside_ours_and_each_device_beside_the_other(report):
+    source, text, _ = report
+    assert 'paper(best("1054 (1.18)"))' in source  # the paper's Wide4 primary on bistro_ext, its best
+    assert 'paper(alarm("0.74"))' in source  # the paper's red Wide4 32x24 in Table 3
+    assert "paper (RTX 4070 Ti)" in text and "Fixture GPU (synthetic numbers)" in text and LLVMPIPE in text
+    assert "not reported by this driver (llvmpipe)" in text
+    assert "21504" in text  # the fixture GPU's 32x24 shared memory, shown as it differs from 32x2's
+    assert "bistro_ext (849 tris)" in source and "san_miguel / Wide8" not in text  # scenes labelled with triangles
+    assert "36%" in text  # the unstable row of the setup section
+
+
+def test_figures_are_vector_and_renders_are_kept_linear(report):
+    _, _, folder = report
+    assert (folder / "figure5.svg").read_text().startswith("<?xml") and (folder / "figure5.png").is_file()
+    for scene in ("bistro_ext", "san_miguel"):
+        assert (folder / "renders" / f"{scene}.exr").is_file() and (folder / "renders" / f"{scene}.png").is_file()
+        assert (folder / "bvh" / f"{scene}.png").is_file()
+
+
+def test_a_scene_without_an_image_says_no_render(monkeypatch, tmp_path):
+    monkeypatch.chdir(REPO)
+    frame = load_results([FIXTURE])
+    frame.loc[frame["scene"] == "san_miguel", "image_path"] = None
+    renders = scene_renders(frame, tmp_path)
+    assert renders["san_miguel"] is None and renders["bistro_ext"] == tmp_path / "bistro_ext.png"
+    assert 'picture(none, "san_miguel", missing: "no render")' in typst_pictures(renders, "Figure 4", "")
+
+
+def test_results_that_vary_nothing_get_the_papers_rows_and_say_so():
+    frame = load_results([FIXTURE])
+    plain = frame[(frame["ct"] == 2.0) & (frame["workgroup"] == "32x2") & (frame["kernel"] == "separated")]
+    for table, lacking in ((table2_ct, "vary no $c_t$"), (table3_workgroups, "vary no workgroup size"),
+                           (table4_kernel_modes, "have no method in both kernel modes")):
+        made = table(plain)
+        assert lacking in made.caption and made.rows and all(row.paper for row in made.rows)
+    assert len(table5_results(plain).rows) == 2 * 5 * 2  # scenes x methods x (ours, the paper's)
+
+
+def test_the_command_writes_the_pdf_and_refuses_missing_results(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "harness", "report", str(FIXTURE), "-o", str(tmp_path / "r.pdf")],
+                          cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "r.pdf").read_bytes().startswith(b"%PDF")
+    assert (tmp_path / "generated" / "r" / "main.typ").is_file()
+    missing = subprocess.run([sys.executable, "-m", "harness", "report", str(tmp_path / "nothing"), "-o",
+                              str(tmp_path / "x.pdf")], cwd=REPO, capture_output=True, text=True, timeout=60)
+    assert missing.returncode == 1 and "no results table" in missing.stderr

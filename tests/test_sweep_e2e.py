@@ -1,0 +1,38 @@
+"""End to end: configs/ci.yaml through the real core on this machine's default
+device (lavapipe in CI), into one tidy results table."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
+    config = yaml.safe_load((REPO / "configs" / "ci.yaml").read_text())
+    command = [sys.executable, "-m", "harness", "sweep", str(REPO / "configs" / "ci.yaml"), "--wbvh", str(wbvh),
+               "--results-dir", str(tmp_path / "results"), "--cache-dir", str(tmp_path / "cache"), "--fail-fast"]
+    result = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+
+    table = pd.read_parquet(tmp_path / "results" / config["name"] / "results.parquet")
+    runs = len(config["scenes"]) * len(config["methods"])
+    views = config["views"]["count"]
+    assert len(table) == runs * views * 2  # one row per run x view x ray kind
+    assert set(table["ray_kind"]) == {"primary", "secondary"}
+    assert table.groupby(["scene", "method"]).ngroups == runs
+    measured = [c for c in table.columns if c.endswith("_median") or c.startswith(("build_stats_", "build_times_ms_"))]
+    assert measured, "no measured columns"
+    nan_columns = [c for c in measured if table[c].isna().any()]
+    assert not nan_columns, f"NaN in measured columns: {nan_columns}"
+    assert (table["mrps_median"] > 0).all()
+    assert table["mrps"].map(len).eq(config["repetitions"]).all()
+    for column in ("device_name", "device_driver_info", "binary_sha256", "git_commit", "config_sha256", "host"):
+        assert column in table.columns and table[column].notna().all(), column
+
+    # Re-running the same command skips every finished run.
+    again = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0
+    assert len(pd.read_parquet(tmp_path / "results" / config["name"] / "results.parquet")) == len(table)
