@@ -5,7 +5,7 @@
 #include "common/build_common.glsl"
 
 layout(std430, binding = 0) readonly buffer Codes { uint codes[]; };  // sorted
-layout(std430, binding = 1) buffer Nodes { BinaryNode nodes[]; };
+layout(std430, binding = 1) buffer Nodes { uvec4 nodes[]; };  // boxes come later (collapse.comp)
 layout(std430, binding = 2) writeonly buffer Parents { uint parents[]; };
 layout(push_constant) uniform Push { CountParams p; };  // count = N
 
@@ -39,8 +39,8 @@ void main() {
   const uint n = p.count;
   const uint left = min(i, j) == gamma ? uint(gamma) : n + uint(gamma);
   const uint right = max(i, j) == gamma + 1 ? uint(gamma + 1) : n + uint(gamma + 1);
-  nodes[n + gi].left = left;
-  nodes[n + gi].right = right;
+  nodes[2u * (n + gi)].w = left;
+  nodes[2u * (n + gi) + 1u].w = right;
   parents[left] = n + gi;
   parents[right] = n + gi;
 }

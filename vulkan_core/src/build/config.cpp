@@ -45,7 +45,7 @@ void validate(const BuildConfig& config) {
   }
   require_positive_cost("--ct", config.ct);
   require_positive_cost("--ci", config.ci);
-  // The device's nearest-neighbour search keeps the window in shared memory.
+  // The device's nearest-neighbour search keeps its window of boxes in registers.
   if (config.ploc_radius < 1 || config.ploc_radius > WBVH_PLOC_MAX_RADIUS) {
     reject("--ploc-radius", config.ploc_radius,
            ("must be between 1 and " + std::to_string(WBVH_PLOC_MAX_RADIUS)).c_str());

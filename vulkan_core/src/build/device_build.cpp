@@ -1,7 +1,9 @@
 #include "build/device_build.h"
 
-#include <chrono>
-#include <cmath>
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cstring>
 #include <utility>
 
 #include "build/scan.h"
@@ -104,7 +106,6 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
 
   // 2. Morton codes; the scale is computed here, correctly rounded, so the
   // CPU reference gets the same codes.
-  gpu::MortonParams morton{n};
   float cmin[3], cmax[3], scale[3];
   for (int a = 0; a < 3; ++a) {
     cmin[a] = from_ordered_bits(ordered[a]);
@@ -112,8 +113,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     const float extent = cmax[a] - cmin[a];
     scale[a] = extent > 0.0f ? 1024.0f / extent : 0.0f;
   }
-  morton.cmin_x = cmin[0], morton.cmin_y = cmin[1], morton.cmin_z = cmin[2];
-  morton.scale_x = scale[0], morton.scale_y = scale[1], morton.scale_z = scale[2];
+  const gpu::MortonParams morton{n, cmin[0], cmin[1], cmin[2], scale[0], scale[1], scale[2]};
   Buffer codes_a(context, std::uint64_t(n) * 4, "morton codes"), codes_b(context, std::uint64_t(n) * 4, "sorted codes");
   Buffer order_a(context, std::uint64_t(n) * 4, "order"), order_b(context, std::uint64_t(n) * 4, "order (scratch)");
   timer.begin(commands);
@@ -148,88 +148,101 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   timer.submit(commands, "sort", "build/radix_sort");
   if (options.keep_intermediates) result.sort = SortResult{order_a.download_vector<std::uint32_t>(n)};
 
-  // 4. Binary BVH.
+  // 4. Binary BVH and its leaf collapse (build/README.md, step 4): PLOC++
+  // computes the collapse as it creates the nodes (children first), the
+  // LBVH bottom-up in a pass of its own.
   Buffer nodes(context, std::uint64_t(node_total) * sizeof(gpu::BinaryNode), "binary nodes");
-  Buffer parents(context, std::uint64_t(node_total) * 4, "parents");
+  Buffer collapse(context, std::uint64_t(node_total) * 8, "leaf-collapse values");
+  Buffer counters(context, 4, "openable count");
+  Buffer clusters_a(context, std::uint64_t(n) * 4, "clusters");
   const std::string builder_stage = to_string(config.builder);
   timer.begin(commands);
-  commands.dispatch(pipelines.get<gpu::CountParams>("build/leaves", 3), {&boxes, &order_a, &nodes},
-                    gpu::CountParams{n}, g.x, g.y);
+  commands.fill(counters, 0);
+  commands.dispatch(pipelines.get<gpu::LeafParams>("build/leaves", 5),
+                    {&boxes, &order_a, &nodes, &collapse, &clusters_a}, gpu::LeafParams{n, config.ci}, g.x, g.y);
   commands.barrier();
   uint root = 0;
   if (n > 1 && config.builder == Builder::kLbvh) {
+    Buffer parents(context, std::uint64_t(node_total) * 4, "parents");
+    Buffer visits(context, std::uint64_t(n) * 4, "visit counters");
+    commands.fill(visits, 0);
     const auto gi = groups(n - 1);
     commands.dispatch(pipelines.get<gpu::CountParams>("build/lbvh", 3), {&codes_a, &nodes, &parents},
                       gpu::CountParams{n}, gi.x, gi.y);
     root = n;
     timer.submit(commands, builder_stage, "build/lbvh");
+    timer.begin(commands);
+    commands.dispatch(pipelines.get<gpu::CollapseParams>("build/collapse", 5),
+                      {&nodes, &parents, &visits, &collapse, &counters},
+                      gpu::CollapseParams{n, root, config.ct, config.ci, config.max_leaf_size}, g.x, g.y);
+    timer.submit(commands, "collapse", "build/collapse");
   } else if (n > 1) {
-    Buffer clusters_a(context, std::uint64_t(n) * 4, "clusters"), clusters_b(context, std::uint64_t(n) * 4, "clusters (next)");
+    // Stripes of consecutive positions per invocation (ploc_*.comp): long
+    // ones on CPU drivers, whose lanes run in order anyway and pay for
+    // every invocation; short ones give a GPU enough invocations.
+    const bool cpu_driver = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+    const uint stripe = std::max(config.ploc_radius, cpu_driver ? 128u : 16u);
+    Buffer clusters_b(context, std::uint64_t(n) * 4, "clusters (next)");
     Buffer nearest(context, std::uint64_t(n) * 4, "nearest neighbours");
-    Buffer creates(context, std::uint64_t(n) * 4, "merge flags"), keeps(context, std::uint64_t(n) * 4, "keep flags");
-    commands.dispatch(pipelines.get<gpu::CountParams>("build/iota", 1), {&clusters_a}, gpu::CountParams{n}, g.x, g.y);
-    commands.barrier();
+    const uint max_stripes = (n + stripe - 1) / stripe;
+    Buffer creators(context, std::uint64_t(max_stripes) * 4, "creators per stripe");
+    Buffer crossing(context, std::uint64_t(max_stripes) * 4, "crossing pairs per stripe");
+    Buffer merges(context, std::uint64_t(n / 2) * 8, "merged pairs");
+    const Pipeline& nearest_pipeline =
+        cache.get({"build/ploc_nearest", {config.ploc_radius}, 3, sizeof(gpu::PlocParams)});
     uint clusters = n, next_node = n;
     Buffer* current = &clusters_a;
     Buffer* next = &clusters_b;
     while (clusters > 1) {
-      const gpu::PlocParams ploc{clusters, config.ploc_radius, next_node};
-      const auto gp = groups(clusters);
-      commands.dispatch(pipelines.get<gpu::PlocParams>("build/ploc_nearest", 3), {current, &nodes, &nearest}, ploc,
-                        gp.x, gp.y);
+      const gpu::PlocParams ploc{clusters, stripe, next_node, config.ct, config.ci, config.max_leaf_size};
+      const uint stripes = (clusters + stripe - 1) / stripe;
+      const auto gs = groups_for(context, stripes, WBVH_STRIPE_WORKGROUP);
+      commands.dispatch(nearest_pipeline, {current, &nodes, &nearest}, ploc, gs.x, gs.y);
       commands.barrier();
-      commands.dispatch(pipelines.get<gpu::PlocParams>("build/ploc_flags", 3), {&nearest, &creates, &keeps}, ploc,
-                        gp.x, gp.y);
+      commands.dispatch(pipelines.get<gpu::PlocParams>("build/ploc_counts", 3), {&nearest, &creators, &crossing},
+                        ploc, gs.x, gs.y);
       commands.barrier();
-      scanner.record(commands, creates, clusters, totals, 0);
-      commands.barrier();
-      scanner.record(commands, keeps, clusters, totals, 1);
+      scanner.record(commands, creators, stripes, totals, 0);
       commands.barrier();
       commands.dispatch(pipelines.get<gpu::PlocParams>("build/ploc_compact", 6),
-                        {current, &nearest, &creates, &keeps, &nodes, next}, ploc, gp.x, gp.y);
+                        {current, &nearest, &creators, &crossing, &merges, next}, ploc, gs.x, gs.y);
       commands.barrier();
       timer.submit(commands, builder_stage, "build/ploc iteration " + std::to_string(result.ploc_iterations));
       timer.begin(commands);
-      const auto counts = totals.download_vector<std::uint32_t>(2);
-      if (counts[0] == 0) throw Error("internal: PLOC++ iteration made no merge");
-      next_node += counts[0];
-      clusters = counts[1];
+      const uint made = totals.download_vector<std::uint32_t>(1)[0];
+      if (made == 0) throw Error("internal: PLOC++ iteration made no merge");
+      // The new nodes, sized by that count: first in the next submission.
+      const auto gm = groups(made);
+      commands.dispatch(pipelines.get<gpu::PlocParams>("build/ploc_merge", 4),
+                        {&merges, &nodes, &collapse, &counters},
+                        gpu::PlocParams{made, stripe, next_node, config.ct, config.ci, config.max_leaf_size}, gm.x,
+                        gm.y);
+      commands.barrier();
+      next_node += made;
+      clusters -= made;
       std::swap(current, next);
       ++result.ploc_iterations;
     }
     root = node_total - 1;
-    const auto gi = groups(n - 1);
-    commands.dispatch(pipelines.get<gpu::CountParams>("build/parents", 2), {&nodes, &parents}, gpu::CountParams{n},
-                      gi.x, gi.y);
-    timer.submit(commands, builder_stage, "build/parents");
+    timer.submit(commands, builder_stage, "build/ploc");
   } else {
     timer.submit(commands, builder_stage, "build/leaves");
   }
-
-  // 5. Leaf collapse (and the LBVH's boxes), bottom-up.
-  Buffer visits(context, std::uint64_t(n) * 4, "visit counters");
-  Buffer costs(context, std::uint64_t(node_total) * 4, "SAH costs");
-  Buffer prim_counts(context, std::uint64_t(node_total) * 4, "triangle counts");
-  Buffer collapsible(context, std::uint64_t(node_total) * 4, "collapse flags");
-  Buffer counters(context, 4, "openable count");
-  timer.begin(commands);
-  commands.fill(visits, 0);
-  commands.fill(counters, 0);
-  commands.barrier();
-  const gpu::CollapseParams collapse{n, root, config.ct, config.ci, config.max_leaf_size};
-  commands.dispatch(pipelines.get<gpu::CollapseParams>("build/collapse", 7),
-                    {&nodes, &parents, &visits, &costs, &prim_counts, &collapsible, &counters}, collapse, g.x, g.y);
-  timer.submit(commands, "collapse", "build/collapse");
+  result.stage_ms.try_emplace("collapse", 0.0);  // PLOC++: inside its own stage
   const uint openable = counters.download_vector<std::uint32_t>(1)[0];
   if (options.keep_intermediates) {
     result.binary = BinaryBvh{nodes.download_vector<gpu::BinaryNode>(node_total), root, n, result.ploc_iterations};
-    result.collapse = CollapseResult{collapsible.download_vector<std::uint32_t>(node_total),
-                                     prim_counts.download_vector<std::uint32_t>(node_total),
-                                     costs.download_vector<float>(node_total)};
+    CollapseResult& c = result.collapse.emplace();
+    for (const auto& [cost_bits, count] : collapse.download_vector<std::array<std::uint32_t, 2>>(node_total)) {
+      c.collapsible.push_back((count & WBVH_COLLAPSIBLE) != 0 ? 1 : 0);
+      c.prim_count.push_back(count & ~WBVH_COLLAPSIBLE);
+      c.cost.push_back(std::bit_cast<float>(cost_bits));
+    }
   }
 
-  // 6. Wide conversion and layout, one level per submission (top down): it
-  // needs no invocation to wait on another, so it completes on any device.
+  // 5. Wide conversion and layout, one level per submission (top down), then
+  // the triangles: no invocation waits on another, so it completes on any
+  // device.
   const uint capacity = openable + 1;  // every wide node but the root is an openable binary node
   DeviceBvh& bvh = result.bvh;
   bvh.arity = arity;
@@ -238,31 +251,37 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   bvh.triangles.emplace(context, std::uint64_t(n) * sizeof(gpu::Triangle), "reordered triangles");
   bvh.triangle_ids.emplace(context, std::uint64_t(n) * 4, "triangle ids");
   Buffer level_a(context, std::uint64_t(capacity) * 8, "widen level"), level_b(context, std::uint64_t(capacity) * 8, "widen level (next)");
-  Buffer children(context, std::uint64_t(capacity) * arity * 4, "wide children");
+  Buffer children(context, std::uint64_t(capacity) * arity * 8, "wide children");
   Buffer internal_counts(context, std::uint64_t(capacity) * 4, "internal child counts");
   Buffer triangle_counts(context, std::uint64_t(capacity) * 4, "leaf triangle counts");
+  Buffer leaf_roots(context, std::uint64_t(n) * 4, "leaf roots");
   const std::uint32_t root_entry[2] = {root, 0};
   level_a.upload(root_entry, sizeof(root_entry));
+  const Pipeline& widen_children = cache.get({"build/widen_children", {arity}, 7, sizeof(gpu::WidenParams)});
+  const Pipeline& widen_write = cache.get({"build/widen_write", {arity}, 7, sizeof(gpu::WidenParams)});
   Buffer* level = &level_a;
   Buffer* next_level = &level_b;
   uint entries = 1, next_base = 1, triangle_base = 0;
+  timer.begin(commands);
+  commands.fill(leaf_roots, gpu::kInvalidIndex);
+  commands.barrier();
   while (entries > 0) {
-    const gpu::WidenParams widen{entries, arity, n, next_base, triangle_base};
+    const gpu::WidenParams widen{entries, n, next_base, triangle_base};
     const auto ge = groups(entries);
-    timer.begin(commands);
-    commands.dispatch(pipelines.get<gpu::WidenParams>("build/widen_children", 7),
-                      {level, &nodes, &collapsible, &prim_counts, &children, &internal_counts, &triangle_counts},
-                      widen, ge.x, ge.y);
+    commands.dispatch(widen_children,
+                      {level, &nodes, &collapse, &children, &internal_counts, &triangle_counts, &*bvh.nodes}, widen,
+                      ge.x, ge.y);
     commands.barrier();
     scanner.record(commands, internal_counts, entries, totals, 0);
     commands.barrier();
     scanner.record(commands, triangle_counts, entries, totals, 1);
     commands.barrier();
-    commands.dispatch(pipelines.get<gpu::WidenParams>("build/widen_write", 12),
-                      {level, &nodes, &collapsible, &prim_counts, &children, &internal_counts, &triangle_counts,
-                       next_level, &*bvh.nodes, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
+    commands.dispatch(widen_write,
+                      {level, &children, &internal_counts, &triangle_counts, next_level, &*bvh.nodes, &leaf_roots},
                       widen, ge.x, ge.y);
+    commands.barrier();
     timer.submit(commands, "widen", "build/widen level " + std::to_string(result.widen_levels));
+    timer.begin(commands);
     const auto counts = totals.download_vector<std::uint32_t>(2);
     entries = counts[0];
     next_base += counts[0];
@@ -275,6 +294,10 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     throw Error("internal: wide leaves hold " + std::to_string(triangle_base) + " of " + std::to_string(n) +
                 " triangles");
   bvh.node_count = next_base;
+  commands.dispatch(pipelines.get<gpu::CountParams>("build/leaf_triangles", 6),
+                    {&leaf_roots, &nodes, &collapse, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
+                    gpu::CountParams{n}, g.x, g.y);
+  timer.submit(commands, "widen", "build/leaf_triangles");
 
   double total = 0;
   for (const auto& [stage, ms] : result.stage_ms) total += ms;
