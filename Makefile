@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: setup build test test-core test-python demo clean
+.PHONY: setup build test test-core test-python demo report baseline clean
 
 setup:
 	bash tools/setup.sh
@@ -25,8 +25,27 @@ test-core:
 test-python:
 	WBVH=$(WBVH) $(PYTHON) -m pytest -q
 
+# The default sweep on the default device, its report, and the two pictures
+# the README shows (regenerated here, committed).
 demo: setup
-	$(WBVH) info
+	$(PYTHON) -m harness sweep configs/demo.yaml --wbvh $(WBVH)
+	$(PYTHON) -m harness report results/demo -o reports/demo.pdf
+	mkdir -p docs/images
+	cp reports/generated/demo/figure5.png docs/images/demo_figure5.png
+	cp "$$(ls reports/generated/demo/renders/*.png | head -n 1)" docs/images/demo_render.png
+	@echo "report: $(CURDIR)/reports/demo.pdf"
+
+# Regenerates a report from existing results only (RESULTS=results/<sweep>...).
+RESULTS ?= results/demo
+REPORT ?= reports/report.pdf
+report:
+	$(PYTHON) -m harness report $(RESULTS) -o $(REPORT)
+
+# Rewrites the CI regression baseline on purpose (commit the result).
+baseline: setup
+	rm -rf results/ci
+	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH)
+	$(PYTHON) -m harness regress results/ci --baseline results/baselines/ci.parquet --write-baseline
 
 clean:
 	rm -rf $(BUILD_DIR)
@@ -35,3 +54,8 @@ clean:
 # Build benchmark: device build vs Embree, SAH vs binned SAH (figures, not a test).
 bench-build: setup
 	$(PYTHON) tools/bench_build.py --wbvh $(WBVH)
+
+.PHONY: bench-trace
+# Traversal benchmark: every arity and kernel mode vs Embree, same run (figures, not a test).
+bench-trace: setup
+	$(PYTHON) tools/bench_trace.py --wbvh $(WBVH)

@@ -9,6 +9,8 @@
 namespace wbvh::gpu {
 using uint = std::uint32_t;
 #define WBVH_CONST constexpr uint
+#elif defined(__SLANG__)  // Slang: global constants must be static
+#define WBVH_CONST static const uint
 #else
 #define WBVH_CONST const uint
 #endif
@@ -113,6 +115,10 @@ struct TracePush {
   uint hit_regions;   // hit buffer likewise (1, or all when recording)
   uint max_rays;      // rays per region = width * height
   uint workgroups;    // single kernel: workgroups taking part in device-wide barriers
+  // Device addresses of the wide nodes and the reordered triangles (read
+  // through buffer references: CPU drivers turn those into vector gathers).
+  uint nodes_address_lo, nodes_address_hi;
+  uint triangles_address_lo, triangles_address_hi;
 };
 WBVH_CONST kTraceSlotWords = 12u;
 WBVH_CONST kTraceGlobalsWords = 3u;

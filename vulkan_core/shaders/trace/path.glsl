@@ -65,7 +65,7 @@ void shade_ray(uint slot, uint bounce, uint sample_index, uint i, bool valid) {
       image[3u * path.pixel + 1u] += light.g;
       image[3u * path.pixel + 2u] += light.b;
     } else if (bounce < pc.bounces) {
-      const Triangle tri = triangles[hit.triangle];
+      const Triangle tri = triangle_at(hit.triangle);
       const vec3 v0 = vec3(tri.v0x, tri.v0y, tri.v0z);
       vec3 n = cross(vec3(tri.v1x, tri.v1y, tri.v1z) - v0, vec3(tri.v2x, tri.v2y, tri.v2z) - v0);
       const float len = length(n);

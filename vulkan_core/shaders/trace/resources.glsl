@@ -1,9 +1,15 @@
 // Buffers, push constants and specialization constants shared by every trace
 // kernel. The bindings are the same for all of them, so the host pushes one
-// list of seven buffers for each dispatch (trace/gpu_tracer.cpp).
+// list of seven buffers for each dispatch (trace/gpu_tracer.cpp). Bindings 0
+// and 1 hold the nodes and triangles for the set layout's sake (the Slang
+// kernel shares it); the kernels read the BVH through the device addresses
+// in the push constants.
 #ifndef WBVH_TRACE_RESOURCES_GLSL
 #define WBVH_TRACE_RESOURCES_GLSL
 
+#extension GL_EXT_buffer_reference : require
+#extension GL_EXT_buffer_reference_uvec2 : require
+#extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #include "common/layout.h"
 
 layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z = 1) in;
@@ -18,8 +24,12 @@ layout(constant_id = 5) const uint FETCH_THRESHOLD = 20;  // refill a subgroup b
 #define TRACE_COHERENT
 #endif
 
-layout(std430, binding = 0) readonly buffer Nodes { uint nodes[]; };
-layout(std430, binding = 1) readonly buffer Triangles { Triangle triangles[]; };
+// The BVH is read through buffer references, 8 bytes at a time where the
+// layout allows: CPU drivers emulate each load lane by lane, so fewer, wider
+// loads are cheaper (and GPUs load 8 bytes as fast as 4).
+layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer Words { uint words[]; };
+layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer WordPairs { uint64_t pairs[]; };
+layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer TriangleList { Triangle list[]; };
 layout(std430, binding = 2) TRACE_COHERENT buffer Rays { Ray rays[]; };
 layout(std430, binding = 3) TRACE_COHERENT buffer Hits { Hit hits[]; };
 layout(std430, binding = 4) TRACE_COHERENT buffer Paths { PathState paths[]; };
@@ -28,11 +38,26 @@ layout(std430, binding = 6) TRACE_COHERENT buffer Image { float image[]; };  // 
 
 layout(push_constant) uniform Push { TracePush pc; };
 
+Triangle triangle_at(uint index) {
+  return TriangleList(uvec2(pc.triangles_address_lo, pc.triangles_address_hi)).list[index];
+}
+
+// Words 2p and 2p + 1 of the node buffer (every node has an even number of
+// words, so a node starts on a pair).
+uvec2 node_pair(uint p) {
+  return unpackUint2x32(WordPairs(uvec2(pc.nodes_address_lo, pc.nodes_address_hi)).pairs[p]);
+}
+uvec2 triangle_pair(uint p) {
+  return unpackUint2x32(WordPairs(uvec2(pc.triangles_address_lo, pc.triangles_address_hi)).pairs[p]);
+}
+uint triangle_word(uint w) { return Words(uvec2(pc.triangles_address_lo, pc.triangles_address_hi)).words[w]; }
+
 const uint kWorkgroupInvocations = gl_WorkGroupSize.x * gl_WorkGroupSize.y;
 const float kInfinity = 1.0 / 0.0;
 
-// Launch `slot` = sample * (bounces + 1) + bounce; its rays, paths and hits
-// live in regions that rotate so a launch never overwrites what it reads.
+// Launch `slot` = sample * (bounces + 1) + bounce; its rays and paths (one
+// region, ray_base) and its hits (hit_base) live in regions that rotate, so
+// a launch never overwrites what it reads.
 uint launch_slot(uint sample_index, uint bounce) { return sample_index * (pc.bounces + 1u) + bounce; }
 uint ray_base(uint slot) { return (slot % pc.ray_regions) * pc.max_rays; }
 uint hit_base(uint slot) { return (slot % pc.hit_regions) * pc.max_rays; }

@@ -8,8 +8,8 @@ constexpr std::uint32_t kBlock = WBVH_BUILD_WORKGROUP * 4u;  // elements per sca
 std::uint32_t blocks_of(std::uint32_t count) { return (count + kBlock - 1) / kBlock; }
 }  // namespace
 
-Groups groups_for(const Context& context, std::uint64_t invocations) {
-  const std::uint64_t groups = (invocations + WBVH_BUILD_WORKGROUP - 1) / WBVH_BUILD_WORKGROUP;
+Groups groups_for(const Context& context, std::uint64_t invocations, std::uint32_t workgroup) {
+  const std::uint64_t groups = (invocations + workgroup - 1) / workgroup;
   const std::uint64_t max_x = context.properties().limits.maxComputeWorkGroupCount[0];
   if (groups <= max_x) return {static_cast<std::uint32_t>(groups), 1};
   return {static_cast<std::uint32_t>(max_x), static_cast<std::uint32_t>((groups + max_x - 1) / max_x)};

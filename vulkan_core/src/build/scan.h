@@ -2,6 +2,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "common/build_params.h"
 #include "device/buffer.h"
 #include "device/commands.h"
 #include "device/pipeline.h"
@@ -26,11 +27,11 @@ class Scanner {
   std::vector<Buffer> block_sums_;  // one per level below the top
 };
 
-// Workgroup counts for `count` invocations of WBVH_BUILD_WORKGROUP,
-// wrapped into Y past the device's X limit (shaders use global_index()).
+// Workgroup counts for `invocations` in workgroups of `workgroup`, wrapped
+// into Y past the device's X limit (shaders use global_index()).
 struct Groups {
   std::uint32_t x = 0, y = 1;
 };
-Groups groups_for(const Context& context, std::uint64_t invocations);
+Groups groups_for(const Context& context, std::uint64_t invocations, std::uint32_t workgroup = WBVH_BUILD_WORKGROUP);
 
 }  // namespace wbvh

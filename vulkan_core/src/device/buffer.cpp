@@ -22,6 +22,7 @@ RawBuffer allocate(const Context& context, VkDeviceSize bytes, VkMemoryPropertyF
   info.size = bytes == 0 ? 4 : bytes;  // zero-sized buffers are invalid; keep a word
   info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
                VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
+  if (context.capabilities().buffer_device_address) info.usage |= VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   vk_check(vkCreateBuffer(context.device(), &info, nullptr, &raw.buffer), "creating buffer '" + name + "'");
   VkMemoryRequirements req;
@@ -29,6 +30,9 @@ RawBuffer allocate(const Context& context, VkDeviceSize bytes, VkMemoryPropertyF
   VkMemoryAllocateInfo alloc{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   alloc.allocationSize = req.size;
   alloc.memoryTypeIndex = context.find_memory_type(req.memoryTypeBits, required, preferred);
+  VkMemoryAllocateFlagsInfo flags_info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_FLAGS_INFO};
+  flags_info.flags = VK_MEMORY_ALLOCATE_DEVICE_ADDRESS_BIT;
+  if (context.capabilities().buffer_device_address) alloc.pNext = &flags_info;
   vk_check(vkAllocateMemory(context.device(), &alloc, nullptr, &raw.memory),
            "allocating " + std::to_string(req.size) + " bytes for buffer '" + name + "'");
   vk_check(vkBindBufferMemory(context.device(), raw.buffer, raw.memory, 0), "binding buffer '" + name + "'");
@@ -59,6 +63,13 @@ Buffer::Buffer(Buffer&& other) noexcept
 Buffer::~Buffer() {
   if (buffer_) vkDestroyBuffer(context_->device(), buffer_, nullptr);
   if (memory_) vkFreeMemory(context_->device(), memory_, nullptr);
+}
+
+VkDeviceAddress Buffer::address() const {
+  if (!context_->capabilities().buffer_device_address) return 0;
+  VkBufferDeviceAddressInfo info{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};
+  info.buffer = buffer_;
+  return vkGetBufferDeviceAddress(context_->device(), &info);
 }
 
 void Buffer::upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset) {

@@ -26,6 +26,9 @@ class Buffer {
   VkBuffer handle() const { return buffer_; }
   VkDeviceSize bytes() const { return bytes_; }
   const std::string& name() const { return name_; }
+  // GPU virtual address, for shaders that read through buffer references;
+  // 0 when the device lacks bufferDeviceAddress.
+  VkDeviceAddress address() const;
 
   void upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset = 0);
   void download(void* data, VkDeviceSize bytes, VkDeviceSize offset = 0) const;

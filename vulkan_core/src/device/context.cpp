@@ -183,6 +183,7 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   capabilities_.pipeline_executable_properties = has_executable && executable.pipelineExecutableInfo;
   capabilities_.ray_query = has_device_extension(physical_device_, VK_KHR_RAY_QUERY_EXTENSION_NAME);
   capabilities_.shader_int64 = features.features.shaderInt64;
+  capabilities_.buffer_device_address = v12.bufferDeviceAddress;
   capabilities_.timestamp_period_ns = properties_.limits.timestampPeriod;
   capabilities_.timestamp_valid_bits = families[queue_family_].timestampValidBits;
 
@@ -193,6 +194,7 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   en12.storageBuffer8BitAccess = v12.storageBuffer8BitAccess;
   en12.shaderFloat16 = VK_FALSE;
   en12.hostQueryReset = v12.hostQueryReset;
+  en12.bufferDeviceAddress = v12.bufferDeviceAddress;
   VkPhysicalDeviceVulkan13Features en13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
   en13.subgroupSizeControl = capabilities_.subgroup_size_control;
   en13.computeFullSubgroups = api13 && v13.computeFullSubgroups;

@@ -25,6 +25,7 @@ struct DeviceCapabilities {
   bool pipeline_executable_properties = false;
   bool ray_query = false;
   bool shader_int64 = false;
+  bool buffer_device_address = false;  // storage buffers also get a device address (Buffer::address)
   float timestamp_period_ns = 1.0f;
   std::uint32_t timestamp_valid_bits = 0;
 };

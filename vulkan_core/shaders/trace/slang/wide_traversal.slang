@@ -417,7 +417,8 @@ struct Traversal<Node : IWideNode> {
     // Internal nodes, until every lane still traversing has a leaf in hand.
     // A lane that meets its first leaf puts it aside and keeps traversing.
     while (true) {
-      const bool opening = has_ray && node < kLeafFlag;
+      // Counting kernels do not speculate (see traversal.glsl).
+      const bool opening = has_ray && node < kLeafFlag && !(COUNTERS && leaf != kInvalidIndex);
       if (!WaveActiveAnyTrue(opening)) break;
       visit_node(opening);
       if (opening && is_leaf(node) && leaf == kInvalidIndex) {

@@ -1,0 +1,215 @@
+"""`wbvh run` and `wbvh verify` from outside, on lavapipe with the validation
+layer: every traversal variant agrees with Embree, stack overflow and lost rays
+are errors, images repeat bit for bit, impossible workgroups are refused."""
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import trimesh
+
+
+def run(wbvh, *args, timeout=240):
+    return subprocess.run([str(wbvh), "--validate", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def write_scene(folder, name, mesh, views):
+    path = folder / f"{name}.ply"
+    mesh.export(path, encoding="binary")
+    views_path = folder / f"{name}.views.json"
+    views_path.write_text(json.dumps({"views": views}))
+    return path, views_path
+
+
+def view(name, position, look_at, up=(0, 1, 0), fov=50.0):
+    return {"name": name, "position": list(position), "look_at": list(look_at), "up": list(up), "fov_y_deg": fov}
+
+
+@pytest.fixture(scope="module")
+def clutter(tmp_path_factory):
+    """A ground plane, a sphere and scattered boxes: curved, flat and
+    axis-aligned faces (zero direction components meet box slabs)."""
+    parts = [trimesh.creation.box(extents=[6, 0.1, 6]).apply_translation([0, -0.05, 0]),
+             trimesh.creation.icosphere(subdivisions=3, radius=0.7).apply_translation([0, 0.7, 0])]
+    rng = np.random.default_rng(7)
+    for centre in rng.uniform([-2.5, 0, -2.5], [2.5, 1.5, 2.5], (60, 3)):
+        parts.append(trimesh.creation.box(extents=rng.uniform(0.05, 0.4, 3)).apply_translation(centre))
+    views = [view("front", (0, 1.2, 4.5), (0, 0.6, 0)),
+             view("axis", (0, 0.5, 5), (0, 0.5, 0), fov=70.0),  # rays with exactly zero components
+             view("above", (0.5, 5, 0.3), (0, 0, 0), up=(0, 0, -1), fov=60.0)]
+    return write_scene(tmp_path_factory.mktemp("clutter"), "clutter", trimesh.util.concatenate(parts), views)
+
+
+@pytest.fixture(scope="module")
+def slivers(tmp_path_factory):
+    """Long thin triangles, a fan of needles sharing one vertex, coincident
+    copies of the same triangles and a finely split quad whose triangles share
+    every edge: the cases where traversal and intersection go wrong."""
+    rng = np.random.default_rng(11)
+    tris = []
+    for _ in range(300):  # needles: 4 units long, 1e-3 wide
+        a = rng.uniform(-2, 2, 3)
+        d = rng.normal(size=3)
+        d *= 4 / np.linalg.norm(d)
+        side = np.cross(d, rng.normal(size=3))
+        tris.append([a, a + d, a + d + 1e-3 * side / np.linalg.norm(side)])
+    for k in range(64):  # fan around the origin
+        t0, t1 = 2 * np.pi * k / 64, 2 * np.pi * (k + 1) / 64
+        tris.append([[0, 0, -1], [3 * np.cos(t0), 3 * np.sin(t0), -1], [3 * np.cos(t1), 3 * np.sin(t1), -1]])
+    coincident = [tris[i] for i in range(0, 300, 7)]
+    tris += coincident + coincident
+    n = 24  # split quad at z = -2
+    for i in range(n):
+        for j in range(n):
+            x0, x1, y0, y1 = -3 + 6 * i / n, -3 + 6 * (i + 1) / n, -3 + 6 * j / n, -3 + 6 * (j + 1) / n
+            tris.append([[x0, y0, -2], [x1, y0, -2], [x1, y1, -2]])
+            tris.append([[x0, y0, -2], [x1, y1, -2], [x0, y1, -2]])
+    vertices = np.asarray(tris, dtype=np.float64).reshape(-1, 3)
+    mesh = trimesh.Trimesh(vertices=vertices, faces=np.arange(len(vertices)).reshape(-1, 3), process=False)
+    views = [view("centre", (0.01, 0.02, 5), (0, 0, -1)), view("oblique", (4, 3, 4), (0, 0, -1), fov=60.0)]
+    return write_scene(tmp_path_factory.mktemp("slivers"), "slivers", mesh, views)
+
+
+@pytest.fixture(scope="module")
+def stacked(tmp_path_factory):
+    """128 parallel quads seen head-on: every ray meets every box, so the
+    traversal stack grows with the depth of the tree."""
+    tris = []
+    for k in range(128):
+        z = -0.05 * k
+        tris += [[[-1, -1, z], [1, -1, z], [1, 1, z]], [[-1, -1, z], [1, 1, z], [-1, 1, z]]]
+    vertices = np.asarray(tris, dtype=np.float64).reshape(-1, 3)
+    mesh = trimesh.Trimesh(vertices=vertices, faces=np.arange(len(vertices)).reshape(-1, 3), process=False)
+    return write_scene(tmp_path_factory.mktemp("stacked"), "stacked", mesh, [view("head_on", (0, 0, 3), (0, 0, 0))])
+
+
+SMALL = ["--resolution", "40x30", "--spp", "1", "--bounces", "3"]
+
+
+@pytest.mark.parametrize("scene", ["clutter", "slivers"])
+def test_every_variant_agrees_with_embree(wbvh, scene, request):
+    path, views = request.getfixturevalue(scene)
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--arity", "2,4,6,8",
+                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", *SMALL, "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)["verify"]
+    assert doc["passed"] and doc["tolerance"] == 1e-4
+    variants = doc["variants"]
+    assert len(variants) == 4 * 2 * 2
+    for v in variants:
+        assert v["passed"], v
+        assert v["primary"]["rays"] == 40 * 30 * (3 if scene == "clutter" else 2)
+        assert v["secondary"]["rays"] > 0
+        assert v["rays_issued"] == v["rays_finished"] == v["primary"]["rays"] + v["secondary"]["rays"]
+        assert v["primary"]["disagreements"] == v["secondary"]["disagreements"] == 0
+
+
+def test_stack_overflow_is_an_error(wbvh, stacked):
+    path, views = stacked
+    common = ["run", "--scene", path, "--views", views, "--arity", "2", "--resolution", "16x16", "--spp", "1",
+              "--bounces", "0", "--repeat", "1"]
+    result = run(wbvh, *common, "--stack-size", "2")
+    assert result.returncode == 4, result.stderr
+    assert "stack overflow" in result.stderr and "--stack-size 2" in result.stderr
+    assert run(wbvh, *common, "--stack-size", "64").returncode == 0
+
+
+@pytest.mark.parametrize("kernel", ["separated", "single"])
+def test_images_repeat_bit_for_bit(wbvh, clutter, tmp_path, kernel):
+    path, views = clutter
+    images = []
+    for attempt in range(2):
+        folder = tmp_path / str(attempt)
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--kernel", kernel, "--resolution", "32x24",
+                     "--spp", "2", "--bounces", "2", "--repeat", "2", "--image-dir", folder, "--json")
+        assert result.returncode == 0, result.stderr
+        assert json.loads(result.stdout)["trace"]["images_identical_across_repeats"]
+        images.append({p.name: p.read_bytes() for p in sorted(folder.glob("*.pfm"))})
+    assert sorted(images[0]) == ["above.pfm", "axis.pfm", "front.pfm"]
+    assert images[0] == images[1]
+    header, pixels = images[0]["front.pfm"].split(b"\n-1.0\n", 1)
+    assert header == b"PF\n32 24" and len(pixels) == 32 * 24 * 12
+    rgb = np.frombuffer(pixels, dtype="<f4")
+    assert np.isfinite(rgb).all() and rgb.max() > 0.1  # the sky lights the scene
+
+
+def test_run_reports_every_ray_and_counters(wbvh, clutter):
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--kernel", "single", "--arity", "8",
+                 "--resolution", "24x16", "--spp", "2", "--bounces", "2", "--repeat", "2", "--counters", "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)
+    trace = doc["trace"]
+    assert trace["kernel"] == "single" and trace["workgroup"] == [32, 2] and trace["language"] == "glsl"
+    assert trace["dispatch"]["workgroups"] >= 1 and trace["dispatch"]["reason"]
+    assert trace["intersection"]["triangle"] == "watertight"
+    assert trace["rays_issued"] == trace["rays_finished"] > 0
+    assert trace["primary"]["rays"] == 3 * 24 * 16 * 2
+    for v in trace["views"]:
+        assert len(v["primary"]["ms"]) == len(v["primary"]["mrps"]) == 2
+        assert all(m > 0 for m in v["primary"]["mrps"] + v["secondary"]["mrps"])
+    counters = trace["counters"]
+    for kind in ("primary", "secondary"):
+        c = counters[kind]
+        assert c["nodes_visited"] >= c["rays"] > 0 and c["boxes_tested"] >= c["nodes_visited"]
+        assert isinstance(c["triangles_tested"], int) and c["triangles_tested"] > 0
+    assert doc["pipeline"] == {"available": False} or doc["pipeline"]["available"]
+    assert doc["build"]["arity"] == 8 and doc["build"]["stats"]["internal_nodes"] > 0
+
+
+def test_embree_backend_traces_the_same_paths(wbvh, clutter):
+    path, views = clutter
+    args = ["run", "--scene", path, "--views", views, "--resolution", "32x24", "--spp", "1", "--bounces", "2",
+            "--repeat", "1", "--json"]
+    gpu = json.loads(run(wbvh, *args).stdout)["trace"]
+    result = run(wbvh, *args, "--backend", "embree")
+    assert result.returncode == 0, result.stderr
+    embree = json.loads(result.stdout)["trace"]
+    assert embree["backend"] == "embree" and embree["embree"]["threads"] >= 1
+    assert embree["primary"]["rays"] == gpu["primary"]["rays"]
+    # Same camera, random numbers and shading: the bounces differ only by rounding.
+    assert abs(embree["secondary"]["rays"] - gpu["secondary"]["rays"]) <= 0.01 * gpu["secondary"]["rays"]
+    assert embree["primary"]["mrps"] > 0 and embree["secondary"]["mrps"] > 0
+
+
+@pytest.mark.parametrize("workgroup", ["1025x1", "64x32", "1x2000"])
+def test_impossible_workgroup_is_refused(wbvh, clutter, workgroup):
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--workgroup", workgroup, timeout=60)
+    assert result.returncode == 3, result.stderr
+    assert f"--workgroup {workgroup}" in result.stderr
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--workgroup", f"32x2,{workgroup}", timeout=60)
+    assert result.returncode == 3, result.stderr
+
+
+@pytest.mark.parametrize("views, field", [
+    ({"views": [{"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 1, 0]}]}, "views[0].fov_y_deg"),
+    ({"views": [{"name": "a", "position": [0, 0], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40}]},
+     "views[0].position"),
+    ({"views": [{"name": "a b", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40}]},
+     "views[0].name"),
+    ({"views": [{"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 0, 1], "fov_y_deg": 40}]},
+     "views[0].up"),
+    ({"cameras": []}, "cameras"),
+])
+def test_bad_views_file_names_the_field(wbvh, clutter, tmp_path, views, field):
+    path, _ = clutter
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(views))
+    result = run(wbvh, "run", "--scene", path, "--views", bad, timeout=60)
+    assert result.returncode == 1
+    assert str(bad) in result.stderr and field in result.stderr
+
+
+def test_slang_traversal_kernel_agrees_with_embree(wbvh, slivers, clutter):
+    path, views = slivers
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--language", "slang", "--arity", "2,4,6,8",
+                 "--kernel", "separated", *SMALL, "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)["verify"]
+    assert doc["passed"] and all(v["language"] == "slang" for v in doc["variants"])
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--language", "slang", "--kernel", "single",
+                 timeout=60)
+    assert result.returncode == 3 and "Slang" in result.stderr

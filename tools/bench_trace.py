@@ -1,0 +1,145 @@
+"""Traversal benchmark (`make bench-trace`): MRays/s of primary and secondary
+rays for every arity and both kernel modes, beside Embree 3 tracing the same
+paths on the host in the same run, as ratios (each variant against an Embree run made just before it, in
+several rounds, the median ratio reported, so that a shared machine's
+changing load cancels). Not a test: it
+prints figures (and, with --json, one JSON document).
+
+Scene: a procedural ~1M-triangle "yard" (a tessellated ground, finely
+tessellated spheres and scattered boxes), cached under scenes/cache/.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def make_scene(path: Path, seed: int = 5) -> None:
+    """About 1M triangles: an 80k-triangle bumpy ground, 40 spheres of 20k, 1500 boxes."""
+    rng = np.random.default_rng(seed)
+    n = 200
+    x, z = np.meshgrid(np.linspace(-20, 20, n + 1), np.linspace(-20, 20, n + 1))
+    y = 0.05 * np.sin(x * 1.3) * np.cos(z * 0.7)
+    grid = np.arange((n + 1) * (n + 1)).reshape(n + 1, n + 1)
+    a, b, c, d = grid[:-1, :-1].ravel(), grid[:-1, 1:].ravel(), grid[1:, 1:].ravel(), grid[1:, :-1].ravel()
+    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([a, d, c], 1)])
+    parts = [trimesh.Trimesh(np.stack([x.ravel(), y.ravel(), z.ravel()], 1), faces, process=False)]
+    for _ in range(40):
+        radius = rng.uniform(0.5, 2.0)
+        centre = [rng.uniform(-15, 15), radius, rng.uniform(-15, 15)]
+        parts.append(trimesh.creation.icosphere(subdivisions=5, radius=radius).apply_translation(centre))
+    for _ in range(1500):
+        extents = rng.uniform([0.3, 0.5, 0.3], [1.5, 4.0, 1.5])
+        box = trimesh.creation.box(extents=extents)
+        box.apply_transform(trimesh.transformations.rotation_matrix(rng.uniform(0, np.pi), [0, 1, 0]))
+        parts.append(box.apply_translation([rng.uniform(-17, 17), extents[1] / 2, rng.uniform(-17, 17)]))
+    mesh = trimesh.util.concatenate(parts)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mesh.export(path, encoding="binary")
+
+
+VIEWS = {"views": [
+    {"name": "street", "position": [-19.5, 1.8, -19.0], "look_at": [0, 1.0, 0], "up": [0, 1, 0], "fov_y_deg": 60},
+    {"name": "overview", "position": [22, 14, 22], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 50},
+]}
+
+
+def run(wbvh: Path, args: list[str], timeout: float) -> dict:
+    cmd = [str(wbvh), "--timeout-s", str(timeout), "run", *args, "--json"]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr}")
+    return json.loads(out.stdout)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--wbvh", type=Path, default=REPO / "build" / "wbvh")
+    parser.add_argument("--scene", type=Path, default=REPO / "scenes" / "cache" / "bench_trace" / "yard_1m.ply")
+    parser.add_argument("--arity", default="2,4,6,8")
+    parser.add_argument("--kernel", default="separated,single")
+    parser.add_argument("--workgroup", default="32x2")
+    parser.add_argument("--resolution", default="256x256")
+    parser.add_argument("--spp", type=int, default=1)
+    parser.add_argument("--bounces", type=int, default=8)
+    parser.add_argument("--repeat", type=int, default=5, help="timed renders per view (medians are reported)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="Embree-then-variant pairs per variant; the median ratio is reported")
+    parser.add_argument("--timeout", type=float, default=600)
+    parser.add_argument("--json", action="store_true", help="print one JSON document instead of a table")
+    args = parser.parse_args()
+
+    if not args.scene.exists():
+        print(f"making {args.scene} ...", file=sys.stderr)
+        make_scene(args.scene)
+    views = args.scene.with_suffix(".views.json")
+    views.write_text(json.dumps(VIEWS))
+    common = ["--scene", str(args.scene), "--views", str(views), "--resolution", args.resolution,
+              "--spp", str(args.spp), "--bounces", str(args.bounces), "--repeat", str(args.repeat)]
+
+    # The machine may be shared and its load may change during the sweep, so
+    # every variant is compared with an Embree run made right before it.
+    rows, embree_runs = [], []
+    for arity in args.arity.split(","):
+        for kernel in args.kernel.split(","):
+            pairs = []
+            for _ in range(args.rounds):
+                embree = run(args.wbvh, [*common, "--backend", "embree"], args.timeout)["trace"]
+                doc = run(args.wbvh, [*common, "--arity", arity, "--kernel", kernel, "--workgroup", args.workgroup],
+                          args.timeout)
+                pairs.append((embree, doc["trace"]))
+                embree_runs.append({kind: embree[kind]["mrps"] for kind in ("primary", "secondary")})
+            t = doc["trace"]
+            row = {"arity": doc["build"]["arity"], "kernel": t["kernel"], "workgroup": t["workgroup"],
+                   "dispatch": t["dispatch"], "timing": t["timing"]}
+            for kind in ("primary", "secondary"):
+                row[kind] = {"rays": t[kind]["rays"],
+                             "mrps": statistics.median(g[kind]["mrps"] for _, g in pairs),
+                             "embree_mrps": statistics.median(e[kind]["mrps"] for e, _ in pairs),
+                             "ratio_to_embree": statistics.median(g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs),
+                             "ratio_per_round": [g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs]}
+            rows.append(row)
+            print(f"arity {arity} {kernel}: primary {row['primary']['mrps']:.3f} "
+                  f"({row['primary']['ratio_to_embree']:.2f}x), secondary {row['secondary']['mrps']:.3f} "
+                  f"({row['secondary']['ratio_to_embree']:.2f}x) MRays/s", file=sys.stderr)
+    embree_median = {kind: statistics.median(r[kind] for r in embree_runs) for kind in ("primary", "secondary")}
+    best = max(rows, key=lambda r: r["primary"]["ratio_to_embree"] + r["secondary"]["ratio_to_embree"])
+    summary = {
+        "device": doc["device"]["name"], "driver": doc["device"]["driver_info"],
+        "scene": doc["scene"], "resolution": args.resolution, "spp": args.spp, "bounces": args.bounces,
+        "repeat": args.repeat,
+        "embree": {"threads": embree["embree"]["threads"], "api": embree["embree"]["api"],
+                   "primary_mrps": embree_median["primary"], "secondary_mrps": embree_median["secondary"],
+                   "runs": embree_runs},
+        "variants": rows,
+        "best": {"arity": best["arity"], "kernel": best["kernel"],
+                 "primary_ratio": best["primary"]["ratio_to_embree"],
+                 "secondary_ratio": best["secondary"]["ratio_to_embree"]},
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return
+    print(f"{summary['device']} ({summary['driver']}), {summary['scene']['triangles']} triangles, "
+          f"{args.resolution}, {args.spp} spp, {args.bounces} bounces, MRays/s medians of {args.repeat} renders")
+    print(f"Embree {summary['embree']['threads']} threads ({summary['embree']['api']}), median of its runs: primary "
+          f"{embree_median['primary']:.3f}, secondary {embree_median['secondary']:.3f} MRays/s")
+    print(f"ratios: median over {args.rounds} rounds of (variant / the Embree run just before it)")
+    print(f"{'arity':>5} {'kernel':>10} {'primary':>9} {'x Embree':>9} {'secondary':>10} {'x Embree':>9}")
+    for r in rows:
+        print(f"{r['arity']:>5} {r['kernel']:>10} {r['primary']['mrps']:>9.3f} {r['primary']['ratio_to_embree']:>9.2f}"
+              f" {r['secondary']['mrps']:>10.3f} {r['secondary']['ratio_to_embree']:>9.2f}")
+    print(f"best: arity {best['arity']} {best['kernel']} (primary {best['primary']['ratio_to_embree']:.2f}x, "
+          f"secondary {best['secondary']['ratio_to_embree']:.2f}x Embree)")
+
+
+if __name__ == "__main__":
+    main()

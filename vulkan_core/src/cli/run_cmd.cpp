@@ -1,0 +1,223 @@
+// `wbvh run`: path-trace the views of a scene through the wide BVH (or with
+// Embree, --backend embree) and report MRays/s of primary and secondary rays.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <thread>
+
+#include "cli/build_options.h"
+#include "cli/session.h"
+#include "common/error.h"
+#include "common/json_output.h"
+#include "device/info.h"
+#include "measure/pipeline_stats.h"
+#include "measure/ray_timing.h"
+#include "scene/ply.h"
+#include "scene/views.h"
+#include "trace/embree_tracer.h"
+#include "trace/gpu_tracer.h"
+#include "trace/image.h"
+#include "trace/trace_bvh.h"
+#include "trace/trace_options.h"
+
+namespace wbvh::cli {
+namespace {
+
+struct Options {
+  std::string scene, views, builder, backend = "gpu", image, image_dir;
+  BuildConfig build;
+  TraceConfig trace;
+  TraceFlags flags;
+};
+
+// Where the image of `view` goes: --image-dir/VIEW.pfm, --image as given
+// for a single view, else --image with the view name before the extension.
+std::optional<std::filesystem::path> image_path(const Options& o, const View& view, std::size_t view_count) {
+  if (!o.image_dir.empty()) return std::filesystem::path(o.image_dir) / (view.name + ".pfm");
+  if (o.image.empty()) return std::nullopt;
+  std::filesystem::path p(o.image);
+  if (view_count == 1) return p;
+  return p.parent_path() / (p.stem().string() + "." + view.name + p.extension().string());
+}
+
+// Stops the run at the first render that lost rays or overflowed a stack.
+void check_render(const RenderResult& render, const RenderSummary& summary, const View& view, const TraceConfig& c) {
+  if (render.stack_overflows > 0)
+    throw Error("traversal stack overflow: " + std::to_string(render.stack_overflows) + " rays of view '" +
+                    view.name + "' needed more than --stack-size " + std::to_string(c.stack_size) +
+                    " entries, so their hits may be wrong",
+                ExitCode::kCheckFailed);
+  if (summary.issued != summary.finished)
+    throw Error("view '" + view.name + "': " + std::to_string(summary.issued) + " rays issued but " +
+                    std::to_string(summary.finished) + " finished",
+                ExitCode::kCheckFailed);
+}
+
+nlohmann::ordered_json intersection_json() {
+  return {{"box", "slab test with finite reciprocal directions (no 0*inf NaN) and the exit distance scaled by "
+                  "1+2*gamma(3) (Ize 2013), ray range [tmin, closest hit]"},
+          {"triangle", "watertight"},
+          {"triangle_distance", "plane through the stable (least-cancelling) normal, as Embree's robust mode"}};
+}
+
+CommandAction setup(CLI::App& sub, GlobalOptions& global) {
+  auto o = std::make_shared<Options>();
+  sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
+  sub.add_option("--views", o->views, "Camera views JSON")->required();
+  add_build_options(sub, o->build, o->builder);
+  sub.add_option("--kernel", o->flags.kernel, "separated (a dispatch per stage) or single (one persistent dispatch)")
+      ->check(CLI::IsMember({"separated", "single"}))
+      ->capture_default_str();
+  sub.add_option("--workgroup", o->flags.workgroup, "Workgroup size XxY of the trace kernels")->capture_default_str();
+  add_trace_options(sub, o->trace, o->flags, true);
+  sub.add_option("--image", o->image, "Write the image as PFM (several views: NAME.VIEW.pfm)");
+  sub.add_option("--image-dir", o->image_dir, "Write VIEW.pfm per view into this directory");
+  sub.add_option("--backend", o->backend, "gpu (Vulkan kernels) or embree (Embree 3 on the host, same rays)")
+      ->check(CLI::IsMember({"gpu", "embree"}))
+      ->capture_default_str();
+  sub.add_option("--language", o->trace.language, "Traversal kernel: glsl, or slang (separated kernels only)")
+      ->check(CLI::IsMember({"glsl", "slang"}))
+      ->capture_default_str();
+
+  return [&global, o] {
+    TraceConfig& config = o->trace;
+    o->build.builder = builder_from_string(o->builder);
+    validate(o->build);
+    config.kernel = kernel_mode_from_string(o->flags.kernel);
+    config.workgroup = parse_extent(o->flags.workgroup, "--workgroup");
+    config.resolution = parse_extent(o->flags.resolution, "--resolution");
+    validate(config);
+    const bool embree = o->backend == "embree";
+
+    DeviceSession session(global);
+    if (!embree) check_workgroup_supported(session.context, config.workgroup);  // before any work
+    const Mesh mesh = load_ply(o->scene);
+    const std::vector<View> views = load_views(o->views);
+    if (!o->image_dir.empty()) std::filesystem::create_directories(o->image_dir);
+
+    std::optional<TraceBvh> bvh;
+    std::optional<GpuTracer> gpu_tracer, counting_tracer;
+    std::optional<EmbreeScene> embree_scene;
+    std::optional<EmbreeTracer> embree_tracer;
+    if (embree) {
+      embree_scene.emplace(mesh.triangles, std::max(1u, std::thread::hardware_concurrency()));
+      embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
+    } else {
+      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, o->build));
+      // Timed renders run the kernel without counters; counters come from one
+      // more render per view by a counting kernel without speculation, whose
+      // per-ray work does not depend on which rays share a subgroup.
+      TraceConfig timed = config;
+      timed.counters = false;
+      gpu_tracer.emplace(session.context, session.pipelines, *bvh->build.bvh.nodes, *bvh->build.bvh.triangles,
+                         o->build.arity, ray_offset_for(mesh), timed);
+      if (config.counters)
+        counting_tracer.emplace(session.context, session.pipelines, *bvh->build.bvh.nodes,
+                                *bvh->build.bvh.triangles, o->build.arity, ray_offset_for(mesh), config);
+    }
+    auto render = [&](const View& view, std::uint32_t samples) {
+      return embree ? embree_tracer->render(view, samples) : gpu_tracer->render(view, samples);
+    };
+    const TimingSource timing = embree ? TimingSource::kHostWall
+                                : config.kernel == KernelMode::kSingle && gpu_tracer->uses_shader_clock()
+                                    ? TimingSource::kShaderClock
+                                    : TimingSource::kTimestamps;
+
+    // Warm-up: CPU drivers compile pipelines at their first dispatch.
+    render(views.front(), 1);
+    std::vector<std::vector<RenderSummary>> summaries, counted;
+    nlohmann::ordered_json view_list = nlohmann::ordered_json::array(), images = nlohmann::ordered_json::array();
+    bool repeatable = true;
+    for (const View& view : views) {
+      std::vector<RenderSummary>& reps = summaries.emplace_back();
+      std::vector<float> first_image;
+      for (std::uint32_t r = 0; r < config.repeat; ++r) {
+        RenderResult result = render(view, 0);
+        reps.push_back(summarize(result, config.bounces, timing));
+        check_render(result, reps.back(), view, config);
+        if (r == 0) first_image = std::move(result.image);
+        else repeatable = repeatable && result.image == first_image;
+      }
+      if (counting_tracer) {
+        const RenderResult result = counting_tracer->render(view, 0);
+        counted.push_back({summarize(result, config.bounces, timing)});
+        check_render(result, counted.back().back(), view, config);
+      }
+      view_list.push_back(view_json(view.name, reps));
+      if (const auto path = image_path(*o, view, views.size())) {
+        write_pfm(*path, config.resolution.x, config.resolution.y, first_image);
+        images.push_back(path->string());
+      }
+    }
+    std::uint64_t issued = 0, finished = 0;
+    for (const auto& view : summaries)
+      for (const RenderSummary& s : view) issued += s.issued, finished += s.finished;
+
+    nlohmann::ordered_json trace;
+    trace["backend"] = o->backend;
+    trace["language"] = embree ? "c++ (Embree " + EmbreeScene::version() + ")" : config.language;
+    if (embree) {
+      trace["embree"] = {{"version", EmbreeScene::version()},
+                         {"api", EmbreeScene::api()},
+                         {"threads", embree_scene->threads()},
+                         {"scene_flags", "robust"},
+                         {"build_ms", embree_scene->build_ms()}};
+    } else {
+      trace["kernel"] = to_string(config.kernel);
+      trace["workgroup"] = {config.workgroup.x, config.workgroup.y};
+      trace["dispatch"] = to_json(gpu_tracer->dispatch());
+      trace["subgroup_size"] = session.context.capabilities().subgroup_size;
+      trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
+      trace["stack_size"] = config.stack_size;
+      trace["intersection"] = intersection_json();
+    }
+    trace["spp"] = config.spp;
+    trace["bounces"] = config.bounces;
+    trace["resolution"] = {config.resolution.x, config.resolution.y};
+    trace["albedo"] = kAlbedo;
+    trace["repeat"] = config.repeat;
+    trace["timing"] = describe(timing);
+    trace["views"] = view_list;
+    trace["primary"] = aggregate_json(summaries, true);
+    trace["secondary"] = aggregate_json(summaries, false);
+    trace["rays_issued"] = issued;
+    trace["rays_finished"] = finished;
+    trace["images_identical_across_repeats"] = repeatable;
+    if (counting_tracer) trace["counters"] = counters_json(counted);
+    if (!images.empty()) trace["images"] = images;
+
+    if (global.json) {
+      nlohmann::ordered_json doc{
+          {"device", describe_device(session.context.physical_device(), session.context.device_index())},
+          {"scene", scene_json(mesh)}};
+      if (bvh) doc["build"] = build_json(o->build, bvh->build, bvh->stats);
+      doc["trace"] = trace;
+      if (!embree) {
+        const auto pipelines = gpu_tracer->traversal_pipelines();
+        doc["pipeline"] = pipeline_statistics(session.context, pipelines);
+      }
+      emit_json(doc);
+    } else {
+      const auto& p = trace["primary"];
+      const auto& s = trace["secondary"];
+      std::printf("%s, %zu view(s), %ux%u, %u spp, %u bounces, %s\n", o->scene.c_str(), views.size(),
+                  config.resolution.x, config.resolution.y, config.spp, config.bounces,
+                  embree ? "Embree" : ("arity " + std::to_string(o->build.arity) + ", " + to_string(config.kernel) +
+                                       " kernel")
+                                          .c_str());
+      auto print = [](const char* kind, const nlohmann::ordered_json& j) {
+        if (j["mrps"].is_null()) std::printf("  %-9s %12llu rays\n", kind, j["rays"].get<unsigned long long>());
+        else std::printf("  %-9s %12llu rays  %8.3f MRays/s (median)\n", kind, j["rays"].get<unsigned long long>(),
+                         j["mrps"].get<double>());
+      };
+      print("primary", p);
+      print("secondary", s);
+    }
+    return 0;
+  };
+}
+
+}  // namespace
+WBVH_COMMAND("run", "Path-trace the views of a scene and report MRays/s of primary and secondary rays", setup);
+}  // namespace wbvh::cli

@@ -1,0 +1,192 @@
+#include "trace/gpu_tracer.h"
+
+#include <cstring>
+#include <string>
+
+#include "common/error.h"
+#include "device/commands.h"
+#include "device/timestamps.h"
+#include "trace/camera.h"
+
+namespace wbvh {
+namespace {
+
+constexpr std::uint32_t kBufferCount = 7;  // bindings of shaders/trace/resources.glsl
+
+std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
+  return static_cast<std::uint32_t>((items + per_group - 1) / per_group);
+}
+
+// Validated, and refused before any work if the device cannot run it.
+TraceConfig checked(const Context& context, const TraceConfig& config) {
+  validate(config);
+  check_workgroup_supported(context, config.workgroup);
+  if (!context.capabilities().buffer_device_address || !context.capabilities().shader_int64)
+    throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
+                    context.properties().deviceName + " lacks bufferDeviceAddress or shaderInt64",
+                ExitCode::kUnsupported);
+  if (config.language == "slang" && config.kernel == KernelMode::kSingle)
+    throw Error("--language slang: only the separated traversal kernel has a Slang version", ExitCode::kUnsupported);
+  const std::uint32_t groups = ceil_div(config.pixels(), config.workgroup.area());
+  if (groups > context.properties().limits.maxComputeWorkGroupCount[0])
+    throw Error("--resolution with --workgroup needs " + std::to_string(groups) +
+                    " workgroups per dispatch; the device allows " +
+                    std::to_string(context.properties().limits.maxComputeWorkGroupCount[0]),
+                ExitCode::kUnsupported);
+  return config;
+}
+
+std::uint64_t combine(std::uint32_t lo, std::uint32_t hi) { return (std::uint64_t{hi} << 32) | lo; }
+
+}  // namespace
+
+GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
+                     std::uint32_t arity, float ray_offset, const TraceConfig& config)
+    : context_(context),
+      config_(checked(context, config)),
+      nodes_(nodes),
+      triangles_(triangles),
+      ray_offset_(ray_offset),
+      shader_clock_(context.capabilities().shader_device_clock),
+      fetch_threshold_(effective_fetch_threshold(config_, context.capabilities().subgroup_size)),
+      dispatch_(config_.kernel == KernelMode::kSingle
+                    ? resident_workgroups(context, config_.persistent_workgroups)
+                    : traversal_workgroups(context, config_.pixels(),
+                                           static_cast<std::uint32_t>(config_.workgroup.area()))),
+      ray_regions_(config_.record ? config_.launches() : 2),
+      hit_regions_(config_.record ? config_.launches() : 1),
+      rays_(context, std::uint64_t{ray_regions_} * config_.pixels() * sizeof(gpu::Ray), "rays"),
+      hits_(context, std::uint64_t{hit_regions_} * config_.pixels() * sizeof(gpu::Hit), "hits"),
+      paths_(context, std::uint64_t{ray_regions_} * config_.pixels() * sizeof(gpu::PathState), "paths"),
+      state_(context, 4ull * (gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * config_.launches()), "trace state"),
+      image_(context, 3ull * 4 * config_.pixels(), "image") {
+  const std::vector<std::uint32_t> stage{config_.workgroup.x, config_.workgroup.y};
+  const std::vector<std::uint32_t> traversal{config_.workgroup.x, config_.workgroup.y, arity, config_.stack_size,
+                                             config_.counters ? 1u : 0u, fetch_threshold_};
+  const std::string clock = shader_clock_ ? "_clock" : "";
+  const std::uint32_t push = sizeof(gpu::TracePush);
+  if (config_.kernel == KernelMode::kSingle) {
+    single_ = &pipelines.get({"trace/single" + clock, traversal, kBufferCount, push});
+  } else {
+    generate_ = &pipelines.get({"trace/generate", stage, kBufferCount, push});
+    const std::string traverse = config_.language == "slang" ? "trace/slang/traverse" : "trace/traverse";
+    traverse_ = &pipelines.get({traverse + clock, traversal, kBufferCount, push});
+    shade_ = &pipelines.get({"trace/shade", stage, kBufferCount, push});
+  }
+}
+
+std::vector<const Pipeline*> GpuTracer::traversal_pipelines() const {
+  return {config_.kernel == KernelMode::kSingle ? single_ : traverse_};
+}
+
+gpu::TracePush GpuTracer::push_constants(const View& view, std::uint32_t samples) const {
+  const CameraFrame f = camera_frame(view, config_.resolution);
+  gpu::TracePush p{};
+  p.origin_x = f.origin[0], p.origin_y = f.origin[1], p.origin_z = f.origin[2];
+  p.corner_x = f.corner[0], p.corner_y = f.corner[1], p.corner_z = f.corner[2];
+  p.right_x = f.right[0], p.right_y = f.right[1], p.right_z = f.right[2];
+  p.down_x = f.down[0], p.down_y = f.down[1], p.down_z = f.down[2];
+  p.ray_offset = ray_offset_;
+  p.albedo = kAlbedo;
+  p.width = config_.resolution.x;
+  p.height = config_.resolution.y;
+  p.spp = samples;
+  p.bounces = config_.bounces;
+  p.ray_regions = ray_regions_;
+  p.hit_regions = hit_regions_;
+  p.max_rays = config_.pixels();
+  p.workgroups = dispatch_.workgroups;
+  const VkDeviceAddress nodes = nodes_.address(), triangles = triangles_.address();
+  p.nodes_address_lo = static_cast<std::uint32_t>(nodes);
+  p.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
+  p.triangles_address_lo = static_cast<std::uint32_t>(triangles);
+  p.triangles_address_hi = static_cast<std::uint32_t>(triangles >> 32);
+  return p;
+}
+
+void GpuTracer::record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
+                                 std::uint32_t samples) {
+  const std::uint32_t pixel_groups = ceil_div(config_.pixels(), config_.workgroup.area());
+  for (std::uint32_t s = 0; s < samples; ++s) {
+    push.sample_index = s;
+    push.bounce = 0;
+    commands.dispatch(*generate_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
+                      pixel_groups);
+    commands.barrier();
+    for (std::uint32_t b = 0; b <= config_.bounces; ++b) {
+      push.bounce = b;
+      const std::uint32_t slot = s * (config_.bounces + 1) + b;
+      // Timestamps bracket the traversal alone.
+      timestamps.write(commands, 2 * slot);
+      commands.dispatch(*traverse_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
+                        dispatch_.workgroups);
+      timestamps.write(commands, 2 * slot + 1);
+      commands.barrier();
+      commands.dispatch(*shade_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
+                        pixel_groups);
+      commands.barrier();
+    }
+  }
+}
+
+RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
+  if (samples == 0) samples = config_.spp;
+  const std::uint32_t launches = samples * (config_.bounces + 1);
+  Commands commands(context_);
+  // Separated: a pair per traversal dispatch, then the pair around everything.
+  const bool separated = config_.kernel == KernelMode::kSeparated;
+  Timestamps timestamps(context_, separated ? 2 * launches + 2 : 2);
+  const std::uint32_t all_from = timestamps.count() - 2, all_to = timestamps.count() - 1;
+  timestamps.reset(commands);
+  commands.fill(state_, 0);
+  commands.fill(image_, 0);
+  commands.barrier();
+  const gpu::TracePush push = push_constants(view, samples);
+  timestamps.write(commands, all_from);
+  if (separated)
+    record_separated(commands, timestamps, push, samples);
+  else
+    commands.dispatch(*single_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
+                      dispatch_.workgroups);
+  timestamps.write(commands, all_to);
+  commands.submit_and_wait("trace view '" + view.name + "' (" + to_string(config_.kernel) + " kernel)");
+
+  RenderResult result;
+  const auto ticks = timestamps.read();
+  result.total_ms = timestamps.elapsed_ms(ticks, all_from, all_to);
+  const auto words = state_.download_vector<std::uint32_t>(gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * launches);
+  result.stack_overflows = words[0];
+
+  result.launches.resize(launches);
+  for (std::uint32_t slot = 0; slot < launches; ++slot) {
+    gpu::TraceSlot s;
+    std::memcpy(&s, words.data() + gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * slot, sizeof(s));
+    LaunchResult& launch = result.launches[slot];
+    launch.rays = s.ray_count;
+    launch.finished = s.finished;
+    if (separated) launch.ms = timestamps.elapsed_ms(ticks, 2 * slot, 2 * slot + 1);
+    // Both readings are relative to the same base: 32-bit wrap-around subtraction.
+    if (shader_clock_) launch.clock_ms = static_cast<std::uint32_t>(s.clock_end - ~s.clock_start_inv) * 1e-6;
+    launch.nodes_visited = combine(s.nodes_visited.lo, s.nodes_visited.hi);
+    launch.boxes_tested = combine(s.boxes_tested.lo, s.boxes_tested.hi);
+    launch.triangles_tested = combine(s.triangles_tested.lo, s.triangles_tested.hi);
+  }
+  result.image = image_.download_vector<float>(3ull * config_.pixels());
+  for (float& v : result.image) v /= static_cast<float>(samples);
+  if (config_.record) {
+    result.rays.resize(launches);
+    result.hits.resize(launches);
+    for (std::uint32_t slot = 0; slot < launches; ++slot) {
+      const std::uint32_t count = result.launches[slot].rays;
+      result.rays[slot].resize(count);
+      result.hits[slot].resize(count);
+      rays_.download(result.rays[slot].data(), std::uint64_t{count} * sizeof(gpu::Ray),
+                     std::uint64_t{slot} * config_.pixels() * sizeof(gpu::Ray));
+      hits_.download(result.hits[slot].data(), std::uint64_t{count} * sizeof(gpu::Hit),
+                     std::uint64_t{slot} * config_.pixels() * sizeof(gpu::Hit));
+    }
+  }
+  return result;
+}
+
+}  // namespace wbvh

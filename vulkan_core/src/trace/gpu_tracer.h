@@ -1,0 +1,58 @@
+#pragma once
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "device/buffer.h"
+#include "device/commands.h"
+#include "device/context.h"
+#include "device/pipeline.h"
+#include "device/timestamps.h"
+#include "scene/views.h"
+#include "trace/dispatch_size.h"
+#include "trace/render_result.h"
+#include "trace/trace_config.h"
+
+namespace wbvh {
+
+// The wavefront path tracer on the device, over a wide BVH already in device
+// buffers (nodes and reordered triangles, layout.h).
+class GpuTracer {
+ public:
+  // Refuses a workgroup the device cannot run (ExitCode::kUnsupported)
+  // before creating anything. The BVH buffers must outlive the tracer.
+  GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
+            std::uint32_t arity, float ray_offset, const TraceConfig& config);
+
+  // Renders `view` with `samples` samples per pixel (the config's spp when 0).
+  RenderResult render(const View& view, std::uint32_t samples = 0);
+
+  // Persistent workgroups of the traversal (separated) or of the single kernel.
+  const DispatchSize& dispatch() const { return dispatch_; }
+  std::uint32_t fetch_threshold() const { return fetch_threshold_; }
+  bool uses_shader_clock() const { return shader_clock_; }
+  // The pipelines that traverse (for pipeline-executable statistics).
+  std::vector<const Pipeline*> traversal_pipelines() const;
+
+ private:
+  gpu::TracePush push_constants(const View& view, std::uint32_t samples) const;
+  void record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
+                        std::uint32_t samples);
+
+  const Context& context_;
+  TraceConfig config_;
+  const Buffer& nodes_;      // bindings 0 and 1; the kernels read them through their addresses
+  const Buffer& triangles_;
+  float ray_offset_;
+  bool shader_clock_;
+  std::uint32_t fetch_threshold_;
+  DispatchSize dispatch_;
+  const Pipeline* generate_ = nullptr;
+  const Pipeline* traverse_ = nullptr;
+  const Pipeline* shade_ = nullptr;
+  const Pipeline* single_ = nullptr;
+  std::uint32_t ray_regions_, hit_regions_;
+  Buffer rays_, hits_, paths_, state_, image_;
+};
+
+}  // namespace wbvh

@@ -1,0 +1,69 @@
+#include "trace/trace_config.h"
+
+#include <algorithm>
+#include <charconv>
+
+#include "common/error.h"
+
+namespace wbvh {
+
+std::string to_string(KernelMode mode) { return mode == KernelMode::kSingle ? "single" : "separated"; }
+
+KernelMode kernel_mode_from_string(const std::string& name) {
+  if (name == "separated") return KernelMode::kSeparated;
+  if (name == "single") return KernelMode::kSingle;
+  throw Error("--kernel " + name + ": must be separated or single");
+}
+
+Extent2 parse_extent(const std::string& text, const std::string& flag) {
+  Extent2 e;
+  const auto x = text.find('x');
+  const char* end = text.data() + text.size();
+  const auto [p1, e1] = std::from_chars(text.data(), text.data() + (x == std::string::npos ? 0 : x), e.x);
+  const auto [p2, e2] = x == std::string::npos ? std::from_chars_result{nullptr, std::errc::invalid_argument}
+                                               : std::from_chars(text.data() + x + 1, end, e.y);
+  if (x == std::string::npos || e1 != std::errc{} || e2 != std::errc{} || p1 != text.data() + x || p2 != end ||
+      e.x == 0 || e.y == 0)
+    throw Error(flag + " " + text + ": expected WxH with positive integers, e.g. 32x2");
+  return e;
+}
+
+void validate(const TraceConfig& c) {
+  if (c.stack_size < 1 || c.stack_size > 1024)
+    throw Error("--stack-size " + std::to_string(c.stack_size) + ": must be 1..1024");
+  if (c.spp < 1) throw Error("--spp must be at least 1");
+  if (c.bounces > 64) throw Error("--bounces " + std::to_string(c.bounces) + ": at most 64");
+  if (c.repeat < 1) throw Error("--repeat must be at least 1");
+  if (c.resolution.area() > (1u << 26))
+    throw Error("--resolution " + std::to_string(c.resolution.x) + "x" + std::to_string(c.resolution.y) +
+                ": at most 2^26 pixels");
+  if (std::uint64_t{c.spp} * (c.bounces + 1) > (1u << 20)) throw Error("--spp x (--bounces + 1) is too large");
+  if (c.language != "glsl" && c.language != "slang") throw Error("--language " + c.language + ": must be glsl or slang");
+}
+
+void check_workgroup_supported(const Context& context, Extent2 wg) {
+  const auto& limits = context.properties().limits;
+  const std::string size = std::to_string(wg.x) + "x" + std::to_string(wg.y);
+  if (wg.x > limits.maxComputeWorkGroupSize[0] || wg.y > limits.maxComputeWorkGroupSize[1])
+    throw Error("--workgroup " + size + ": exceeds maxComputeWorkGroupSize " +
+                    std::to_string(limits.maxComputeWorkGroupSize[0]) + "x" +
+                    std::to_string(limits.maxComputeWorkGroupSize[1]) + " of " + context.properties().deviceName,
+                ExitCode::kUnsupported);
+  if (wg.area() > limits.maxComputeWorkGroupInvocations)
+    throw Error("--workgroup " + size + ": " + std::to_string(wg.area()) +
+                    " invocations exceed maxComputeWorkGroupInvocations " +
+                    std::to_string(limits.maxComputeWorkGroupInvocations) + " of " + context.properties().deviceName,
+                ExitCode::kUnsupported);
+}
+
+std::uint32_t effective_fetch_threshold(const TraceConfig& config, std::uint32_t subgroup_size) {
+  if (config.fetch_threshold != 0) {
+    if (config.fetch_threshold > subgroup_size)
+      throw Error("--fetch-threshold " + std::to_string(config.fetch_threshold) + ": at most the subgroup size " +
+                  std::to_string(subgroup_size));
+    return config.fetch_threshold;
+  }
+  return std::max(1u, (20u * subgroup_size + 16u) / 32u);
+}
+
+}  // namespace wbvh

@@ -1,0 +1,56 @@
+#pragma once
+#include <cstdint>
+#include <string>
+
+#include "device/context.h"
+
+namespace wbvh {
+
+// separated: one dispatch per stage per bounce (generate, traverse, shade);
+// single: one persistent dispatch runs every stage of a view.
+enum class KernelMode { kSeparated, kSingle };
+std::string to_string(KernelMode mode);
+KernelMode kernel_mode_from_string(const std::string& name);  // throws wbvh::Error
+
+struct Extent2 {
+  std::uint32_t x = 0, y = 0;
+  std::uint64_t area() const { return std::uint64_t{x} * y; }
+};
+// "32x2" -> {32, 2}; `flag` names the option in errors.
+Extent2 parse_extent(const std::string& text, const std::string& flag);
+
+// Everything about how a view is rendered that is not the scene or the BVH.
+struct TraceConfig {
+  KernelMode kernel = KernelMode::kSeparated;
+  Extent2 workgroup{32, 2};
+  Extent2 resolution{256, 256};
+  std::uint32_t stack_size = 64;              // entries per ray (specialization constant)
+  std::uint32_t spp = 15;                     // samples per pixel
+  std::uint32_t bounces = 8;                  // diffuse bounces after the primary hit
+  std::uint32_t repeat = 3;                   // timed renders of every view
+  bool counters = false;                      // count nodes, boxes, triangles (specialization constant)
+  std::uint32_t fetch_threshold = 0;          // 0: the paper's 20 of 32 lanes, scaled to the subgroup
+  std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as are surely resident
+  bool record = false;                        // keep every launch's rays and hits (wbvh verify)
+  std::string language = "glsl";              // of the traversal kernel: glsl, or slang (separated only)
+
+  std::uint32_t launches() const { return spp * (bounces + 1); }
+  std::uint32_t pixels() const { return resolution.x * resolution.y; }
+};
+
+// Throws wbvh::Error naming the option for values no device could run.
+void validate(const TraceConfig& config);
+
+// Refuses (ExitCode::kUnsupported) a workgroup the device cannot launch.
+void check_workgroup_supported(const Context& context, Extent2 workgroup);
+
+// The paper fetches rays when fewer than 20 of 32 lanes are busy; the same
+// fraction of the device's subgroup (at least 1), unless the user chose.
+std::uint32_t effective_fetch_threshold(const TraceConfig& config, std::uint32_t subgroup_size);
+
+// Constants of the path tracer both backends share.
+inline constexpr float kAlbedo = 0.7f;
+// Secondary rays start this fraction of the scene's diagonal off the surface.
+inline constexpr float kRayOffsetFraction = 2e-5f;
+
+}  // namespace wbvh

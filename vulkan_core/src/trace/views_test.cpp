@@ -1,0 +1,72 @@
+#include "scene/views.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.h"
+
+namespace wbvh {
+namespace {
+
+std::filesystem::path write_text(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::path(::testing::TempDir()) / name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+// The message of the error load_views throws for `text`.
+std::string load_error(const std::string& text) {
+  const auto path = write_text("bad_views.json", text);
+  try {
+    load_views(path);
+  } catch (const Error& e) {
+    const std::string message = e.what();
+    EXPECT_EQ(message.rfind(path.string(), 0), 0u) << message;  // names the file first
+    return message;
+  }
+  ADD_FAILURE() << "no error for " << text;
+  return "";
+}
+
+TEST(Views, RoundTrip) {
+  const std::vector<View> views{{"front", {0, 1, 5}, {0, 1, 0}, {0, 1, 0}, 45.0f},
+                                {"top-2", {0.5f, 9, 0}, {0, 0, 0}, {0, 0, -1}, 70.0f}};
+  const auto path = std::filesystem::path(::testing::TempDir()) / "views.json";
+  write_views(path, views);
+  const auto loaded = load_views(path);
+  ASSERT_EQ(loaded.size(), 2u);
+  EXPECT_EQ(loaded[1].name, "top-2");
+  EXPECT_EQ(loaded[1].position, views[1].position);
+  EXPECT_EQ(loaded[1].up, views[1].up);
+  EXPECT_EQ(loaded[0].fov_y_deg, 45.0f);
+}
+
+TEST(Views, ErrorsNameTheField) {
+  const std::string ok = R"("position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 1, 0], "fov_y_deg": 40)";
+  EXPECT_NE(load_error("{").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(load_error(R"({"views": []})").find("views: expected a non-empty array"), std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a"}]})").find("views[0].position: missing"), std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a", )" + ok + R"(, "zoom": 2}]})").find("views[0].zoom: unknown"),
+            std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a", )" + ok + R"(}, {"name": "a", )" + ok + "}]}")
+                .find("views[1].name"),
+            std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a", "position": [0, 0, "1"], "look_at": [0, 0, 0], "up": [0, 1, 0],
+                        "fov_y_deg": 40}]})")
+                .find("views[0].position[2]"),
+            std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 0, 3],
+                        "fov_y_deg": 40}]})")
+                .find("views[0].up: is parallel"),
+            std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 1, 0],
+                        "fov_y_deg": 180}]})")
+                .find("views[0].fov_y_deg"),
+            std::string::npos);
+  EXPECT_NE(load_error(R"({"views": [{"name": "a/b", )" + ok + "}]}").find("views[0].name"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace wbvh
