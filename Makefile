@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: setup build test test-core test-python demo report baseline clean
+.PHONY: setup build test test-core test-python test-regress demo report baseline clean
 
 setup:
 	bash tools/setup.sh
@@ -17,13 +17,20 @@ build:
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
 test: setup
-	$(MAKE) --no-print-directory test-core test-python
+	$(MAKE) --no-print-directory test-core test-python test-regress
 
 test-core:
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS)
 
 test-python:
 	WBVH=$(WBVH) $(PYTHON) -m pytest -q
+
+# configs/ci.yaml on this machine's default device against the committed
+# baseline: exact BVH statistics and counters, generous speed check.
+test-regress:
+	rm -rf $(BUILD_DIR)/ci-results
+	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
+	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet
 
 # The default sweep on the default device, its report, and the two pictures
 # the README shows (regenerated here, committed).

@@ -4,10 +4,10 @@ scenes:
   - {kind: interior, triangles: 10000, seed: 1}
   - {kind: forest, triangles: 10000, seed: 1}
 views: {count: 2, seed: 0}
-resolution: [64, 64]
+resolution: [128, 128]
 spp: 1
 bounces: 2
-repetitions: 3
+repetitions: 5
 timeout_s: 120
 defaults:
   language: glsl
