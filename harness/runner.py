@@ -44,6 +44,7 @@ class Status(StrEnum):
 class Task:
     run: Run
     scene: PreparedScene
+    image_dir: Path | None = None  # where the core writes VIEW.pfm (Figure 4 of the report)
 
 
 @dataclass(frozen=True)
@@ -88,6 +89,8 @@ def wbvh_command(wbvh: Path, task: Task) -> list[str]:
                 "--spp", str(run.spp), "--bounces", str(run.bounces),
                 "--resolution", f"{run.resolution[0]}x{run.resolution[1]}", "--repeat", str(run.repetitions),
                 "--counters"]
+    if task.image_dir is not None:
+        command += ["--image-dir", str(task.image_dir)]
     # The core has GLSL kernels only so far and no --language flag: ask for others alone.
     if parameters.language != "glsl":
         command += ["--language", parameters.language]

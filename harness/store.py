@@ -84,6 +84,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
     trace = dict(document["trace"])
     views = trace.pop("views")
     counters = trace.pop("counters", {}) or {}
+    images = trace.pop("images", None) or [None] * len(views)  # in view order
     common = {
         **outcome.run.columns(),
         **_flat("device", device),
@@ -95,12 +96,12 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_provenance_columns(outcome, provenance),
     }
     rows = []
-    for view in views:
+    for view, image in zip(views, images):
         for ray_kind in RAY_KINDS:
             measured = view.get(ray_kind)
             if measured is None:
                 continue
-            row = {**common, "view": view["view"], "ray_kind": ray_kind, "rays": measured.get("rays"),
+            row = {**common, "view": view["view"], "ray_kind": ray_kind, "rays": measured.get("rays"), "image_path": image,
                    **_flat("view", {k: v for k, v in view.items() if k not in ("view", *RAY_KINDS)})}
             for measure in ("ms", "mrps"):
                 # A repetition the core could not time is null: kept as a null sample, not summarized.

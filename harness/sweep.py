@@ -117,7 +117,7 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh
             # The executor takes the next task when it starts it: show it as the current run.
             for run in runs:
                 progress.update(bar, description=describe(run))
-                yield Task(run, scenes[_scene_key(run)])
+                yield Task(run, scenes[_scene_key(run)], store.directory / "images" / run.run_key)
 
         for outcome in options.make_executor(wbvh).run(tasks()):
             rows = None
