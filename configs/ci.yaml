@@ -9,6 +9,7 @@ spp: 1
 bounces: 2
 repetitions: 5
 timeout_s: 120
+verify: true  # every run also checked against Embree (wbvh verify)
 defaults:
   language: glsl
   kernel: separated

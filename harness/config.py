@@ -231,6 +231,7 @@ class Config(BaseModel):
     repetitions: Annotated[int, Field(ge=1)] = 5
     timeout_s: Annotated[float, Field(gt=0)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
+    verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
     defaults: MethodOverrides = MethodOverrides()  # type: ignore[valid-type]
     methods: Annotated[dict[str, MethodOverrides], Field(min_length=1)]  # type: ignore[valid-type]
     sweep: Axes = Axes()  # type: ignore[valid-type]
@@ -252,6 +253,7 @@ class Run:
     repetitions: int
     device: int | str | None
     timeout_s: float
+    verify: bool
     run_key: str
 
     def columns(self) -> dict[str, Any]:
@@ -318,7 +320,8 @@ def expand(loaded: LoadedConfig) -> list[Run]:
                                                      **overrides.model_dump(exclude_none=True), **product, **row})
                     run = dict(sweep=config.name, method=method, scene=scene, views=views, parameters=parameters,
                                resolution=tuple(config.resolution), spp=config.spp, bounces=config.bounces,
-                               repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s)
+                               repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s,
+                               verify=config.verify)
                     runs.append(Run(**run, run_key=_run_key(run, scene_key)))
     return runs
 

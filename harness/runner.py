@@ -97,6 +97,27 @@ def wbvh_command(wbvh: Path, task: Task) -> list[str]:
     return command
 
 
+def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
+    """`wbvh verify` of the run's variant on its scene and views (every ray against Embree):
+    {"passed", "detail"}; a verify that cannot finish counts as not passed."""
+    run, parameters = task.run, task.run.parameters
+    command = [str(wbvh)] + (["--device", str(run.device)] if run.device is not None else [])
+    command += ["--timeout-s", f"{run.timeout_s:g}", "verify", "--scene", str(task.scene.ply),
+                "--views", str(task.scene.views), "--arity", str(parameters.arity), "--kernel", parameters.kernel,
+                "--workgroup", parameters.workgroup, "--ct", f"{parameters.ct:g}", "--ci", f"{parameters.ci:g}",
+                "--builder", parameters.builder, "--ploc-radius", str(parameters.ploc_radius),
+                "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
+                "--language", parameters.language, "--resolution", f"{run.resolution[0]}x{run.resolution[1]}",
+                "--spp", "1", "--bounces", str(run.bounces)]
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s,
+                                preexec_fn=_die_with_parent)
+    except subprocess.TimeoutExpired:
+        return {"passed": False, "detail": f"verify: no result within {run.timeout_s:g} s"}
+    lines = [line for line in (result.stdout + result.stderr).strip().splitlines() if line.strip()]
+    return {"passed": result.returncode == 0, "detail": lines[-1] if lines else f"exit {result.returncode}"}
+
+
 def execute(wbvh: Path, task: Task) -> Outcome:
     """Runs one task to its end, its time limit, or an interrupt (which kills it and re-raises)."""
     started = time.monotonic()
@@ -121,6 +142,8 @@ def execute(wbvh: Path, task: Task) -> Outcome:
         except json.JSONDecodeError as error:
             return _outcome(task, Status.FAILED, code, f"exit 0 but stdout is not JSON ({error})", stderr, None,
                             started)
+        if task.run.verify:
+            document["verify"] = verify_agreement(wbvh, task)
         return _outcome(task, Status.DONE, code, "", stderr, document, started)
     status = Status.UNSUPPORTED if code == EXIT_UNSUPPORTED else Status.FAILED
     name = EXIT_CODE_NAMES.get(code, "signal" if code < 0 else "unknown")

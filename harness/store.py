@@ -93,6 +93,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_flat("build", document["build"]),
         **_flat("trace", trace),
         **_flat("pipeline", document.get("pipeline") or {}),
+        **_flat("verify", document.get("verify") or {}),
         **_provenance_columns(outcome, provenance),
     }
     rows = []
