@@ -16,6 +16,9 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from harness.scenes.ply import write_ply  # noqa: E402  (the harness is not installed)
 
 
 def write_random_mesh(path: Path, triangles: int, seed: int = 1) -> None:
@@ -24,18 +27,7 @@ def write_random_mesh(path: Path, triangles: int, seed: int = 1) -> None:
     centres = rng.random((triangles, 1, 3), dtype=np.float32)
     size = np.float32(2.0 / np.cbrt(triangles))
     vertices = (centres + size * (rng.random((triangles, 3, 3), dtype=np.float32) - 0.5)).reshape(-1, 3)
-    faces = np.empty(triangles, dtype=[("n", "u1"), ("v", "<i4", 3)])
-    faces["n"] = 3
-    faces["v"] = np.arange(3 * triangles, dtype=np.int32).reshape(-1, 3)
-    header = (
-        "ply\nformat binary_little_endian 1.0\n"
-        f"element vertex {3 * triangles}\nproperty float x\nproperty float y\nproperty float z\n"
-        f"element face {triangles}\nproperty list uchar int vertex_indices\nend_header\n"
-    )
-    with open(path, "wb") as f:
-        f.write(header.encode())
-        f.write(vertices.astype("<f4").tobytes())
-        f.write(faces.tobytes())
+    write_ply(path, vertices, np.arange(3 * triangles, dtype=np.int32).reshape(-1, 3))
 
 
 def run_build(wbvh: Path, scene: Path, extra: list[str], timeout: float) -> dict:
