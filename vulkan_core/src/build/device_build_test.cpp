@@ -93,14 +93,8 @@ class DeviceBuild : public ::testing::Test {
     EXPECT_FALSE(violation) << label << ": " << *violation;
     EXPECT_EQ(validation_message_count(), 0u) << label;
   }
-  static Context* context_;
-  static PipelineCache* pipelines_;
-};
-Context* DeviceBuild::context_ = nullptr;
-PipelineCache* DeviceBuild::pipelines_ = nullptr;
-
-TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
-  for (const auto& mesh : small_meshes())
+  // Both builders x arity 2/4/6/8 x c_t 1..6, stopping at the first mismatch.
+  void run_every_config(const std::vector<gpu::Triangle>& triangles, const std::string& name) {
     for (Builder builder : {Builder::kPloc, Builder::kLbvh})
       for (std::uint32_t arity : {2u, 4u, 6u, 8u})
         for (float ct : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f}) {
@@ -108,25 +102,26 @@ TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
           config.builder = builder;
           config.arity = arity;
           config.ct = ct;
-          run(mesh.triangles, config,
-              mesh.name + " " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
+          run(triangles, config,
+              name + " " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
           if (HasFatalFailure()) return;
         }
+  }
+  static Context* context_;
+  static PipelineCache* pipelines_;
+};
+Context* DeviceBuild::context_ = nullptr;
+PipelineCache* DeviceBuild::pipelines_ = nullptr;
+
+TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
+  for (const auto& mesh : small_meshes()) {
+    run_every_config(mesh.triangles, mesh.name);
+    if (HasFatalFailure()) return;
+  }
 }
 
 TEST_F(DeviceBuild, EqualsCpuReferenceAt100kTriangles) {
-  const auto triangles = test::random_triangles(100000, 100);
-  for (Builder builder : {Builder::kPloc, Builder::kLbvh})
-    for (std::uint32_t arity : {2u, 4u, 6u, 8u})
-      for (float ct : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f}) {
-        BuildConfig config;
-        config.builder = builder;
-        config.arity = arity;
-        config.ct = ct;
-        run(triangles, config,
-            "random100k " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
-        if (HasFatalFailure()) return;
-      }
+  run_every_config(test::random_triangles(100000, 100), "random100k");
 }
 
 TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {

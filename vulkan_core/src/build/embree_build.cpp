@@ -3,18 +3,11 @@
 #include <embree3/rtcore.h>
 
 #include <chrono>
-#include <cstdlib>
 #include <string>
-#include <thread>
 
 #include "common/error.h"
 
 namespace wbvh {
-
-std::uint32_t cpu_driver_threads() {
-  if (const char* env = std::getenv("LP_NUM_THREADS"); env && *env) return static_cast<std::uint32_t>(std::atoi(env));
-  return std::max(1u, std::thread::hardware_concurrency());
-}
 
 std::vector<double> time_embree_build(std::span<const gpu::Triangle> triangles, std::uint32_t threads,
                                       std::uint32_t repetitions) {

@@ -13,8 +13,4 @@ namespace wbvh {
 std::vector<double> time_embree_build(std::span<const gpu::Triangle> triangles, std::uint32_t threads,
                                       std::uint32_t repetitions);
 
-// Worker threads a CPU Vulkan driver uses (LP_NUM_THREADS, else every core),
-// so that Embree gets the same.
-std::uint32_t cpu_driver_threads();
-
 }  // namespace wbvh

@@ -9,6 +9,7 @@
 #include "build/cpu/binned_sah.h"
 #include "build/cpu/reference.h"
 #include "build/embree_build.h"
+#include "trace/dispatch_size.h"
 #include "common/statistics.h"
 #include "build/device_build.h"
 #include "build/stats.h"
@@ -93,7 +94,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json compare;
     for (const auto& reference : o->compare) {
       if (reference == "embree") {
-        const std::uint32_t threads = cpu_driver_threads();
+        const std::uint32_t threads = concurrent_cpu_workgroups();  // as many as the CPU driver runs
         const auto ms = time_embree_build(mesh.triangles, threads, o->repeat);
         compare["embree"] = {{"threads", threads},
                              {"build_ms", median(ms)},
