@@ -75,6 +75,7 @@ def _workgroup(value: str) -> str:
 PARAMETER_TYPES: dict[str, tuple[Any, Any]] = {
     "arity": (Literal[2, 4, 6, 8], None),
     "language": (Literal["glsl", "slang"], "glsl"),
+    "nodes": (Literal["full", "quantized"], "full"),  # the node layout the traversal reads
     "kernel": (Literal["separated", "single"], "separated"),
     "workgroup": (Annotated[str, BeforeValidator(_workgroup_text), AfterValidator(_workgroup)], "32x2"),
     "ct": (Annotated[float, Field(gt=0)], 2.0),

@@ -37,7 +37,7 @@ from harness.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
 
 RUN_KEY = ("scene", "method", *CONFIGURATION)
 ROW_KEY = (*RUN_KEY, "view", "ray_kind")
-METHOD_PARAMETERS = ("arity", "language", "stack_size")  # what makes a method, not varied against Binary
+METHOD_PARAMETERS = ("arity", "language", "nodes", "stack_size")  # what makes a method, not varied against Binary
 SPEED_KEY = (*RUN_KEY, "ray_kind")
 PAIR_KEY = tuple(column for column in SPEED_KEY if column not in ("method", *METHOD_PARAMETERS))
 # Each exact figure at the level the core defines it: build statistics per run, counters per

@@ -88,12 +88,9 @@ def wbvh_command(wbvh: Path, task: Task) -> list[str]:
                 "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
                 "--spp", str(run.spp), "--bounces", str(run.bounces),
                 "--resolution", f"{run.resolution[0]}x{run.resolution[1]}", "--repeat", str(run.repetitions),
-                "--counters"]
+                "--language", parameters.language, "--nodes", parameters.nodes, "--counters"]
     if task.image_dir is not None:
         command += ["--image-dir", str(task.image_dir)]
-    # The core has GLSL kernels only so far and no --language flag: ask for others alone.
-    if parameters.language != "glsl":
-        command += ["--language", parameters.language]
     return command
 
 
@@ -107,7 +104,8 @@ def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
                 "--workgroup", parameters.workgroup, "--ct", f"{parameters.ct:g}", "--ci", f"{parameters.ci:g}",
                 "--builder", parameters.builder, "--ploc-radius", str(parameters.ploc_radius),
                 "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
-                "--language", parameters.language, "--resolution", f"{run.resolution[0]}x{run.resolution[1]}",
+                "--language", parameters.language, "--nodes", parameters.nodes,
+                "--resolution", f"{run.resolution[0]}x{run.resolution[1]}",
                 "--spp", "1", "--bounces", str(run.bounces)]
     try:
         result = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s,

@@ -45,8 +45,8 @@ class SweepSummary:
 
 def describe(run: Run) -> str:
     p = run.parameters
-    return (f"{run.scene.label} / {run.method}: arity {p.arity}, {p.language}, {p.kernel}, wg {p.workgroup}, "
-            f"ct {p.ct:g}, ci {p.ci:g}")
+    return (f"{run.scene.label} / {run.method}: arity {p.arity}, {p.language}, {p.nodes} nodes, {p.kernel}, "
+            f"wg {p.workgroup}, ct {p.ct:g}, ci {p.ci:g}")
 
 
 def print_runs(runs: list[Run], console: Console) -> None:

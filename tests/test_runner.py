@@ -66,7 +66,7 @@ def test_the_command_carries_every_parameter(tmp_path):
     assert flags["--arity"] == "2" and flags["--workgroup"] == "32x2" and flags["--resolution"] == "16x16"
     assert flags["--repeat"] == "3" and flags["--max-leaf-size"] == "15" and flags["--ploc-radius"] == "16"
     assert flags["--scene"] == str(task.scene.ply) and flags["--views"] == str(task.scene.views)
-    assert "--counters" in command and "--language" not in command
+    assert flags["--language"] == "glsl" and flags["--nodes"] == "full" and "--counters" in command
 
 
 def test_a_finished_run_is_done_with_its_json(tmp_path, fake_wbvh):

@@ -96,7 +96,8 @@ def test_every_variant_agrees_with_embree(wbvh, scene, request):
     doc = json.loads(result.stdout)["verify"]
     assert doc["passed"] and doc["tolerance"] == 1e-4
     variants = doc["variants"]
-    assert len(variants) == 4 * 2 * 2
+    assert len(variants) == 4 * 2 * 2 * 2
+    assert {v["nodes"] for v in variants} == {"full", "quantized"}
     for v in variants:
         assert v["passed"], v
         assert v["primary"]["rays"] == 40 * 30 * (3 if scene == "clutter" else 2)
@@ -158,6 +159,24 @@ def test_run_reports_every_ray_and_counters(wbvh, clutter):
     assert doc["build"]["arity"] == 8 and doc["build"]["stats"]["internal_nodes"] > 0
 
 
+def test_quantized_nodes_trace_the_same_image(wbvh, clutter, tmp_path):
+    """Same tree and conservative boxes: the same closest hits, so the same image."""
+    path, views = clutter
+    docs = {}
+    for nodes in ("full", "quantized"):
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--nodes", nodes,
+                     *SMALL, "--repeat", "1", "--image-dir", tmp_path / nodes, "--json")
+        assert result.returncode == 0, result.stderr
+        docs[nodes] = json.loads(result.stdout)
+    assert docs["full"]["trace"]["nodes"]["format"] == "full"
+    assert docs["full"]["trace"]["nodes"]["node_size_bytes"] == 120
+    quantized = docs["quantized"]["trace"]["nodes"]
+    assert quantized["format"] == "quantized" and quantized["node_size_bytes"] == 56
+    assert quantized["bytes"] == 56 * docs["quantized"]["build"]["stats"]["internal_nodes"]
+    for image in (tmp_path / "full").iterdir():
+        assert image.read_bytes() == (tmp_path / "quantized" / image.name).read_bytes(), image.name
+
+
 def test_embree_backend_traces_the_same_paths(wbvh, clutter):
     path, views = clutter
     args = ["run", "--scene", path, "--views", views, "--resolution", "32x24", "--spp", "1", "--bounces", "2",
@@ -213,3 +232,6 @@ def test_slang_traversal_kernel_agrees_with_embree(wbvh, slivers, clutter):
     result = run(wbvh, "run", "--scene", path, "--views", views, "--language", "slang", "--kernel", "single",
                  timeout=60)
     assert result.returncode == 3 and "Slang" in result.stderr
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--language", "slang", "--nodes", "quantized",
+                 timeout=60)
+    assert result.returncode == 3 and "--nodes full" in result.stderr

@@ -38,6 +38,10 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
         frame = pd.read_parquet(file)
         if frame.empty:
             raise ValueError(f"{file}: the results table has no rows")
+        # A table written before a parameter existed ran with its default.
+        for parameter in PARAMETERS:
+            if parameter not in frame.columns and parameter in BUILTIN_DEFAULTS:
+                frame[parameter] = BUILTIN_DEFAULTS[parameter]
         frames.append(frame)
     if not frames:
         raise ValueError("no results tables given")
@@ -61,10 +65,10 @@ def sources(frame: pd.DataFrame) -> list[str]:
 
 
 def method_order(frame: pd.DataFrame) -> list[str]:
-    """Methods by arity, then language, then name: the paper's Binary, Wide4, Wide4 Slang,
-    Wide6, Wide8."""
-    methods = frame.drop_duplicates("method")[["method", "arity", "language"]]
-    return list(methods.sort_values(["arity", "language", "method"])["method"])
+    """Methods by arity, then language, then node layout, then name: the paper's Binary,
+    Wide4, Wide4 Slang, Wide6, Wide8 (quantized layouts after the full one)."""
+    methods = frame.drop_duplicates("method")[["method", "arity", "language", "nodes"]]
+    return list(methods.sort_values(["arity", "language", "nodes", "method"])["method"])
 
 
 def scene_order(frame: pd.DataFrame) -> list[str]:
@@ -75,8 +79,9 @@ def scene_order(frame: pd.DataFrame) -> list[str]:
 
 def reference_method(frame: pd.DataFrame) -> str | None:
     """The method the others are relative to: the paper's Binary, else the first binary
-    (arity 2) GLSL method; None when there is no binary method."""
-    binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl"), "method"].unique())
+    (arity 2) GLSL method on full nodes; None when there is no binary method."""
+    binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl") & (frame["nodes"] == "full"),
+                              "method"].unique())
     if PAPER_REFERENCE_METHOD in binary:
         return PAPER_REFERENCE_METHOD
     return binary[0] if binary else None

@@ -62,6 +62,21 @@ WBVH_CONST kLeafFirstMask = 0x07FFFFFFu;
 WBVH_CONST kMaxLeafSize = 15u;
 
 // ---------------------------------------------------------------------------
+// Quantized wide node (trace option --nodes quantized; build/quantize.h): the
+// same tree, child boxes stored as 8-bit offsets on a power-of-two grid
+// anchored at the node's lower corner (after Ylitie et al. 2017), so a node
+// is 40/56/80/96 bytes instead of 64/120/176/232 for arity 2/4/6/8.
+//   words 0..2: origin x y z (float, the node box's lower corner);
+//   word 3: bytes 0..2 the biased exponents ex ey ez of the grid steps
+//           2^(e-127) per axis, byte 3 the child count;
+//   then kQuantizedBoxWords(K) words of boxes: child c's six bytes at byte
+//   6c: lo_x lo_y lo_z hi_x hi_y hi_z (grid units; padded to an even count);
+//   then K words: the child references, encoded as in the wide node.
+// A decoded plane is fma(q, 2^(e-127), origin) in float, and the encoder
+// checks in that same arithmetic that every decoded box contains the child.
+WBVH_CONST kQuantizedHeaderWords = 4u;
+
+// ---------------------------------------------------------------------------
 // Path tracing (trace/*.comp). A ray covers [tmin, tmax]; both finite or +inf.
 struct Ray {
   float ox, oy, oz, tmin;
@@ -125,6 +140,10 @@ WBVH_CONST kTraceGlobalsWords = 3u;
 
 #ifdef __cplusplus
 constexpr uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
+constexpr uint quantized_box_words(uint arity) { return (3u * arity + 3u) / 4u * 2u; }
+constexpr uint quantized_node_words(uint arity) { return kQuantizedHeaderWords + quantized_box_words(arity) + arity; }
+static_assert(quantized_node_words(2) == 10 && quantized_node_words(4) == 14 && quantized_node_words(6) == 20 &&
+              quantized_node_words(8) == 24);
 constexpr uint wide_node_bytes(uint arity) { return 4u * wide_node_words(arity); }
 constexpr uint make_leaf_ref(uint first, uint count) {
   return kLeafFlag | (count << kLeafCountShift) | first;
@@ -138,6 +157,8 @@ static_assert(sizeof(TracePush) <= 128);
 #undef WBVH_CONST
 #else
 uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
+uint quantized_box_words(uint arity) { return (3u * arity + 3u) / 4u * 2u; }
+uint quantized_node_words(uint arity) { return kQuantizedHeaderWords + quantized_box_words(arity) + arity; }
 #endif
 
 #endif  // WBVH_LAYOUT_H

@@ -17,6 +17,7 @@ layout(constant_id = 2) const uint ARITY = 4;             // 2, 4, 6 or 8
 layout(constant_id = 3) const uint STACK_SIZE = 64;       // traversal stack entries per ray
 layout(constant_id = 4) const bool COUNTERS = false;      // count nodes, boxes, triangles
 layout(constant_id = 5) const uint FETCH_THRESHOLD = 20;  // refill a subgroup below this many busy lanes
+layout(constant_id = 6) const bool QUANTIZED = false;     // nodes in the quantized layout (layout.h)
 
 // The single kernel hands data between workgroups inside one dispatch, so
 // its writes must bypass incoherent caches.

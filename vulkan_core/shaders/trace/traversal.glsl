@@ -15,6 +15,9 @@
 #include "trace/resources.glsl"
 
 const uint kNodeWords = kWideHeaderWords + ARITY * kWideChildWords;  // even: ARITY is even
+// The quantized layout's sizes (layout.h), as specialization-constant expressions.
+const uint kQuantizedBoxWords = (3u * ARITY + 3u) / 4u * 2u;
+const uint kQuantizedNodeWords = kQuantizedHeaderWords + kQuantizedBoxWords + ARITY;
 // Ize 2013, "Robust BVH Ray Traversal": scaling the exit distance by
 // 1 + 2 * gamma(3) makes the slab test conservative under rounding.
 const float kSlabPadding = 1.0000003576;
@@ -180,21 +183,14 @@ float box_entry(vec3 lo, vec3 hi) {
     ref[j] = tr;                                             \
   }
 
-// Opens internal `node` when `wanted`: tests its children, sorts the hit ones
-// near to far by an optimal sorting network, pushes all but the nearest and
-// continues with it. Called in subgroup-uniform control flow; lanes that do
-// not want a node read the root's children instead and discard them.
-void visit_node(bool wanted) {
-  const uint first_pair = (wanted ? node : 0u) * (kNodeWords / 2u);
-  // Sized for the widest node so the sorting networks index in range for
-  // every specialization; only [0, ARITY) is used.
-  float entry[8];
-  uint ref[8];
-  // Children are read two at a time (ARITY is even), the next two while the
-  // current two are tested; every node has ARITY slots, so the read is always
-  // in range. Unused slots are zero, and no child refers to node 0 (the
-  // root): a zero reference marks an unused slot, so the header's child count
-  // need not be read.
+// Entry distances and references of the children of `node_index`, full
+// layout. Children are read two at a time (ARITY is even), the next two while
+// the current two are tested; every node has ARITY slots, so the read is
+// always in range. Unused slots are zero, and no child refers to node 0 (the
+// root): a zero reference marks an unused slot, so the header's child count
+// need not be read.
+void open_full(uint node_index, out float entry[8], out uint ref[8]) {
+  const uint first_pair = node_index * (kNodeWords / 2u);
   ChildPair next = load_child_pair(first_pair, 0u);
   [[unroll]] for (uint m = 0u; m < ARITY / 2u; ++m) {
     const ChildPair current = next;
@@ -205,6 +201,51 @@ void visit_node(bool wanted) {
     ref[2u * m] = current.ref0;
     ref[2u * m + 1u] = current.ref1;
   }
+}
+
+// The same for a quantized node (layout.h): its 40 to 96 bytes are read at
+// once, and each plane decodes as fma(q, step, origin), the arithmetic the
+// encoder checked containment in.
+void open_quantized(uint node_index, out float entry[8], out uint ref[8]) {
+  const uint first_pair = node_index * (kQuantizedNodeWords / 2u);
+  const uvec2 h0 = node_pair(first_pair), h1 = node_pair(first_pair + 1u);
+  const vec3 origin = uintBitsToFloat(uvec3(h0, h1.x));
+  const vec3 grid = uintBitsToFloat((uvec3(h1.y, h1.y >> 8u, h1.y >> 16u) & 0xFFu) << 23u);
+  uint boxes[12];  // sized for ARITY 8
+  [[unroll]] for (uint p = 0u; p < kQuantizedBoxWords / 2u; ++p) {
+    const uvec2 pair = node_pair(first_pair + 2u + p);
+    boxes[2u * p] = pair.x;
+    boxes[2u * p + 1u] = pair.y;
+  }
+  [[unroll]] for (uint p = 0u; p < ARITY / 2u; ++p) {
+    const uvec2 pair = node_pair(first_pair + 2u + kQuantizedBoxWords / 2u + p);
+    ref[2u * p] = pair.x;
+    ref[2u * p + 1u] = pair.y;
+  }
+  [[unroll]] for (uint c = 0u; c < ARITY; ++c) {
+    uint q[6];
+    [[unroll]] for (uint i = 0u; i < 6u; ++i) {
+      const uint byte_index = 6u * c + i;
+      q[i] = (boxes[byte_index >> 2u] >> (8u * (byte_index & 3u))) & 0xFFu;
+    }
+    const vec3 lo = fma(vec3(q[0], q[1], q[2]), grid, origin), hi = fma(vec3(q[3], q[4], q[5]), grid, origin);
+    entry[c] = ref[c] != 0u ? box_entry(lo, hi) : kInfinity;
+  }
+}
+
+// Opens internal `node` when `wanted`: tests its children, sorts the hit ones
+// near to far by an optimal sorting network, pushes all but the nearest and
+// continues with it. Called in subgroup-uniform control flow; lanes that do
+// not want a node read the root's children instead and discard them.
+void visit_node(bool wanted) {
+  // Sized for the widest node so the sorting networks index in range for
+  // every specialization; only [0, ARITY) is used.
+  float entry[8];
+  uint ref[8];
+  if (QUANTIZED)
+    open_quantized(wanted ? node : 0u, entry, ref);
+  else
+    open_full(wanted ? node : 0u, entry, ref);
   if (!wanted) return;
   if (COUNTERS) {
     ++visited_nodes;

@@ -25,7 +25,7 @@ namespace wbvh::cli {
 namespace {
 
 struct Options {
-  std::string scene, views, builder, backend = "gpu", image, image_dir;
+  std::string scene, views, builder, backend = "gpu", image, image_dir, nodes = "full";
   BuildConfig build;
   TraceConfig trace;
   TraceFlags flags;
@@ -71,6 +71,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->capture_default_str();
   sub.add_option("--workgroup", o->flags.workgroup, "Workgroup size XxY of the trace kernels")->capture_default_str();
   add_trace_options(sub, o->trace, o->flags, true);
+  sub.add_option("--nodes", o->nodes, "Node layout the traversal reads: full (float boxes) or quantized (8-bit boxes)")
+      ->check(CLI::IsMember({"full", "quantized"}))
+      ->capture_default_str();
   sub.add_option("--image", o->image, "Write the image as PFM (several views: NAME.VIEW.pfm)");
   sub.add_option("--image-dir", o->image_dir, "Write VIEW.pfm per view into this directory");
   sub.add_option("--backend", o->backend, "gpu (Vulkan kernels) or embree (Embree 3 on the host, same rays)")
@@ -87,6 +90,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     config.kernel = kernel_mode_from_string(o->flags.kernel);
     config.workgroup = parse_extent(o->flags.workgroup, "--workgroup");
     config.resolution = parse_extent(o->flags.resolution, "--resolution");
+    config.nodes = node_format_from_string(o->nodes);
     validate(config);
     const bool embree = o->backend == "embree";
 
@@ -104,16 +108,17 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       embree_scene.emplace(mesh.triangles, std::max(1u, std::thread::hardware_concurrency()));
       embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
     } else {
-      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, o->build));
+      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, o->build,
+                                  config.nodes == NodeFormat::kQuantized));
       // Timed renders run the kernel without counters; counters come from one
       // more render per view by a counting kernel without speculation, whose
       // per-ray work does not depend on which rays share a subgroup.
       TraceConfig timed = config;
       timed.counters = false;
-      gpu_tracer.emplace(session.context, session.pipelines, *bvh->build.bvh.nodes, *bvh->build.bvh.triangles,
+      gpu_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes), *bvh->build.bvh.triangles,
                          o->build.arity, ray_offset_for(mesh), timed);
       if (config.counters)
-        counting_tracer.emplace(session.context, session.pipelines, *bvh->build.bvh.nodes,
+        counting_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes),
                                 *bvh->build.bvh.triangles, o->build.arity, ray_offset_for(mesh), config);
     }
     auto render = [&](const View& view, std::uint32_t samples) {
@@ -170,6 +175,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
       trace["stack_size"] = config.stack_size;
+      trace["nodes"] = {{"format", to_string(config.nodes)},
+                        {"node_size_bytes", bvh->node_size_bytes(config.nodes)},
+                        {"bytes", bvh->nodes(config.nodes).bytes()}};
       trace["intersection"] = intersection_json();
     }
     trace["spp"] = config.spp;

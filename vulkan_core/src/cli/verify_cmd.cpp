@@ -2,6 +2,7 @@
 // a scene; the hit distance of every primary and secondary ray must agree
 // with Embree on exactly the same rays (the device's own, recorded launch by
 // launch).
+#include <algorithm>
 #include <cstdio>
 #include <memory>
 #include <thread>
@@ -27,6 +28,7 @@ struct Options {
   std::vector<std::uint32_t> arities{2, 4, 6, 8};
   std::vector<std::string> kernels{"separated", "single"};
   std::vector<std::string> workgroups{"32x2"};
+  std::vector<std::string> nodes{"full", "quantized"};
   BuildConfig build;
   TraceConfig trace;
   TraceFlags flags;
@@ -38,6 +40,7 @@ struct Variant {
   std::uint32_t arity;
   KernelMode kernel;
   Extent2 workgroup;
+  NodeFormat nodes;
 };
 
 nlohmann::ordered_json agreement_json(const HitAgreement& a) {
@@ -67,6 +70,10 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->delimiter(',')
       ->capture_default_str();
   sub.add_option("--workgroup", o->workgroups, "Workgroup sizes XxY to verify")->delimiter(',')->capture_default_str();
+  CLI::Option* nodes = sub.add_option("--nodes", o->nodes, "Node layouts to verify (Slang: full only, the default)")
+      ->check(CLI::IsMember({"full", "quantized"}))
+      ->delimiter(',')
+      ->capture_default_str();
   add_trace_options(sub, o->trace, o->flags, false);
   sub.add_option("--language", o->trace.language, "Traversal kernel: glsl, or slang (separated kernels only)")
       ->check(CLI::IsMember({"glsl", "slang"}))
@@ -76,8 +83,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_option("--max-disagreement", o->max_disagreement, "Largest fraction of rays allowed to disagree")
       ->capture_default_str();
 
-  return [&global, o] {
+  return [&global, o, nodes] {
     o->build.builder = builder_from_string(o->builder);
+    if (o->trace.language == "slang" && nodes->count() == 0) o->nodes = {"full"};
     TraceConfig config = o->trace;
     config.resolution = parse_extent(o->flags.resolution, "--resolution");
     config.record = true;
@@ -87,7 +95,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     for (std::uint32_t arity : o->arities)
       for (const auto& kernel : o->kernels)
         for (const auto& wg : o->workgroups)
-          variants.push_back({arity, kernel_mode_from_string(kernel), parse_extent(wg, "--workgroup")});
+          for (const auto& nodes : o->nodes)
+            variants.push_back(
+                {arity, kernel_mode_from_string(kernel), parse_extent(wg, "--workgroup"), node_format_from_string(nodes)});
 
     DeviceSession session(global);
     for (const Variant& v : variants) check_workgroup_supported(session.context, v.workgroup);  // before any work
@@ -98,16 +108,19 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json results = nlohmann::ordered_json::array();
     bool passed = true;
     std::optional<TraceBvh> bvh;
+    const bool quantized =
+        std::any_of(variants.begin(), variants.end(), [](const Variant& v) { return v.nodes == NodeFormat::kQuantized; });
     for (const Variant& v : variants) {
       if (!bvh || bvh->wide.arity != v.arity) {
         BuildConfig build = o->build;
         build.arity = v.arity;
         bvh.reset();
-        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build));
+        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build, quantized));
       }
       config.kernel = v.kernel;
       config.workgroup = v.workgroup;
-      GpuTracer tracer(session.context, session.pipelines, *bvh->build.bvh.nodes, *bvh->build.bvh.triangles, v.arity,
+      config.nodes = v.nodes;
+      GpuTracer tracer(session.context, session.pipelines, bvh->nodes(v.nodes), *bvh->build.bvh.triangles, v.arity,
                        ray_offset_for(mesh), config);
       HitAgreement primary, secondary;
       std::uint64_t issued = 0, finished = 0, overflows = 0;
@@ -134,6 +147,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                          {"kernel", to_string(v.kernel)},
                          {"language", config.language},
                          {"workgroup", {v.workgroup.x, v.workgroup.y}},
+                         {"nodes", to_string(v.nodes)},
                          {"dispatch", to_json(tracer.dispatch())},
                          {"primary", agreement_json(primary)},
                          {"secondary", agreement_json(secondary)},
@@ -142,9 +156,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                          {"stack_overflows", overflows},
                          {"passed", ok}});
       std::fprintf(global.json ? stderr : stdout,
-                   "arity %u %-9s %ux%-4u %8llu rays, %llu disagree (%.2e), %llu id ties, issued %llu finished %llu, "
+                   "arity %u %-9s %ux%-4u %-9s %8llu rays, %llu disagree (%.2e), %llu id ties, issued %llu finished %llu, "
                    "%llu stack overflows: %s\n",
-                   v.arity, to_string(v.kernel).c_str(), v.workgroup.x, v.workgroup.y,
+                   v.arity, to_string(v.kernel).c_str(), v.workgroup.x, v.workgroup.y, to_string(v.nodes).c_str(),
                    static_cast<unsigned long long>(all.rays), static_cast<unsigned long long>(all.disagreements),
                    all.disagreement_fraction(), static_cast<unsigned long long>(all.id_ties),
                    static_cast<unsigned long long>(issued), static_cast<unsigned long long>(finished),

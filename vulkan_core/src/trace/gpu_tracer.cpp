@@ -27,6 +27,8 @@ TraceConfig checked(const Context& context, const TraceConfig& config) {
                 ExitCode::kUnsupported);
   if (config.language == "slang" && config.kernel == KernelMode::kSingle)
     throw Error("--language slang: only the separated traversal kernel has a Slang version", ExitCode::kUnsupported);
+  if (config.language == "slang" && config.nodes == NodeFormat::kQuantized)
+    throw Error("--language slang: the Slang kernel reads full nodes only (--nodes full)", ExitCode::kUnsupported);
   const std::uint32_t groups = ceil_div(config.pixels(), config.workgroup.area());
   if (groups > context.properties().limits.maxComputeWorkGroupCount[0])
     throw Error("--resolution with --workgroup needs " + std::to_string(groups) +
@@ -62,7 +64,8 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
       image_(context, 3ull * 4 * config_.pixels(), "image") {
   const std::vector<std::uint32_t> stage{config_.workgroup.x, config_.workgroup.y};
   const std::vector<std::uint32_t> traversal{config_.workgroup.x, config_.workgroup.y, arity, config_.stack_size,
-                                             config_.counters ? 1u : 0u, fetch_threshold_};
+                                             config_.counters ? 1u : 0u, fetch_threshold_,
+                                             config_.nodes == NodeFormat::kQuantized ? 1u : 0u};
   const std::string clock = shader_clock_ ? "_clock" : "";
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {

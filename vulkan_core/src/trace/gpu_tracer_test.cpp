@@ -37,17 +37,22 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
   for (std::uint32_t arity : {2u, 8u}) {
     BuildConfig build;
     build.arity = arity;
-    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build);
-    for (KernelMode kernel : {KernelMode::kSeparated, KernelMode::kSingle}) {
+    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, /*quantized=*/true);
+    for (const auto [kernel, nodes] : {std::pair{KernelMode::kSeparated, NodeFormat::kFull},
+                                       {KernelMode::kSingle, NodeFormat::kFull},
+                                       {KernelMode::kSeparated, NodeFormat::kQuantized},
+                                       {KernelMode::kSingle, NodeFormat::kQuantized}}) {
+      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, arity " + std::to_string(arity));
       TraceConfig config;
       config.kernel = kernel;
+      config.nodes = nodes;
       config.resolution = {16, 12};
       config.spp = 2;
       config.bounces = 1;
       config.record = true;
       config.workgroup = {8, 4};
-      GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, arity,
-                       ray_offset_for(mesh), config);
+      GpuTracer tracer(context, pipelines, bvh.nodes(nodes), *bvh.build.bvh.triangles, arity, ray_offset_for(mesh),
+                       config);
       const RenderResult r = tracer.render(kView);
       ASSERT_EQ(r.launches.size(), 4u);
       for (std::uint32_t slot : {0u, 2u}) {  // primary launches of both samples
@@ -85,7 +90,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
   BuildConfig build;
   build.arity = 2;
   build.max_leaf_size = 1;
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, false);
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 1;
@@ -105,7 +110,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
 
 TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {});
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 3;
@@ -121,7 +126,7 @@ TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
 
 TEST_F(GpuTracerTest, RefusesWorkgroupsTheDeviceCannotRun) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {});
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
   TraceConfig config;
   config.workgroup = {context.properties().limits.maxComputeWorkGroupInvocations + 1, 1};
   try {

@@ -1,23 +1,36 @@
 #pragma once
+#include <optional>
+
 #include "build/bvh.h"
 #include "build/config.h"
 #include "build/device_build.h"
 #include "build/stats.h"
+#include "device/buffer.h"
 #include "device/context.h"
 #include "device/pipeline.h"
 #include "scene/mesh.h"
+#include "trace/trace_config.h"
 
 namespace wbvh {
 
 // The BVH a trace runs on, built on the device and left in its buffers; the
-// downloaded copy gives the statistics and maps triangle ids for verify.
+// downloaded copy gives the statistics, maps triangle ids for verify and is
+// encoded into the quantized nodes when a trace reads those.
 struct TraceBvh {
   DeviceBuildResult build;
   WideBvh wide;
   BvhStats stats;
+  std::optional<Buffer> quantized_nodes;
+
+  // The node buffer the traversal reads for `format`.
+  const Buffer& nodes(NodeFormat format) const;
+  std::uint32_t node_size_bytes(NodeFormat format) const;
 };
 
-TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config);
+// Builds on the device; with `quantized`, also encodes and uploads the
+// quantized nodes (on the host: a pass over the downloaded nodes).
+TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config,
+                         bool quantized);
 
 // How far secondary rays start off the surface for this scene.
 float ray_offset_for(const Mesh& mesh);

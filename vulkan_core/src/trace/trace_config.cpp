@@ -15,6 +15,14 @@ KernelMode kernel_mode_from_string(const std::string& name) {
   throw Error("--kernel " + name + ": must be separated or single");
 }
 
+std::string to_string(NodeFormat format) { return format == NodeFormat::kQuantized ? "quantized" : "full"; }
+
+NodeFormat node_format_from_string(const std::string& name) {
+  if (name == "full") return NodeFormat::kFull;
+  if (name == "quantized") return NodeFormat::kQuantized;
+  throw Error("--nodes " + name + ": must be full or quantized");
+}
+
 Extent2 parse_extent(const std::string& text, const std::string& flag) {
   Extent2 e;
   const auto x = text.find('x');

@@ -12,6 +12,12 @@ enum class KernelMode { kSeparated, kSingle };
 std::string to_string(KernelMode mode);
 KernelMode kernel_mode_from_string(const std::string& name);  // throws wbvh::Error
 
+// How the traversal reads the BVH: full (the build's layout, float child
+// boxes) or quantized (8-bit child boxes, build/quantize.h).
+enum class NodeFormat { kFull, kQuantized };
+std::string to_string(NodeFormat format);
+NodeFormat node_format_from_string(const std::string& name);  // throws wbvh::Error
+
 struct Extent2 {
   std::uint32_t x = 0, y = 0;
   std::uint64_t area() const { return std::uint64_t{x} * y; }
@@ -33,6 +39,7 @@ struct TraceConfig {
   std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as are surely resident
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
   std::string language = "glsl";              // of the traversal kernel: glsl, or slang (separated only)
+  NodeFormat nodes = NodeFormat::kFull;       // specialization constant
 
   std::uint32_t launches() const { return spp * (bounces + 1); }
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
