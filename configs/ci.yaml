@@ -1,4 +1,4 @@
-# CI smoke sweep: every GLSL arity on two small scenes, on lavapipe in well under 5 minutes.
+# CI smoke sweep: every GLSL arity (and the quantized 4-wide nodes) on two small scenes, on lavapipe in well under 5 minutes.
 name: ci
 scenes:
   - {kind: interior, triangles: 10000, seed: 1}
@@ -17,5 +17,6 @@ defaults:
 methods:
   Binary: {arity: 2}
   Wide4: {arity: 4}
+  Wide4 quantized: {arity: 4, nodes: quantized}  # 8-bit child boxes (beyond the paper)
   Wide6: {arity: 6}
   Wide8: {arity: 8}

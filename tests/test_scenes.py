@@ -8,7 +8,11 @@ import io
 import tarfile
 from pathlib import Path
 
+import json
+import subprocess
+
 import numpy as np
+import OpenImageIO as oiio
 import pytest
 import trimesh
 
@@ -225,3 +229,22 @@ def test_previews_render_off_screen(tmp_path):
     assert [p.name for p in images] == ["overview.png", "view0.png", "view1.png"]
     for image in images:
         assert image.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("kind", sorted(kinds()))
+def test_every_view_of_every_kind_sees_the_sky(wbvh, kind, tmp_path):
+    """The sky is the path tracer's only light: a closed room would render black."""
+    vertices, faces = kinds()[kind].generate(5000, 1)
+    ply = tmp_path / f"{kind}.ply"
+    write_ply(ply, vertices, faces)
+    views = tmp_path / "views.json"
+    views.write_text(json.dumps({"views": generate_views(vertices, faces, 3, 0)}))
+    result = subprocess.run([str(wbvh), "run", "--scene", str(ply), "--views", str(views), "--resolution", "32x32",
+                             "--spp", "2", "--bounces", "2", "--repeat", "1", "--image-dir", str(tmp_path / "images")],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    images = sorted((tmp_path / "images").glob("*.pfm"))
+    assert len(images) == 3
+    for image in images:
+        pixels = oiio.ImageBuf(str(image)).get_pixels(oiio.FLOAT)
+        assert pixels.mean() > 1e-3, f"{image.name} is black"

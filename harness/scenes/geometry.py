@@ -249,6 +249,31 @@ def one(template: Template, position, scale=1.0, rotation: np.ndarray | None = N
     return instance(template, np.asarray([position], dtype=np.float32), scale, rotations)
 
 
+def wall_with_windows(center, size, along: int, windows: int, window_width: float, sill: float, head: float):
+    """A wall box (`size`, centred at `center`, standing on y = center.y - size.y / 2) with
+    `windows` evenly spaced openings `window_width` wide from height `sill` to `head` along
+    axis `along` (0 = x, 2 = z): the pieces as (center, size) pairs. Closed rooms see
+    nothing of the sky, the only light the path tracer has."""
+    center, size = np.asarray(center, dtype=np.float64), np.asarray(size, dtype=np.float64)
+    floor, length = center[1] - size[1] / 2, size[along]
+    start = center[along] - length / 2
+    pier = (length - windows * window_width) / (windows + 1)
+    if pier <= 0 or not 0 < sill < head < size[1]:
+        raise ValueError("the windows do not fit in the wall")
+
+    def piece(lo: float, hi: float, bottom: float, top: float):
+        c, s = center.copy(), size.copy()
+        c[along], s[along] = (lo + hi) / 2, hi - lo
+        c[1], s[1] = floor + (bottom + top) / 2, top - bottom
+        return c, s
+
+    pieces = [piece(start, start + length, 0.0, sill), piece(start, start + length, head, size[1])]
+    for k in range(windows + 1):
+        lo = start + k * (pier + window_width)
+        pieces.append(piece(lo, lo + pier, sill, head))
+    return pieces
+
+
 def uniform(rng: np.random.Generator, n: int, low, high) -> np.ndarray:
     """n points uniformly in the axis-aligned box [low, high], float32 (n, 3)."""
     return rng.uniform(np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64), (n, 3)).astype(np.float32)

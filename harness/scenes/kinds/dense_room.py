@@ -9,7 +9,7 @@ from harness.scenes import geometry as g
 from harness.scenes import props
 
 KIND = "dense_room"
-VERSION = 1
+VERSION = 2  # 2: two windows in the wall at x = width
 DESCRIPTION = "small living room: high-poly sculptures, sofa, cushions, shag rug, books, plants (lynxsdesign)"
 
 ROOM = np.array([7.0, 3.0, 6.0])
@@ -23,7 +23,8 @@ def generate(triangles: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
                          ([width / 2, height + 0.05, depth / 2], [width, 0.1, depth]),
                          ([width / 2, height / 2, -0.05], [width, height, 0.1]),
                          ([-0.05, height / 2, depth / 2], [0.1, height, depth]),
-                         ([width + 0.05, height / 2, depth / 2], [0.1, height, depth]),
+                         *g.wall_with_windows([width + 0.05, height / 2, depth / 2], [0.1, height, depth], 2, 2,
+                                              1.6, 0.8, 2.4),
                          ([width / 2, height / 2, depth + 0.05], [width, height, 0.1])]:
         builder.add(g.one(g.box(), center, size))
     for shelf_y in (0.4, 0.8, 1.2, 1.6, 2.0):  # a wall of shelves along z = 0

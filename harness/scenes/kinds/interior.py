@@ -8,7 +8,7 @@ from harness.scenes import geometry as g
 from harness.scenes import props
 
 KIND = "interior"
-VERSION = 1
+VERSION = 2  # 2: windows along the front wall
 DESCRIPTION = "restaurant room: bar, shelves, tables, chairs, many small objects (bistro_int)"
 
 ROOM = np.array([24.0, 4.5, 14.0])
@@ -18,8 +18,9 @@ def _structure(builder: g.MeshBuilder) -> None:
     width, height, depth = ROOM
     builder.add(g.one(g.box(), [width / 2, -0.05, depth / 2], [width + 0.4, 0.1, depth + 0.4]))
     builder.add(g.one(g.box(), [width / 2, height + 0.05, depth / 2], [width + 0.4, 0.1, depth + 0.4]))
+    # Street windows along the front wall let the sky in.
     for center, size in [
-        ([width / 2, height / 2, -0.1], [width + 0.4, height, 0.2]),
+        *g.wall_with_windows([width / 2, height / 2, -0.1], [width + 0.4, height, 0.2], 0, 5, 3.0, 0.9, 3.4),
         ([width / 2, height / 2, depth + 0.1], [width + 0.4, height, 0.2]),
         ([-0.1, height / 2, depth / 2], [0.2, height, depth]),
         ([width + 0.1, height / 2, depth / 2], [0.2, height, depth]),
