@@ -75,7 +75,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->delimiter(',')
       ->capture_default_str();
   add_trace_options(sub, o->trace, o->flags, false);
-  sub.add_option("--language", o->trace.language, "Traversal kernel: glsl, or slang (separated kernels only)")
+  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang (Slang: full nodes only)")
       ->check(CLI::IsMember({"glsl", "slang"}))
       ->capture_default_str();
   sub.add_option("--tolerance", o->tolerance, "Largest relative difference of hit distances that agrees")

@@ -25,8 +25,6 @@ TraceConfig checked(const Context& context, const TraceConfig& config) {
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
                     context.properties().deviceName + " lacks bufferDeviceAddress or shaderInt64",
                 ExitCode::kUnsupported);
-  if (config.language == "slang" && config.kernel == KernelMode::kSingle)
-    throw Error("--language slang: only the separated traversal kernel has a Slang version", ExitCode::kUnsupported);
   if (config.language == "slang" && config.nodes == NodeFormat::kQuantized)
     throw Error("--language slang: the Slang kernel reads full nodes only (--nodes full)", ExitCode::kUnsupported);
   const std::uint32_t groups = ceil_div(config.pixels(), config.workgroup.area());
@@ -69,7 +67,8 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
   const std::string clock = shader_clock_ ? "_clock" : "";
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {
-    single_ = &pipelines.get({"trace/single" + clock, traversal, kBufferCount, push});
+    const std::string single = config_.language == "slang" ? "trace/slang/single" : "trace/single";
+    single_ = &pipelines.get({single + clock, traversal, kBufferCount, push});
   } else {
     generate_ = &pipelines.get({"trace/generate", stage, kBufferCount, push});
     const std::string traverse = config_.language == "slang" ? "trace/slang/traverse" : "trace/traverse";

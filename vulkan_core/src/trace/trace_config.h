@@ -38,7 +38,7 @@ struct TraceConfig {
   std::uint32_t fetch_threshold = 0;          // 0: the paper's 20 of 32 lanes, scaled to the subgroup
   std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as are surely resident
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
-  std::string language = "glsl";              // of the traversal kernel: glsl, or slang (separated only)
+  std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant
 
   std::uint32_t launches() const { return spp * (bounces + 1); }

@@ -22,9 +22,14 @@
 // Bindings 0 and 1 (the nodes and triangles buffers) stay in the set layout
 // for the host's single buffer list, but the kernels read the BVH through the
 // device addresses in the push constants (see WideBvh below), as in GLSL.
-// Bindings 4 (paths) and 6 (image) are not used by the traversal kernel.
-[[vk::binding(2, 0)]] RWStructuredBuffer<Ray> rays;
-[[vk::binding(3, 0)]] RWStructuredBuffer<Hit> hits;
+// Bindings 4 (paths) and 6 (image) are used by the single kernel only. The
+// single kernel hands rays, hits, paths and the image between workgroups in
+// one dispatch, so they are coherent (GLSL declares them so for its single
+// kernel only; a Slang module cannot be declared two ways).
+[[vk::binding(2, 0)]] globallycoherent RWStructuredBuffer<Ray> rays;
+[[vk::binding(3, 0)]] globallycoherent RWStructuredBuffer<Hit> hits;
+[[vk::binding(4, 0)]] globallycoherent RWStructuredBuffer<PathState> paths;
+[[vk::binding(6, 0)]] globallycoherent RWStructuredBuffer<float> image;  // RGB sums per pixel
 // TraceGlobals followed by one TraceSlot per launch, as 32-bit words
 // (std430 layout of scalars: the same bytes as GLSL's `State` block).
 // Coherent as in GLSL: the single kernel hands it between workgroups.
@@ -45,6 +50,8 @@ uint hit_base(uint slot) { return (slot % pc.hit_regions) * pc.max_rays; }
 // Word offsets of the TraceGlobals / TraceSlot fields (layout.h).
 struct TraceState {
   static const uint kStackOverflows = 0;  // TraceGlobals.stack_overflows
+  static const uint kBarrierArrived = 1;  // .barrier_arrived
+  static const uint kBarrierGeneration = 2;  // .barrier_generation
 
   static const uint kRayCount = 0;        // TraceSlot.ray_count
   static const uint kNextRay = 1;         // .next_ray
@@ -66,6 +73,10 @@ struct TraceState {
     return before;
   }
   static void atomic_max(uint word, uint value) { InterlockedMax(state[word], value); }
+  static void atomic_exchange(uint word, uint value) {
+    uint before;
+    InterlockedExchange(state[word], value, before);
+  }
   static uint atomic_compare_swap(uint word, uint compare, uint value) {
     uint before;
     InterlockedCompareExchange(state[word], compare, value, before);
