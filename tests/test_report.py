@@ -136,3 +136,18 @@ def test_the_command_writes_the_pdf_and_refuses_missing_results(tmp_path):
     missing = subprocess.run([sys.executable, "-m", "harness", "report", str(tmp_path / "nothing"), "-o",
                               str(tmp_path / "x.pdf")], cwd=REPO, capture_output=True, text=True, timeout=60)
     assert missing.returncode == 1 and "no results table" in missing.stderr
+
+
+def test_rows_from_before_a_parameter_count_with_its_default(tmp_path):
+    """A table written before `nodes` existed, then extended by a sweep that has it: the
+    old rows ran with the default, so a newer run of the same configuration replaces them
+    instead of standing beside them."""
+    old = pd.read_parquet(FIXTURE / "results.parquet").drop(columns=["nodes"], errors="ignore")
+    new = old.assign(nodes="full", finished_at="2999-01-01T00:00:00+00:00", binary_sha256="f" * 64)
+    folder = tmp_path / "mixed"
+    folder.mkdir()
+    pd.concat([old, new], ignore_index=True).to_parquet(folder / "results.parquet", index=False)
+    frame = load_results([folder])
+    assert set(frame["nodes"]) == {"full"}
+    assert set(frame["binary_sha256"]) == {"f" * 64}
+    assert len(frame) == len(old)

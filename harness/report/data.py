@@ -38,14 +38,14 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
         frame = pd.read_parquet(file)
         if frame.empty:
             raise ValueError(f"{file}: the results table has no rows")
-        # A table written before a parameter existed ran with its default.
-        for parameter in PARAMETERS:
-            if parameter not in frame.columns and parameter in BUILTIN_DEFAULTS:
-                frame[parameter] = BUILTIN_DEFAULTS[parameter]
         frames.append(frame)
     if not frames:
         raise ValueError("no results tables given")
     frame = pd.concat(frames, ignore_index=True)
+    # Rows written before a parameter existed (a missing column, or empty cells where a
+    # sweep added new rows to an old table) ran with its default.
+    for parameter, default in BUILTIN_DEFAULTS.items():
+        frame[parameter] = frame[parameter].fillna(default) if parameter in frame.columns else default
     frame["source"] = frame["device_name"]
     return latest_runs(frame)
 
