@@ -154,4 +154,4 @@ def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
 
 def test_the_shipped_configs_load(tmp_path):
     counts = {name: len(expand(load_config(REPO / "configs" / f"{name}.yaml"))) for name in ("ci", "demo", "paper")}
-    assert counts == {"ci": 8, "demo": 25, "paper": 5 * 5 * 6 * 9 * 2}
+    assert counts == {"ci": 5 * 2, "demo": 25, "paper": 5 * 5 * 6 * 9 * 2}
