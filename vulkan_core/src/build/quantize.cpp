@@ -22,7 +22,9 @@ std::uint8_t box_byte(std::span<const std::uint32_t> box_words, std::uint32_t by
 }
 
 // Grid coordinates of [lo, hi] on one axis whose decoded planes contain it,
-// or false when 255 steps of `step` do not reach.
+// or false when 255 steps of `step` do not reach. The floor and ceil are
+// exact unless the offset from the origin rounds in double (exponents more
+// than 29 apart); the loops then step outwards until the decode contains it.
 bool quantize_interval(float lo, float hi, float origin, float step, std::uint32_t& q_lo, std::uint32_t& q_hi) {
   const double scaled_lo = std::floor((double(lo) - origin) / step), scaled_hi = std::ceil((double(hi) - origin) / step);
   if (scaled_hi > kMaxQ) return false;
