@@ -12,7 +12,7 @@ import matplotlib
 import numpy as np
 
 from harness.scenes.ply import read_ply
-from harness.scenes.preview import _aim, _polydata, _save, pyvista
+from harness.scenes.preview import aim_camera, triangle_mesh, save_and_close, pyvista
 
 LEVEL = 3  # 8 boxes: enough to see the split, few enough to tell apart
 CAPTION = f"illustrative top levels: the {2 ** LEVEL} boxes of level {LEVEL} of a median split on triangle centroids"
@@ -43,13 +43,13 @@ def bvh_picture(scene: Path, png: Path, size: tuple[int, int] = (900, 600)) -> P
     as coloured wireframes, seen from above a corner (scenes are y-up)."""
     vertices, faces = read_ply(scene)
     plotter = pyvista.Plotter(off_screen=True, window_size=list(size))
-    plotter.add_mesh(_polydata(vertices, faces), color="tan", opacity=0.45)
+    plotter.add_mesh(triangle_mesh(vertices, faces), color="tan", opacity=0.45)
     colors = matplotlib.colormaps["tab10"].colors
     for index, (low, high) in enumerate(level_boxes(vertices, faces)):
         box = pyvista.Box(bounds=(low[0], high[0], low[1], high[1], low[2], high[2]))
         plotter.add_mesh(box, style="wireframe", color=colors[index % len(colors)], line_width=3)
     low, high = vertices.min(axis=0), vertices.max(axis=0)
     center, diagonal = (low + high) / 2, float(np.linalg.norm(high - low))
-    _aim(plotter, center + np.array([0.5, 0.6, 0.75]) * diagonal, center, (0.0, 1.0, 0.0), 40.0)
+    aim_camera(plotter, center + np.array([0.5, 0.6, 0.75]) * diagonal, center, (0.0, 1.0, 0.0), 40.0)
     png.parent.mkdir(parents=True, exist_ok=True)
-    return _save(plotter, png)
+    return save_and_close(plotter, png)

@@ -24,7 +24,7 @@ def render_previews(scene: Path, views: Path | None, out_dir: Path, size: tuple[
     """Renders an overview of the scene from above (cameras as red markers looking at
     yellow targets) and the image of each view; returns the PNG paths."""
     vertices, faces = read_ply(scene)
-    mesh = _polydata(vertices, faces)
+    mesh = triangle_mesh(vertices, faces)
     camera_views = read_views(views) if views else []
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
@@ -34,23 +34,25 @@ def render_previews(scene: Path, views: Path | None, out_dir: Path, size: tuple[
     # Cut away what lies wholly in the top quarter (ceilings, roofs, crowns) to see inside.
     cut = low[1] + 0.75 * (high[1] - low[1])
     below = vertices[faces][:, :, 1].min(axis=1) <= cut
-    overview = _plotter(_polydata(vertices, faces[below]), size)
+    overview = _plotter(triangle_mesh(vertices, faces[below]), size)
     for view in camera_views:
         position, target = np.array(view["position"]), np.array(view["look_at"])
         overview.add_mesh(pyvista.Sphere(radius=0.01 * diagonal, center=position), color="red")
         overview.add_mesh(pyvista.Line(position, target), color="red", line_width=2)
         overview.add_mesh(pyvista.Sphere(radius=0.006 * diagonal, center=target), color="yellow")
-    _aim(overview, center + np.array([0.55, 0.6, 0.75]) * diagonal, center, (0.0, 1.0, 0.0), 45.0)
-    written.append(_save(overview, out_dir / "overview.png"))
+    aim_camera(overview, center + np.array([0.55, 0.6, 0.75]) * diagonal, center, (0.0, 1.0, 0.0), 45.0)
+    written.append(save_and_close(overview, out_dir / "overview.png"))
 
     for view in camera_views:
         plotter = _plotter(mesh, size)
-        _aim(plotter, view["position"], view["look_at"], view["up"], view["fov_y_deg"])
-        written.append(_save(plotter, out_dir / f"{view['name']}.png"))
+        aim_camera(plotter, view["position"], view["look_at"], view["up"], view["fov_y_deg"])
+        written.append(save_and_close(plotter, out_dir / f"{view['name']}.png"))
     return written
 
 
-def _polydata(vertices: np.ndarray, faces: np.ndarray):
+# The pieces below are shared with the report's BVH pictures (harness.report.bvhviz).
+def triangle_mesh(vertices: np.ndarray, faces: np.ndarray):
+    """A pyvista mesh of triangles (faces: (n, 3) vertex indices)."""
     return pyvista.PolyData(vertices, np.hstack([np.full((len(faces), 1), 3, dtype=np.int32), faces]).ravel())
 
 
@@ -60,7 +62,8 @@ def _plotter(mesh, size: tuple[int, int]):
     return plotter
 
 
-def _aim(plotter, position, look_at, up, fov_y_deg: float) -> None:
+def aim_camera(plotter, position, look_at, up, fov_y_deg: float) -> None:
+    """A pinhole camera as the core's views define it."""
     plotter.camera.position = tuple(position)
     plotter.camera.focal_point = tuple(look_at)
     plotter.camera.up = tuple(up)
@@ -68,7 +71,8 @@ def _aim(plotter, position, look_at, up, fov_y_deg: float) -> None:
     plotter.reset_camera_clipping_range()
 
 
-def _save(plotter, path: Path) -> Path:
+def save_and_close(plotter, path: Path) -> Path:
+    """Writes the plotter's image to `path` (PNG) and releases its window."""
     plotter.screenshot(str(path))
     plotter.close()
     return path
