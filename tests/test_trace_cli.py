@@ -222,26 +222,24 @@ def test_bad_views_file_names_the_field(wbvh, clutter, tmp_path, views, field):
 
 
 @pytest.mark.parametrize("kernel", ["separated", "single"])
-def test_slang_and_glsl_render_the_same_image(wbvh, clutter, tmp_path, kernel):
+@pytest.mark.parametrize("nodes", ["full", "quantized"])
+def test_slang_and_glsl_render_the_same_image(wbvh, clutter, tmp_path, kernel, nodes):
     """The Slang kernels are the GLSL ones written in Slang: same rays, same hits, same pixels."""
     path, views = clutter
     for language in ("glsl", "slang"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--kernel", kernel, "--language", language,
-                     *SMALL, "--repeat", "1", "--image-dir", tmp_path / language)
+                     "--nodes", nodes, *SMALL, "--repeat", "1", "--image-dir", tmp_path / language)
         assert result.returncode == 0, result.stderr
     for image in (tmp_path / "glsl").iterdir():
         assert image.read_bytes() == (tmp_path / "slang" / image.name).read_bytes(), image.name
 
 
-def test_slang_traversal_kernel_agrees_with_embree(wbvh, slivers, clutter):
+def test_slang_traversal_kernel_agrees_with_embree(wbvh, slivers):
     path, views = slivers
     result = run(wbvh, "verify", "--scene", path, "--views", views, "--language", "slang", "--arity", "2,4,6,8",
                  "--kernel", "separated,single", *SMALL, "--json")
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)["verify"]
     assert doc["passed"] and all(v["language"] == "slang" for v in doc["variants"])
-    assert {v["kernel"] for v in doc["variants"]} == {"separated", "single"}
-    path, views = clutter
-    result = run(wbvh, "run", "--scene", path, "--views", views, "--language", "slang", "--nodes", "quantized",
-                 timeout=60)
-    assert result.returncode == 3 and "--nodes full" in result.stderr
+    assert {(v["kernel"], v["nodes"]) for v in doc["variants"]} == {
+        (kernel, nodes) for kernel in ("separated", "single") for nodes in ("full", "quantized")}

@@ -79,7 +79,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_option("--backend", o->backend, "gpu (Vulkan kernels) or embree (Embree 3 on the host, same rays)")
       ->check(CLI::IsMember({"gpu", "embree"}))
       ->capture_default_str();
-  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang (Slang: full nodes only)")
+  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang")
       ->check(CLI::IsMember({"glsl", "slang"}))
       ->capture_default_str();
 

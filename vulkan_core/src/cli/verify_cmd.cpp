@@ -70,12 +70,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->delimiter(',')
       ->capture_default_str();
   sub.add_option("--workgroup", o->workgroups, "Workgroup sizes XxY to verify")->delimiter(',')->capture_default_str();
-  CLI::Option* nodes = sub.add_option("--nodes", o->nodes, "Node layouts to verify (Slang: full only, the default)")
+  sub.add_option("--nodes", o->nodes, "Node layouts to verify")
       ->check(CLI::IsMember({"full", "quantized"}))
       ->delimiter(',')
       ->capture_default_str();
   add_trace_options(sub, o->trace, o->flags, false);
-  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang (Slang: full nodes only)")
+  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang")
       ->check(CLI::IsMember({"glsl", "slang"}))
       ->capture_default_str();
   sub.add_option("--tolerance", o->tolerance, "Largest relative difference of hit distances that agrees")
@@ -83,9 +83,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_option("--max-disagreement", o->max_disagreement, "Largest fraction of rays allowed to disagree")
       ->capture_default_str();
 
-  return [&global, o, nodes] {
+  return [&global, o] {
     o->build.builder = builder_from_string(o->builder);
-    if (o->trace.language == "slang" && nodes->count() == 0) o->nodes = {"full"};
     TraceConfig config = o->trace;
     config.resolution = parse_extent(o->flags.resolution, "--resolution");
     config.record = true;

@@ -25,8 +25,6 @@ TraceConfig checked(const Context& context, const TraceConfig& config) {
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
                     context.properties().deviceName + " lacks bufferDeviceAddress or shaderInt64",
                 ExitCode::kUnsupported);
-  if (config.language == "slang" && config.nodes == NodeFormat::kQuantized)
-    throw Error("--language slang: the Slang kernel reads full nodes only (--nodes full)", ExitCode::kUnsupported);
   const std::uint32_t groups = ceil_div(config.pixels(), config.workgroup.area());
   if (groups > context.properties().limits.maxComputeWorkGroupCount[0])
     throw Error("--resolution with --workgroup needs " + std::to_string(groups) +

@@ -17,6 +17,7 @@
 [vk::constant_id(3)] const uint STACK_SIZE = 96;      // traversal stack entries per ray
 [vk::constant_id(4)] const bool COUNTERS = false;     // count nodes, boxes, triangles
 [vk::constant_id(5)] const uint FETCH_THRESHOLD = 20; // refill a subgroup below this many busy lanes
+[vk::constant_id(6)] const bool QUANTIZED = false;    // nodes in the quantized layout (layout.h)
 
 // --- Descriptor set 0 ----------------------------------------------------
 // Bindings 0 and 1 (the nodes and triangles buffers) stay in the set layout

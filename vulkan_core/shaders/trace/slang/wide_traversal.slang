@@ -302,6 +302,8 @@ bool is_leaf(uint ref) { return ref >= kLeafFlag && ref != kInvalidIndex; }
 // [triangle_next, triangle_end) are the triangles of the leaf being tested.
 struct Traversal<Node : IWideNode> {
   static const uint kNodeWords = kWideHeaderWords + Node.kChildren * kWideChildWords;
+  static const uint kQuantizedBoxWords = (3u * Node.kChildren + 3u) / 4u * 2u;  // quantized_box_words
+  static const uint kQuantizedNodeWords = kQuantizedHeaderWords + kQuantizedBoxWords + Node.kChildren;
 
   RayState ray;
   uint node, leaf;
@@ -356,18 +358,13 @@ struct Traversal<Node : IWideNode> {
     return float3(WideBvh.float_word(word + 3u), WideBvh.float_word(word + 4u), WideBvh.float_word(word + 5u));
   }
 
-  // Opens internal `node` when `wanted`: tests its children, sorts the hit
-  // ones near to far, pushes all but the nearest and continues with it.
-  // Called in subgroup-uniform control flow; lanes that do not want a node
-  // read the root's children instead and discard them, so the loads never
-  // run under a divergent mask.
-  [mutating]
-  void visit_node(bool wanted) {
-    const uint base = (wanted ? node : 0u) * kNodeWords;
-    const uint count = wanted ? WideBvh.word(base) : 0u;
-    ChildHits hits;
-    // Each child's box is loaded in the iteration before it is tested (every
-    // node has kChildren slots, unused ones zero, so the load is in range).
+  // Entry distances and references of the children of full node `index`;
+  // returns the child count. Each child's box is loaded in the iteration
+  // before it is tested (every node has kChildren slots, unused ones zero, so
+  // the load is in range).
+  uint open_full(uint index, inout ChildHits hits) {
+    const uint base = index * kNodeWords;
+    const uint count = WideBvh.word(base);
     uint word = base + kWideHeaderWords;
     float3 next_lo = child_lo(word), next_hi = child_hi(word);
     uint next_ref = WideBvh.word(word + 6u);
@@ -384,6 +381,46 @@ struct Traversal<Node : IWideNode> {
       const float e = ray.box_entry(lo, hi);
       hits.entry[c] = c < count ? e : kInfinity;
     }
+    return count;
+  }
+
+  // The same for a quantized node (layout.h): each plane decodes as
+  // fma(q, grid, origin), the arithmetic the encoder checked containment in.
+  uint open_quantized(uint index, inout ChildHits hits) {
+    const uint base = index * kQuantizedNodeWords;
+    const float3 origin = float3(WideBvh.float_word(base), WideBvh.float_word(base + 1u), WideBvh.float_word(base + 2u));
+    const uint header = WideBvh.word(base + 3u);
+    const float3 grid = asfloat((uint3(header, header >> 8u, header >> 16u) & 0xFFu) << 23u);
+    const uint count = header >> 24u;
+    uint boxes[12];  // sized for 8 children
+    [ForceUnroll]
+    for (uint w = 0u; w < kQuantizedBoxWords; ++w) boxes[w] = WideBvh.word(base + kQuantizedHeaderWords + w);
+    [ForceUnroll]
+    for (uint c = 0u; c < Node.kChildren; ++c) {
+      uint q[6];
+      [ForceUnroll]
+      for (uint i = 0u; i < 6u; ++i) {
+        const uint byte_index = 6u * c + i;
+        q[i] = (boxes[byte_index >> 2u] >> (8u * (byte_index & 3u))) & 0xFFu;
+      }
+      hits.ref[c] = WideBvh.word(base + kQuantizedHeaderWords + kQuantizedBoxWords + c);
+      const float3 lo = fma(float3(q[0], q[1], q[2]), grid, origin), hi = fma(float3(q[3], q[4], q[5]), grid, origin);
+      const float e = ray.box_entry(lo, hi);
+      hits.entry[c] = c < count ? e : kInfinity;
+    }
+    return count;
+  }
+
+  // Opens internal `node` when `wanted`: tests its children, sorts the hit
+  // ones near to far, pushes all but the nearest and continues with it.
+  // Called in subgroup-uniform control flow; lanes that do not want a node
+  // read the root's children instead and discard them, so the loads never
+  // run under a divergent mask.
+  [mutating]
+  void visit_node(bool wanted) {
+    ChildHits hits;
+    const uint read = wanted ? node : 0u;
+    const uint count = QUANTIZED ? open_quantized(read, hits) : open_full(read, hits);
     if (!wanted) return;
     if (COUNTERS) {
       ++visited_nodes;
