@@ -1,6 +1,5 @@
 #include "build/check.h"
 
-#include <bit>
 #include <cstring>
 #include <vector>
 
@@ -97,16 +96,6 @@ std::optional<std::string> check_wide_bvh(const WideBvh& bvh,
            " triangle ids for a mesh of " + str(n);
   }
 
-  auto word = [&](std::uint32_t node, std::size_t w) { return bvh.nodes[node * words + w]; };
-  auto child_box = [&](std::uint32_t node, std::uint32_t c) {
-    const std::size_t base = gpu::kWideHeaderWords + std::size_t{c} * gpu::kWideChildWords;
-    auto f = [&](std::size_t i) { return std::bit_cast<float>(word(node, base + i)); };
-    return gpu::Aabb{f(0), f(1), f(2), f(3), f(4), f(5)};
-  };
-  auto child_ref = [&](std::uint32_t node, std::uint32_t c) {
-    return word(node, gpu::kWideHeaderWords + std::size_t{c} * gpu::kWideChildWords + 6);
-  };
-
   constexpr std::uint32_t kNone = gpu::kInvalidIndex;
   std::vector<std::uint32_t> parent(bvh.node_count, kNone);     // referencing node
   std::vector<std::uint32_t> parent_slot(bvh.node_count, kNone);
@@ -116,23 +105,23 @@ std::optional<std::string> check_wide_bvh(const WideBvh& bvh,
   for (std::size_t q = 0; q < queue.size(); ++q) {
     const std::uint32_t node = queue[q];
     const std::string name = "node " + str(node);
-    const std::uint32_t count = word(node, 0);
+    const std::uint32_t count = bvh.child_count(node);
     if (count == 0 || count > k) {
       return name + ": child count " + str(count) + " is not in 1.." + str(k);
     }
-    if (word(node, 1) != 0) return name + ": reserved word is " + str(word(node, 1)) + ", not 0";
+    if (bvh.word(node, 1) != 0) return name + ": reserved word is " + str(bvh.word(node, 1)) + ", not 0";
     for (std::size_t w = gpu::kWideHeaderWords + count * gpu::kWideChildWords; w < words; ++w) {
-      if (word(node, w) != 0) return name + ": unused child slot word " + str(w) + " is not 0";
+      if (bvh.word(node, w) != 0) return name + ": unused child slot word " + str(w) + " is not 0";
     }
     std::uint32_t previous_internal = kNone;
     for (std::uint32_t c = 0; c < count; ++c) {
       const std::string slot = name + " child " + str(c);
-      const gpu::Aabb box = child_box(node, c);
-      if (parent[node] != kNone && !contains(child_box(parent[node], parent_slot[node]), box)) {
+      const gpu::Aabb box = bvh.child_box(node, c);
+      if (parent[node] != kNone && !contains(bvh.child_box(parent[node], parent_slot[node]), box)) {
         return "node " + str(parent[node]) + " child " + str(parent_slot[node]) +
                ": box does not contain " + slot + "'s box";
       }
-      const std::uint32_t ref = child_ref(node, c);
+      const std::uint32_t ref = bvh.child_ref(node, c);
       if (ref & gpu::kLeafFlag) {
         const std::uint32_t size = (ref >> gpu::kLeafCountShift) & gpu::kLeafCountMask;
         const std::uint32_t first = ref & gpu::kLeafFirstMask;

@@ -41,15 +41,15 @@ bool quantize_interval(float lo, float hi, float origin, float step, std::uint32
 }  // namespace
 
 std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
-  const std::uint32_t k = bvh.arity, wide_words = gpu::wide_node_words(k), words = gpu::quantized_node_words(k);
+  const std::uint32_t k = bvh.arity, words = gpu::quantized_node_words(k);
   std::vector<std::uint32_t> out(std::size_t{bvh.node_count} * words, 0u);
   for (std::uint32_t n = 0; n < bvh.node_count; ++n) {
-    const std::uint32_t* wide = &bvh.nodes[std::size_t{n} * wide_words];
     std::uint32_t* q = &out[std::size_t{n} * words];
-    const std::uint32_t count = wide[0];
-    auto plane = [&](std::uint32_t c, std::uint32_t i) {
-      return std::bit_cast<float>(wide[gpu::kWideHeaderWords + c * gpu::kWideChildWords + i]);
-    };
+    const std::uint32_t count = bvh.child_count(n);
+    std::array<gpu::Aabb, 8> boxes{};
+    for (std::uint32_t c = 0; c < count; ++c) boxes[c] = bvh.child_box(n, c);
+    // Plane i of child c: min x y z, then max x y z.
+    auto plane = [&](std::uint32_t c, std::uint32_t i) { return (&boxes[c].min_x)[i]; };
     std::array<float, 3> origin{}, top{};
     for (std::uint32_t a = 0; a < 3; ++a) {
       origin[a] = plane(0, a);
@@ -83,9 +83,7 @@ std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
       q[a] = std::bit_cast<std::uint32_t>(origin[a]);
     }
     q[3] = header;
-    for (std::uint32_t c = 0; c < k; ++c)
-      q[gpu::kQuantizedHeaderWords + gpu::quantized_box_words(k) + c] =
-          wide[gpu::kWideHeaderWords + c * gpu::kWideChildWords + 6];
+    for (std::uint32_t c = 0; c < k; ++c) q[gpu::kQuantizedHeaderWords + gpu::quantized_box_words(k) + c] = bvh.child_ref(n, c);
   }
   return out;
 }

@@ -11,29 +11,21 @@
 namespace wbvh {
 namespace {
 
-gpu::Aabb wide_child_box(const WideBvh& bvh, std::uint32_t node, std::uint32_t child) {
-  const std::uint32_t* w =
-      &bvh.nodes[std::size_t{node} * gpu::wide_node_words(bvh.arity) + gpu::kWideHeaderWords + child * gpu::kWideChildWords];
-  return {std::bit_cast<float>(w[0]), std::bit_cast<float>(w[1]), std::bit_cast<float>(w[2]),
-          std::bit_cast<float>(w[3]), std::bit_cast<float>(w[4]), std::bit_cast<float>(w[5])};
-}
-
 // Every decoded child box contains the child's exact box and is at most two
 // grid steps looser per side (one from the grid, one from float rounding);
-// references, counts and the padding bytes are as the wide node has them.
+// references and counts are as the wide node has them.
 void expect_faithful(const WideBvh& bvh) {
   const std::vector<std::uint32_t> q = quantize_nodes(bvh);
   const std::uint32_t k = bvh.arity, words = gpu::quantized_node_words(k);
   ASSERT_EQ(q.size(), std::size_t{bvh.node_count} * words);
   for (std::uint32_t n = 0; n < bvh.node_count; ++n) {
-    const std::uint32_t* wide = &bvh.nodes[std::size_t{n} * gpu::wide_node_words(k)];
     const std::uint32_t* node = &q[std::size_t{n} * words];
-    ASSERT_EQ(node[3] >> 24, wide[0]) << "node " << n;
+    ASSERT_EQ(node[3] >> 24, bvh.child_count(n)) << "node " << n;
     for (std::uint32_t c = 0; c < k; ++c) {
       const std::uint32_t ref = node[gpu::kQuantizedHeaderWords + gpu::quantized_box_words(k) + c];
-      ASSERT_EQ(ref, wide[gpu::kWideHeaderWords + c * gpu::kWideChildWords + 6]) << "node " << n << " child " << c;
-      if (c >= wide[0]) continue;
-      const gpu::Aabb exact = wide_child_box(bvh, n, c), decoded = decode_quantized_box(q, k, n, c);
+      ASSERT_EQ(ref, bvh.child_ref(n, c)) << "node " << n << " child " << c;
+      if (c >= bvh.child_count(n)) continue;
+      const gpu::Aabb exact = bvh.child_box(n, c), decoded = decode_quantized_box(q, k, n, c);
       const float* e = &exact.min_x;
       const float* d = &decoded.min_x;
       for (std::uint32_t i = 0; i < 6; ++i) {

@@ -1,7 +1,6 @@
 #include "build/stats.h"
 
 #include <algorithm>
-#include <bit>
 #include <utility>
 
 #include "build/cpu/aabb.h"
@@ -47,15 +46,6 @@ BvhStats compute_stats(const WideBvh& wide, const BinaryBvh& binary,
   s.node_bytes = std::uint64_t{wide.node_count} * gpu::wide_node_bytes(wide.arity);
   s.triangle_bytes = wide.triangles.size() * sizeof(gpu::Triangle);
 
-  const std::size_t words = gpu::wide_node_words(wide.arity);
-  auto slot = [&](std::uint32_t node, std::uint32_t c) {
-    return node * words + gpu::kWideHeaderWords + c * gpu::kWideChildWords;
-  };
-  auto child_box = [&](std::uint32_t node, std::uint32_t c) {
-    auto f = [&](std::size_t i) { return std::bit_cast<float>(wide.nodes[slot(node, c) + i]); };
-    return gpu::Aabb{f(0), f(1), f(2), f(3), f(4), f(5)};
-  };
-
   // Breadth-first from the root (depth 0), so each node's depth is known
   // before its children's.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> queue{{0, 0}};  // (node, depth)
@@ -65,13 +55,13 @@ BvhStats compute_stats(const WideBvh& wide, const BinaryBvh& binary,
   double root_area = 0;
   for (std::size_t q = 0; q < queue.size(); ++q) {
     const auto [node, depth] = queue[q];
-    const std::uint32_t count = wide.nodes[node * words];
+    const std::uint32_t count = wide.child_count(node);
     children += count;
     gpu::Aabb bounds = cpu::kEmptyAabb;
     for (std::uint32_t c = 0; c < count; ++c) {
-      const gpu::Aabb box = child_box(node, c);
+      const gpu::Aabb box = wide.child_box(node, c);
       bounds = cpu::box_union(bounds, box);
-      const std::uint32_t ref = wide.nodes[slot(node, c) + 6];
+      const std::uint32_t ref = wide.child_ref(node, c);
       if (!(ref & gpu::kLeafFlag)) {
         queue.emplace_back(ref, depth + 1);
         continue;

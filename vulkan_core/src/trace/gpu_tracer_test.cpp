@@ -38,7 +38,7 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
     BuildConfig build;
     build.arity = arity;
     const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, /*quantized=*/true);
-    for (const auto [kernel, nodes] : {std::pair{KernelMode::kSeparated, NodeFormat::kFull},
+    for (const auto& [kernel, nodes] : {std::pair{KernelMode::kSeparated, NodeFormat::kFull},
                                        {KernelMode::kSingle, NodeFormat::kFull},
                                        {KernelMode::kSeparated, NodeFormat::kQuantized},
                                        {KernelMode::kSingle, NodeFormat::kQuantized}}) {
