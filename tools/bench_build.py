@@ -8,8 +8,6 @@ the scene's look) plus, when the harness can make one, a procedural scene.
 from __future__ import annotations
 
 import argparse
-import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +17,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from harness.scenes.ply import write_ply  # noqa: E402  (the harness is not installed)
+from wbvh_json import wbvh_json  # noqa: E402  (beside this script)
 
 
 def write_random_mesh(path: Path, triangles: int, seed: int = 1) -> None:
@@ -31,11 +30,7 @@ def write_random_mesh(path: Path, triangles: int, seed: int = 1) -> None:
 
 
 def run_build(wbvh: Path, scene: Path, extra: list[str], timeout: float) -> dict:
-    cmd = [str(wbvh), "--timeout-s", str(timeout), "build", "--scene", str(scene), "--json", *extra]
-    out = subprocess.run(cmd, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr}")
-    return json.loads(out.stdout)
+    return wbvh_json(wbvh, "build", ["--scene", str(scene), *extra], timeout)
 
 
 def main() -> None:

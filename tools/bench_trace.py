@@ -14,12 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from wbvh_json import wbvh_json  # beside this script
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -55,11 +55,7 @@ VIEWS = {"views": [
 
 
 def run(wbvh: Path, args: list[str], timeout: float) -> dict:
-    cmd = [str(wbvh), "--timeout-s", str(timeout), "run", *args, "--json"]
-    out = subprocess.run(cmd, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(f"{' '.join(cmd)} failed ({out.returncode}):\n{out.stderr}")
-    return json.loads(out.stdout)
+    return wbvh_json(wbvh, "run", args, timeout)
 
 
 def main() -> None:
