@@ -19,7 +19,7 @@ find_package(Threads REQUIRED)
 find_program(GLSLANG glslangValidator REQUIRED)
 
 # --- Shaders: every shaders/**/*.comp is compiled to SPIR-V at build time and
-# embedded in the binary, keyed by its path without extension ("build/morton").
+# embedded in the binary, keyed by its path without extension ("bvh/morton").
 file(GLOB_RECURSE SHADER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.comp)
 set(SPIRV_DIR ${CMAKE_CURRENT_BINARY_DIR}/spirv)
 set(SHADER_HEADERS)

@@ -62,7 +62,7 @@ WBVH_CONST kLeafFirstMask = 0x07FFFFFFu;
 WBVH_CONST kMaxLeafSize = 15u;
 
 // ---------------------------------------------------------------------------
-// Quantized wide node (trace option --nodes quantized; build/quantize.h): the
+// Quantized wide node (trace option --nodes quantized; nodes/quantize.h): the
 // same tree, child boxes stored as 8-bit offsets on a power-of-two grid
 // anchored at the node's lower corner (after Ylitie et al. 2017), so a node
 // is 40/56/80/96 bytes instead of 64/120/176/232 for arity 2/4/6/8.
@@ -75,6 +75,18 @@ WBVH_CONST kMaxLeafSize = 15u;
 // A decoded plane is fma(q, 2^(e-127), origin) in float, and the encoder
 // checks in that same arithmetic that every decoded box contains the child.
 WBVH_CONST kQuantizedHeaderWords = 4u;
+
+// ---------------------------------------------------------------------------
+// Specialization-constant ids of the trace kernels (GLSL constant_id, Slang
+// vk::constant_id, the host's PipelineDesc.specialization in this order).
+WBVH_CONST kSpecWorkgroupX = 0u;
+WBVH_CONST kSpecWorkgroupY = 1u;
+WBVH_CONST kSpecArity = 2u;
+WBVH_CONST kSpecStackSize = 3u;
+WBVH_CONST kSpecCounters = 4u;
+WBVH_CONST kSpecFetchThreshold = 5u;
+WBVH_CONST kSpecQuantized = 6u;
+WBVH_CONST kTraceSpecCount = 7u;
 
 // ---------------------------------------------------------------------------
 // Path tracing (trace/*.comp). A ray covers [tmin, tmax]; both finite or +inf.

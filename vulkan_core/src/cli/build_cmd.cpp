@@ -5,14 +5,14 @@
 #include <map>
 #include <optional>
 
-#include "build/check.h"
-#include "build/cpu/binned_sah.h"
-#include "build/cpu/reference.h"
-#include "build/embree_build.h"
+#include "bvh/check.h"
+#include "bvh/cpu/binned_sah.h"
+#include "bvh/cpu/reference.h"
+#include "bvh/embree_build.h"
 #include "trace/dispatch_size.h"
 #include "common/statistics.h"
-#include "build/device_build.h"
-#include "build/stats.h"
+#include "bvh/device_build.h"
+#include "bvh/stats.h"
 #include "cli/build_options.h"
 #include "cli/session.h"
 #include "common/error.h"

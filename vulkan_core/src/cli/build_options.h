@@ -2,9 +2,9 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
-#include "build/config.h"
-#include "build/device_build.h"
-#include "build/stats.h"
+#include "bvh/config.h"
+#include "bvh/device_build.h"
+#include "bvh/stats.h"
 
 namespace wbvh::cli {
 

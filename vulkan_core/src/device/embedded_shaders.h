@@ -5,7 +5,7 @@
 
 namespace wbvh {
 // One compiled compute shader, keyed by its path under shaders/ without the
-// extension, e.g. "build/morton".
+// extension, e.g. "bvh/morton".
 struct EmbeddedShader {
   std::string_view name;
   std::span<const std::uint32_t> spirv;

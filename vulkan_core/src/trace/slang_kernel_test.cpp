@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "../../tests/procedural_meshes.h"
-#include "build/device_build.h"
+#include "bvh/device_build.h"
 #include "common/layout.h"
 #include "device/buffer.h"
 #include "device/commands.h"

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "build/quantize.h"
+#include "nodes/quantize.h"
 #include "common/error.h"
 #include "trace/trace_config.h"
 

@@ -1,10 +1,10 @@
 #pragma once
 #include <optional>
 
-#include "build/bvh.h"
-#include "build/config.h"
-#include "build/device_build.h"
-#include "build/stats.h"
+#include "bvh/bvh.h"
+#include "bvh/config.h"
+#include "bvh/device_build.h"
+#include "bvh/stats.h"
 #include "device/buffer.h"
 #include "device/context.h"
 #include "device/pipeline.h"

@@ -13,7 +13,7 @@ std::string to_string(KernelMode mode);
 KernelMode kernel_mode_from_string(const std::string& name);  // throws wbvh::Error
 
 // How the traversal reads the BVH: full (the build's layout, float child
-// boxes) or quantized (8-bit child boxes, build/quantize.h).
+// boxes) or quantized (8-bit child boxes, nodes/quantize.h).
 enum class NodeFormat { kFull, kQuantized };
 std::string to_string(NodeFormat format);
 NodeFormat node_format_from_string(const std::string& name);  // throws wbvh::Error

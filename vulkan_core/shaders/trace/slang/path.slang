@@ -1,7 +1,7 @@
 // Camera rays and diffuse shading of the wavefront path tracer in Slang: the
 // twin of trace/path.glsl (same formulas in the same order), used by the
 // Slang single kernel (single_kernel.slang).
-__exported import trace_resources;
+__exported import resources;
 
 // PCG hash (Jarzynski & Olano 2020): stateless, so every pixel, sample and
 // bounce gets the same random numbers in every run and on every backend.

@@ -3,7 +3,7 @@
 // software scheduler runs the stages in order (generate, then per bounce
 // traverse and shade) with a device-wide barrier between stages; the host
 // sizes the dispatch so every workgroup is resident (pc.workgroups).
-__exported import wide_traversal;
+__exported import traversal;
 __exported import path;
 
 static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;

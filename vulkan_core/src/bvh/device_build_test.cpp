@@ -1,0 +1,144 @@
+// The device build equals the CPU reference, stage by stage, node for node.
+#include "bvh/device_build.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "../../tests/procedural_meshes.h"
+#include "bvh/check.h"
+#include "bvh/cpu/reference.h"
+#include "device/context.h"
+
+namespace wbvh {
+namespace {
+
+struct NamedMesh {
+  std::string name;
+  std::vector<gpu::Triangle> triangles;
+};
+
+std::vector<NamedMesh> small_meshes() {
+  std::vector<NamedMesh> meshes;
+  for (std::size_t n : {1, 2, 3, 17}) meshes.push_back({"random" + std::to_string(n), test::random_triangles(n, n)});
+  meshes.push_back({"coincident", test::coincident_triangles(100)});
+  meshes.push_back({"degenerate", test::degenerate_triangles(300, 7)});
+  meshes.push_back({"flat", test::flat_triangles(500, 8)});
+  meshes.push_back({"slivers", test::sliver_triangles(500, 9)});
+  meshes.push_back({"random10k", test::random_triangles(10000, 10)});
+  return meshes;
+}
+
+bool same_bits(const void* a, const void* b, std::size_t bytes) { return std::memcmp(a, b, bytes) == 0; }
+
+// Exact equality (floats compared as values, so -0 == +0).
+void expect_same_boxes(const gpu::BinaryNode& a, const gpu::BinaryNode& b, const std::string& where) {
+  EXPECT_TRUE(a.min_x == b.min_x && a.min_y == b.min_y && a.min_z == b.min_z && a.max_x == b.max_x &&
+              a.max_y == b.max_y && a.max_z == b.max_z)
+      << where;
+}
+
+void expect_equal(const DeviceBuildResult& device, const cpu::BuildOutput& cpu, const std::string& label) {
+  ASSERT_EQ(device.morton->codes, cpu.morton.codes) << label << ": morton codes";
+  ASSERT_EQ(device.sort->order, cpu.sort.order) << label << ": sorted order";
+  const BinaryBvh& db = *device.binary;
+  ASSERT_EQ(db.root, cpu.binary.root) << label;
+  ASSERT_EQ(db.ploc_iterations, cpu.binary.ploc_iterations) << label;
+  ASSERT_EQ(db.nodes.size(), cpu.binary.nodes.size()) << label;
+  for (std::size_t i = 0; i < db.nodes.size(); ++i) {
+    ASSERT_EQ(db.nodes[i].left, cpu.binary.nodes[i].left) << label << ": binary node " << i;
+    ASSERT_EQ(db.nodes[i].right, cpu.binary.nodes[i].right) << label << ": binary node " << i;
+    expect_same_boxes(db.nodes[i], cpu.binary.nodes[i], label + ": binary node " + std::to_string(i));
+  }
+  ASSERT_EQ(device.collapse->collapsible, cpu.collapse.collapsible) << label;
+  ASSERT_EQ(device.collapse->prim_count, cpu.collapse.prim_count) << label;
+  ASSERT_EQ(device.collapse->cost, cpu.collapse.cost) << label;
+  const WideBvh wide = device.bvh.download();
+  ASSERT_EQ(wide.node_count, cpu.wide.node_count) << label;
+  // Header and reference words exactly; box words as float values (a zero's
+  // sign may depend on the operand order of min/max).
+  ASSERT_EQ(wide.nodes.size(), cpu.wide.nodes.size()) << label;
+  const std::uint32_t words = gpu::wide_node_words(wide.arity);
+  for (std::size_t i = 0; i < wide.nodes.size(); ++i) {
+    const std::uint32_t word = i % words;
+    const bool box_word = word >= gpu::kWideHeaderWords && (word - gpu::kWideHeaderWords) % gpu::kWideChildWords < 6;
+    float a, b;
+    std::memcpy(&a, &wide.nodes[i], 4);
+    std::memcpy(&b, &cpu.wide.nodes[i], 4);
+    ASSERT_TRUE(box_word ? a == b : wide.nodes[i] == cpu.wide.nodes[i])
+        << label << ": wide node " << i / words << " word " << word;
+  }
+  ASSERT_EQ(wide.triangle_ids, cpu.wide.triangle_ids) << label;
+  ASSERT_TRUE(same_bits(wide.triangles.data(), cpu.wide.triangles.data(), wide.triangles.size() * sizeof(gpu::Triangle)))
+      << label;
+}
+
+class DeviceBuild : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    context_ = new Context({/*validate=*/true, "", 60.0});
+    pipelines_ = new PipelineCache(*context_);
+  }
+  static void TearDownTestSuite() {
+    delete pipelines_;
+    delete context_;
+  }
+  void run(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config, const std::string& label) {
+    const auto device = build_on_device(*context_, *pipelines_, triangles, config, {.keep_intermediates = true});
+    const auto cpu = cpu::build(triangles, config);
+    expect_equal(device, cpu, label);
+    const auto violation = check_wide_bvh(device.bvh.download(), triangles, config.max_leaf_size);
+    EXPECT_FALSE(violation) << label << ": " << *violation;
+    EXPECT_EQ(validation_message_count(), 0u) << label;
+  }
+  // Both builders x arity 2/4/6/8 x c_t 1..6, stopping at the first mismatch.
+  void run_every_config(const std::vector<gpu::Triangle>& triangles, const std::string& name) {
+    for (Builder builder : {Builder::kPloc, Builder::kLbvh})
+      for (std::uint32_t arity : {2u, 4u, 6u, 8u})
+        for (float ct : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f}) {
+          BuildConfig config;
+          config.builder = builder;
+          config.arity = arity;
+          config.ct = ct;
+          run(triangles, config,
+              name + " " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
+          if (HasFatalFailure()) return;
+        }
+  }
+  static Context* context_;
+  static PipelineCache* pipelines_;
+};
+Context* DeviceBuild::context_ = nullptr;
+PipelineCache* DeviceBuild::pipelines_ = nullptr;
+
+TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
+  for (const auto& mesh : small_meshes()) {
+    run_every_config(mesh.triangles, mesh.name);
+    if (HasFatalFailure()) return;
+  }
+}
+
+TEST_F(DeviceBuild, EqualsCpuReferenceAt100kTriangles) {
+  run_every_config(test::random_triangles(100000, 100), "random100k");
+}
+
+TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {
+  const auto triangles = test::random_triangles(5000, 5);
+  BuildConfig config;
+  config.ploc_radius = 2;
+  run(triangles, config, "radius 2");
+  const auto narrow = cpu::build(triangles, config);
+  config.ploc_radius = 64;
+  run(triangles, config, "radius 64");
+  EXPECT_NE(narrow.binary.ploc_iterations, cpu::build(triangles, config).binary.ploc_iterations);
+}
+
+TEST_F(DeviceBuild, CoincidentTrianglesNeedFewIterations) {
+  const auto device = build_on_device(*context_, *pipelines_, test::coincident_triangles(4096), BuildConfig{});
+  EXPECT_LE(device.ploc_iterations, 16u);  // halving: log2(4096) + a few
+}
+
+}  // namespace
+}  // namespace wbvh
