@@ -6,7 +6,8 @@ namespace wbvh {
 
 enum class Builder { kPloc, kLbvh };
 
-// Parameters of one BVH build. Defaults are the paper's.
+// Parameters of one BVH build. Defaults are the paper's; the allowed values
+// are in the parameter table (params/parameters.h).
 struct BuildConfig {
   Builder builder = Builder::kPloc;
   std::uint32_t arity = 4;          // 2, 4, 6 or 8
@@ -14,10 +15,12 @@ struct BuildConfig {
   float ci = 2.0f;                  // SAH intersection cost c_i per triangle
   std::uint32_t ploc_radius = 16;   // PLOC++ search radius r
   std::uint32_t max_leaf_size = 15; // at most 15: the leaf reference has 4 count bits
+
+  bool operator==(const BuildConfig&) const = default;
 };
 
 std::string to_string(Builder b);
 Builder builder_from_string(const std::string& name);  // throws wbvh::Error
-void validate(const BuildConfig& config);              // throws wbvh::Error naming the field
+void validate(const BuildConfig& config);              // against the parameter table; throws wbvh::Error naming the flag
 
 }  // namespace wbvh

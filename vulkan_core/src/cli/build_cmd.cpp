@@ -13,7 +13,8 @@
 #include "common/statistics.h"
 #include "bvh/device_build.h"
 #include "bvh/stats.h"
-#include "cli/build_options.h"
+#include "cli/json_blocks.h"
+#include "cli/parameter_options.h"
 #include "cli/session.h"
 #include "common/error.h"
 #include "common/json_output.h"
@@ -25,8 +26,8 @@ namespace {
 
 struct Options {
   std::string scene;
-  BuildConfig config;
-  std::string builder;
+  std::unique_ptr<ParameterOptions> parameters;
+  RunParameters values;
   bool check = false;
   std::string inject_fault;
   std::uint32_t repeat = 1;
@@ -49,7 +50,7 @@ void inject_fault(WideBvh& bvh, const std::string& kind) {
 CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   auto o = std::make_shared<Options>();
   sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
-  add_build_options(sub, o->config, o->builder);
+  o->parameters = std::make_unique<ParameterOptions>(sub, "build", default_parameters());
   sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
   sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
       ->check(CLI::IsMember({"box", "triangle", "ref"}));
@@ -62,8 +63,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->check(CLI::IsMember({"embree", "binned-sah"}))
       ->delimiter(',');
   return [&global, o] {
-    o->config.builder = builder_from_string(o->builder);
-    validate(o->config);
+    o->values = o->parameters->values();
+    const BuildConfig& config = o->values.build;
     const auto load_start = std::chrono::steady_clock::now();
     const Mesh mesh = load_ply(o->scene);
     const double load_ms =
@@ -78,7 +79,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     const std::uint32_t builds = o->repeat > 1 || !o->compare.empty() ? o->repeat + 1 : 1;
     for (std::uint32_t r = 0; r < builds; ++r) {
       const auto host_start = std::chrono::steady_clock::now();
-      built.emplace(build_on_device(session.context, session.pipelines, mesh.triangles, o->config,
+      built.emplace(build_on_device(session.context, session.pipelines, mesh.triangles, config,
                                     {.keep_intermediates = r + 1 == builds}));
       const double host_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - host_start).count();
@@ -89,7 +90,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     DeviceBuildResult& result = *built;
     for (auto& [stage, ms] : result.stage_ms) ms = median(samples[stage]);
     WideBvh wide = result.bvh.download();
-    const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, o->config.ct, o->config.ci);
+    const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);
 
     nlohmann::ordered_json compare;
     for (const auto& reference : o->compare) {
@@ -102,8 +103,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                              {"device_over_embree", result.stage_ms.at("total") / median(ms)}};
       } else {
         const BinaryBvh binned = cpu::build_binned_sah(mesh.triangles);
-        const CollapseResult collapsed = cpu::collapse(binned, o->config.ct, o->config.ci, o->config.max_leaf_size);
-        const double binned_cost = binary_sah_cost(binned, collapsed, o->config.ct, o->config.ci);
+        const CollapseResult collapsed = cpu::collapse(binned, config.ct, config.ci, config.max_leaf_size);
+        const double binned_cost = binary_sah_cost(binned, collapsed, config.ct, config.ci);
         compare["binned_sah"] = {{"bins", 32},
                                  {"binary_sah_cost", binned_cost},
                                  {"ours_over_binned", stats.binary_sah_cost / binned_cost}};
@@ -113,12 +114,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     std::string violation;
     if (o->check) {
       if (!o->inject_fault.empty()) inject_fault(wide, o->inject_fault);
-      if (auto found = check_wide_bvh(wide, mesh.triangles, o->config.max_leaf_size)) violation = *found;
+      if (auto found = check_wide_bvh(wide, mesh.triangles, config.max_leaf_size)) violation = *found;
     }
     if (global.json) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
-      auto build = build_json(o->config, result, stats);
+      auto build = build_json(o->values, result, stats);
       build["host_ms"] = median(host_samples);
       build["repetitions"] = host_samples.size();
       nlohmann::ordered_json stage_samples;
@@ -133,7 +134,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       emit_json(doc);
     } else {
       std::printf("%s: %zu triangles, %s arity %u: %llu nodes, %.2f children/node, %.2f triangles/leaf, SAH %.3f\n",
-                  o->scene.c_str(), mesh.triangles.size(), o->builder.c_str(), o->config.arity,
+                  o->scene.c_str(), mesh.triangles.size(), to_string(config.builder).c_str(), config.arity,
                   static_cast<unsigned long long>(stats.internal_nodes), stats.avg_children_per_node,
                   stats.avg_prims_per_leaf, stats.sah_cost);
       for (const auto& [stage, ms] : result.stage_ms) std::printf("  %-10s %9.3f ms\n", stage.c_str(), ms);

@@ -6,7 +6,8 @@
 #include <optional>
 #include <thread>
 
-#include "cli/build_options.h"
+#include "cli/json_blocks.h"
+#include "cli/parameter_options.h"
 #include "cli/session.h"
 #include "common/error.h"
 #include "common/json_output.h"
@@ -19,16 +20,13 @@
 #include "trace/gpu_tracer.h"
 #include "trace/image.h"
 #include "trace/trace_bvh.h"
-#include "trace/trace_options.h"
 
 namespace wbvh::cli {
 namespace {
 
 struct Options {
-  std::string scene, views, builder, backend = "gpu", image, image_dir, nodes = "full";
-  BuildConfig build;
-  TraceConfig trace;
-  TraceFlags flags;
+  std::string scene, views, image, image_dir;
+  std::unique_ptr<ParameterOptions> parameters;
 };
 
 // Where the image of `view` goes: --image-dir/VIEW.pfm, --image as given
@@ -65,34 +63,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   auto o = std::make_shared<Options>();
   sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
   sub.add_option("--views", o->views, "Camera views JSON")->required();
-  add_build_options(sub, o->build, o->builder);
-  sub.add_option("--kernel", o->flags.kernel, "separated (a dispatch per stage) or single (one persistent dispatch)")
-      ->check(CLI::IsMember({"separated", "single"}))
-      ->capture_default_str();
-  sub.add_option("--workgroup", o->flags.workgroup, "Workgroup size XxY of the trace kernels")->capture_default_str();
-  add_trace_options(sub, o->trace, o->flags, true);
-  sub.add_option("--nodes", o->nodes, "Node layout the traversal reads: full (float boxes) or quantized (8-bit boxes)")
-      ->check(CLI::IsMember({"full", "quantized"}))
-      ->capture_default_str();
+  o->parameters = std::make_unique<ParameterOptions>(sub, "run", default_parameters());
   sub.add_option("--image", o->image, "Write the image as PFM (several views: NAME.VIEW.pfm)");
   sub.add_option("--image-dir", o->image_dir, "Write VIEW.pfm per view into this directory");
-  sub.add_option("--backend", o->backend, "gpu (Vulkan kernels) or embree (Embree 3 on the host, same rays)")
-      ->check(CLI::IsMember({"gpu", "embree"}))
-      ->capture_default_str();
-  sub.add_option("--language", o->trace.language, "Traversal kernel language: glsl or slang")
-      ->check(CLI::IsMember({"glsl", "slang"}))
-      ->capture_default_str();
 
   return [&global, o] {
-    TraceConfig& config = o->trace;
-    o->build.builder = builder_from_string(o->builder);
-    validate(o->build);
-    config.kernel = kernel_mode_from_string(o->flags.kernel);
-    config.workgroup = parse_extent(o->flags.workgroup, "--workgroup");
-    config.resolution = parse_extent(o->flags.resolution, "--resolution");
-    config.nodes = node_format_from_string(o->nodes);
-    validate(config);
-    const bool embree = o->backend == "embree";
+    const RunParameters parameters = o->parameters->values();
+    const BuildConfig& build = parameters.build;
+    const TraceConfig& config = parameters.trace;
+    const bool embree = parameters.backend == "embree";
 
     DeviceSession session(global);
     if (!embree) check_workgroup_supported(session.context, config.workgroup);  // before any work
@@ -108,7 +87,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       embree_scene.emplace(mesh.triangles, std::max(1u, std::thread::hardware_concurrency()));
       embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
     } else {
-      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, o->build,
+      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build,
                                   config.nodes == NodeFormat::kQuantized));
       // Timed renders run the kernel without counters; counters come from one
       // more render per view by a counting kernel without speculation, whose
@@ -116,10 +95,10 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       TraceConfig timed = config;
       timed.counters = false;
       gpu_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes), *bvh->build.bvh.triangles,
-                         o->build.arity, ray_offset_for(mesh), timed);
+                         build.arity, ray_offset_for(mesh), timed);
       if (config.counters)
         counting_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes),
-                                *bvh->build.bvh.triangles, o->build.arity, ray_offset_for(mesh), config);
+                                *bvh->build.bvh.triangles, build.arity, ray_offset_for(mesh), config);
     }
     auto render = [&](const View& view, std::uint32_t samples) {
       return embree ? embree_tracer->render(view, samples) : gpu_tracer->render(view, samples);
@@ -160,31 +139,24 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       for (const RenderSummary& s : view) issued += s.issued, finished += s.finished;
 
     nlohmann::ordered_json trace;
-    trace["backend"] = o->backend;
-    trace["language"] = embree ? "c++ (Embree " + EmbreeScene::version() + ")" : config.language;
+    write_parameters(trace, parameters, ParameterStage::kTrace, !embree);
+    write_parameters(trace, parameters, ParameterStage::kRender, !embree);
     if (embree) {
+      trace["language"] = "c++ (Embree " + EmbreeScene::version() + ")";
       trace["embree"] = {{"version", EmbreeScene::version()},
                          {"api", EmbreeScene::api()},
                          {"threads", embree_scene->threads()},
                          {"scene_flags", "robust"},
                          {"build_ms", embree_scene->build_ms()}};
     } else {
-      trace["kernel"] = to_string(config.kernel);
-      trace["workgroup"] = {config.workgroup.x, config.workgroup.y};
       trace["dispatch"] = to_json(gpu_tracer->dispatch());
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
-      trace["stack_size"] = config.stack_size;
-      trace["nodes"] = {{"format", to_string(config.nodes)},
-                        {"node_size_bytes", bvh->node_size_bytes(config.nodes)},
-                        {"bytes", bvh->nodes(config.nodes).bytes()}};
+      trace["nodes"]["node_size_bytes"] = bvh->node_size_bytes(config.nodes);
+      trace["nodes"]["bytes"] = bvh->nodes(config.nodes).bytes();
       trace["intersection"] = intersection_json();
     }
-    trace["spp"] = config.spp;
-    trace["bounces"] = config.bounces;
-    trace["resolution"] = {config.resolution.x, config.resolution.y};
     trace["albedo"] = kAlbedo;
-    trace["repeat"] = config.repeat;
     trace["timing"] = describe(timing);
     trace["views"] = view_list;
     trace["primary"] = aggregate_json(summaries, true);
@@ -199,7 +171,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene_json(mesh)}};
-      if (bvh) doc["build"] = build_json(o->build, bvh->build, bvh->stats);
+      if (bvh) doc["build"] = build_json(parameters, bvh->build, bvh->stats);
       doc["trace"] = trace;
       if (!embree) {
         const auto pipelines = gpu_tracer->traversal_pipelines();
@@ -211,7 +183,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       const auto& s = trace["secondary"];
       std::printf("%s, %zu view(s), %ux%u, %u spp, %u bounces, %s\n", o->scene.c_str(), views.size(),
                   config.resolution.x, config.resolution.y, config.spp, config.bounces,
-                  embree ? "Embree" : ("arity " + std::to_string(o->build.arity) + ", " + to_string(config.kernel) +
+                  embree ? "Embree" : ("arity " + std::to_string(build.arity) + ", " + to_string(config.kernel) +
                                        " kernel")
                                           .c_str());
       auto print = [](const char* kind, const nlohmann::ordered_json& j) {

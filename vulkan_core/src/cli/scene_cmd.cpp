@@ -6,6 +6,7 @@
 #include <string>
 
 #include "cli/command.h"
+#include "cli/json_blocks.h"
 #include "common/json_output.h"
 #include "scene/ply.h"
 

@@ -468,16 +468,4 @@ void write_ply(const std::filesystem::path& path, const std::vector<gpu::Triangl
   if (!out) fail(path.string(), ": cannot write: ", std::strerror(errno));
 }
 
-nlohmann::ordered_json scene_json(const Mesh& mesh) {
-  const gpu::Aabb& b = mesh.bounds;
-  nlohmann::ordered_json scene;
-  scene["path"] = mesh.path;
-  scene["sha256"] = mesh.sha256;
-  scene["triangles"] = mesh.triangles.size();
-  scene["degenerate"] = mesh.degenerate;
-  scene["bounds"]["min"] = {b.min_x, b.min_y, b.min_z};
-  scene["bounds"]["max"] = {b.max_x, b.max_y, b.max_z};
-  return scene;
-}
-
 }  // namespace wbvh

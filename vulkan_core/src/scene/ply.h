@@ -1,6 +1,5 @@
 #pragma once
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "common/layout.h"
@@ -19,9 +18,5 @@ Mesh load_ply(const std::filesystem::path& path);
 
 // Writes a binary little-endian PLY with three unshared vertices per triangle.
 void write_ply(const std::filesystem::path& path, const std::vector<gpu::Triangle>& triangles);
-
-// The "scene" block of JSON output: path, sha256, triangles, degenerate,
-// bounds {min, max}. Subcommands add their own fields (e.g. load_ms) to it.
-nlohmann::ordered_json scene_json(const Mesh& mesh);
 
 }  // namespace wbvh

@@ -4,6 +4,7 @@
 #include <charconv>
 
 #include "common/error.h"
+#include "params/parameters.h"
 
 namespace wbvh {
 
@@ -12,7 +13,7 @@ std::string to_string(KernelMode mode) { return mode == KernelMode::kSingle ? "s
 KernelMode kernel_mode_from_string(const std::string& name) {
   if (name == "separated") return KernelMode::kSeparated;
   if (name == "single") return KernelMode::kSingle;
-  throw Error("--kernel " + name + ": must be separated or single");
+  throw Error("unknown kernel mode " + name);
 }
 
 std::string to_string(NodeFormat format) { return format == NodeFormat::kQuantized ? "quantized" : "full"; }
@@ -20,7 +21,7 @@ std::string to_string(NodeFormat format) { return format == NodeFormat::kQuantiz
 NodeFormat node_format_from_string(const std::string& name) {
   if (name == "full") return NodeFormat::kFull;
   if (name == "quantized") return NodeFormat::kQuantized;
-  throw Error("--nodes " + name + ": must be full or quantized");
+  throw Error("unknown node format " + name);
 }
 
 Extent2 parse_extent(const std::string& text, const std::string& flag) {
@@ -36,17 +37,10 @@ Extent2 parse_extent(const std::string& text, const std::string& flag) {
   return e;
 }
 
-void validate(const TraceConfig& c) {
-  if (c.stack_size < 1 || c.stack_size > 1024)
-    throw Error("--stack-size " + std::to_string(c.stack_size) + ": must be 1..1024");
-  if (c.spp < 1) throw Error("--spp must be at least 1");
-  if (c.bounces > 64) throw Error("--bounces " + std::to_string(c.bounces) + ": at most 64");
-  if (c.repeat < 1) throw Error("--repeat must be at least 1");
-  if (c.resolution.area() > (1u << 26))
-    throw Error("--resolution " + std::to_string(c.resolution.x) + "x" + std::to_string(c.resolution.y) +
-                ": at most 2^26 pixels");
-  if (std::uint64_t{c.spp} * (c.bounces + 1) > (1u << 20)) throw Error("--spp x (--bounces + 1) is too large");
-  if (c.language != "glsl" && c.language != "slang") throw Error("--language " + c.language + ": must be glsl or slang");
+void validate(const TraceConfig& config) {
+  RunParameters values;
+  values.trace = config;
+  check_parameters(values);
 }
 
 void check_workgroup_supported(const Context& context, Extent2 wg) {

@@ -45,7 +45,8 @@ struct TraceConfig {
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
 };
 
-// Throws wbvh::Error naming the option for values no device could run.
+// Checks the config against the parameter table (params/parameters.h);
+// throws wbvh::Error naming the flag.
 void validate(const TraceConfig& config);
 
 // Refuses (ExitCode::kUnsupported) a workgroup the device cannot launch.

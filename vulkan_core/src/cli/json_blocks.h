@@ -1,0 +1,21 @@
+#pragma once
+// Blocks of the JSON documents the subcommands print (docs/json.md); the
+// subcommands add their own fields to them.
+#include <nlohmann/json.hpp>
+
+#include "bvh/device_build.h"
+#include "bvh/stats.h"
+#include "params/parameters.h"
+#include "scene/mesh.h"
+
+namespace wbvh::cli {
+
+// "scene": path, sha256, triangles, degenerate, bounds {min, max}.
+nlohmann::ordered_json scene_json(const Mesh& mesh);
+
+// "build": the build parameters (from the table), per-stage device times,
+// PLOC iterations and the BVH statistics.
+nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceBuildResult& result,
+                                  const BvhStats& stats);
+
+}  // namespace wbvh::cli

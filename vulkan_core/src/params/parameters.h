@@ -1,0 +1,85 @@
+#pragma once
+// The core's parameter table: every build, traversal and render parameter
+// once, with its flag, allowed values, default, specialization constant and
+// JSON key. `wbvh build|run|verify` make their flags from it, the JSON
+// writer prints the parameters from it, and `wbvh params --json` prints it
+// for the harness, whose config schema is a checked copy of it.
+#include <cstdint>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "bvh/config.h"
+#include "trace/trace_config.h"
+
+namespace wbvh {
+
+// Everything one `wbvh run` is parameterised by besides its scene and
+// views. Defaults are the member initializers of these structs.
+struct RunParameters {
+  BuildConfig build;
+  TraceConfig trace;
+  std::string backend = "gpu";  // gpu (Vulkan kernels) or embree (Embree 3 on the host)
+};
+
+// The defaults (one shared instance).
+const RunParameters& default_parameters();
+
+enum class ParameterStage { kBuild, kTrace, kRender };
+// choice: one of `choices`; integer / real: within [minimum, maximum]
+// (exclusive_minimum: above minimum); extent: "WxH", at most max_area
+// cells; flag: present or not.
+enum class ParameterType { kChoice, kInteger, kReal, kExtent, kFlag };
+
+// A value as the JSON output and `wbvh params` show it: a number, a string
+// (choices and extents as text, e.g. "quantized", "32x2") or a bool.
+using ParameterValue = nlohmann::json;
+
+struct Parameter {
+  std::string name;  // config key of the harness, and the last part of json_key
+  std::string flag;  // "--arity"
+  ParameterStage stage = ParameterStage::kBuild;
+  ParameterType type = ParameterType::kFlag;
+  std::string help;
+  std::vector<ParameterValue> choices;
+  std::optional<double> minimum, maximum;
+  bool exclusive_minimum = false;
+  std::uint64_t max_area = 0;  // extent: 0 = no limit of the table's own
+  // Specialization constants (layout.h ids) the trace kernels receive from it.
+  std::vector<std::uint32_t> specialization_constants;
+  std::string json_key;               // dotted path in the JSON output; empty: not printed as such
+  std::vector<std::string> commands;  // subcommands that take the flag
+  bool gpu_only = false;              // meaningless for --backend embree (not printed there)
+  bool verify_axis = false;           // `wbvh verify` takes a list and checks every value
+  std::function<ParameterValue(const RunParameters&)> get;
+  std::function<void(RunParameters&, const ParameterValue&)> put;  // of a checked value
+};
+
+const std::vector<Parameter>& parameter_table();
+const Parameter& find_parameter(std::string_view name);  // throws wbvh::Error for unknown names
+
+// A flag's text ("32x2", "2.5", "quantized") as a checked value; throws
+// wbvh::Error naming the flag, the text and what is allowed.
+ParameterValue parse_parameter(const Parameter& parameter, const std::string& text);
+// "2, 4, 6 or 8".
+std::string choices_text(const Parameter& parameter);
+// A value's text form, the inverse of parse_parameter.
+std::string parameter_text(const Parameter& parameter, const ParameterValue& value);
+// Checks every parameter of `values` against the table and the rules that
+// tie several together (spp x (bounces + 1)); throws wbvh::Error.
+void check_parameters(const RunParameters& values);
+
+// The table as `wbvh params --json` prints it (docs/json.md).
+nlohmann::ordered_json parameter_table_json();
+// A parameter's value as the JSON output shows it (extents as [x, y]).
+ParameterValue parameter_json(const Parameter& parameter, const RunParameters& values);
+// Sets json_key of every parameter of `stage` in `doc` (relative to its
+// root), skipping gpu_only ones when `gpu` is false.
+void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, ParameterStage stage, bool gpu);
+
+std::string to_string(ParameterStage stage);
+
+}  // namespace wbvh
