@@ -57,7 +57,7 @@ def add_scenes_command(commands: argparse._SubParsersAction) -> None:
 
 def _scenes_generate(args: argparse.Namespace) -> int:
     from harness.scenes.kinds import kinds
-    from harness.scenes.library import procedural_file
+    from harness.scenes.scene_cache import procedural_file
     from harness.scenes.ply import write_ply
 
     if args.kind not in kinds():
@@ -102,7 +102,7 @@ def _scenes_views(args: argparse.Namespace) -> int:
 
 def _scenes_preview(args: argparse.Namespace) -> int:
     from harness.config import load_config
-    from harness.scenes.library import prepare
+    from harness.scenes.scene_cache import prepare
     from harness.scenes.preview import render_previews
 
     width, height = (int(x) for x in args.size.split("x"))

@@ -31,19 +31,21 @@ import pandas as pd
 from rich.console import Console
 from rich.table import Table
 
-from harness.files import atomic_write
-from harness.report.data import CONFIGURATION, load_results, pooled_mrps, reference_method
+from harness.atomic_files import atomic_write
+from harness.core_output import BUILD_STATS, COUNTERS_OF_KIND, DEVICE_NAME, VIEW_RAYS
+from harness.results_query import (CONFIGURATION, configuration_text, load_results, pooled_mrps, reference_method,
+                                   varied_parameters)
 from harness.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
 
 RUN_KEY = ("scene", "method", *CONFIGURATION)
 ROW_KEY = (*RUN_KEY, "view", "ray_kind")
-METHOD_PARAMETERS = ("arity", "language", "nodes", "stack_size")  # what makes a method, not varied against Binary
+METHOD_IDENTITY = ("arity", "language", "nodes", "stack_size")  # what makes a method, not varied against Binary
 SPEED_KEY = (*RUN_KEY, "ray_kind")
-PAIR_KEY = tuple(column for column in SPEED_KEY if column not in ("method", *METHOD_PARAMETERS))
+PAIR_KEY = tuple(column for column in SPEED_KEY if column not in ("method", *METHOD_IDENTITY))
 # Each exact figure at the level the core defines it: build statistics per run, counters per
 # run and ray kind (totals over the views, repeated on each view's row), rays per view.
-EXACT = ((re.compile(r"build_stats_.+"), RUN_KEY), (re.compile(r"counters_.+"), (*RUN_KEY, "ray_kind")),
-         (re.compile(r"rays"), ROW_KEY))
+EXACT = ((re.compile(rf"{BUILD_STATS}_.+"), RUN_KEY), (re.compile(rf"{COUNTERS_OF_KIND}_.+"), (*RUN_KEY, "ray_kind")),
+         (re.compile(VIEW_RAYS), ROW_KEY))
 RELATIVE_TOLERANCE = 1e-6
 SPEED_FLOOR = 0.6  # a relative speed below 0.6 of the baseline's: a drop of more than 40%
 SIGNIFICANCE = 0.01
@@ -82,9 +84,9 @@ def compare(results: pd.DataFrame, baseline: pd.DataFrame) -> Regression:
                                                       and not passed)]
         regression.failures += [f"{where(run)}: Embree agreement (wbvh verify) failed"
                                 for _, run in failed.drop_duplicates(list(RUN_KEY)).iterrows()]
-    if set(results["device_name"]) != set(baseline["device_name"]):
-        regression.notes.append(f"baseline measured on {', '.join(sorted(set(baseline['device_name'])))}, the "
-                                f"results on {', '.join(sorted(set(results['device_name'])))}: speed compared anyway")
+    if set(results[DEVICE_NAME]) != set(baseline[DEVICE_NAME]):
+        regression.notes.append(f"baseline measured on {', '.join(sorted(set(baseline[DEVICE_NAME])))}, the "
+                                f"results on {', '.join(sorted(set(results[DEVICE_NAME])))}: speed compared anyway")
     _speed(results, baseline, where, regression)
     return regression
 
@@ -138,10 +140,10 @@ def drop_test(method: np.ndarray, reference: np.ndarray, method_baseline: np.nda
 def _describer(baseline: pd.DataFrame) -> Callable[[pd.Series], str]:
     """Names a row by scene and method, the parameters the baseline varies within a
     method, and its view and ray kind where it has them."""
-    varied = [p for p in CONFIGURATION if baseline.groupby("method")[p].nunique(dropna=False).max() > 1]
+    varied = varied_parameters(baseline)
 
     def where(row: pd.Series) -> str:
-        configuration = ", ".join(f"{p} {row[p]:g}" if isinstance(row[p], float) else f"{p} {row[p]}" for p in varied)
+        configuration = configuration_text(row, varied)
         text = f"{row['scene']} / {row['method']}" + (f" ({configuration})" if configuration else "")
         return " / ".join([text, *(str(row[column]) for column in ("view", "ray_kind") if column in row.index)])
 

@@ -23,8 +23,9 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Protocol
 
-from harness.config import Run
-from harness.scenes.library import PreparedScene
+from harness.config.runs import Run
+from harness.core_parameters import wbvh_flags
+from harness.scenes.scene_cache import PreparedScene
 
 EXIT_CODE_NAMES = {0: "ok", 1: "error", 2: "usage", 3: "unsupported", 4: "check failed", 10: "fence timeout",
                    11: "device lost", 12: "out of memory"}
@@ -75,38 +76,30 @@ def find_wbvh(explicit: Path | None) -> Path:
     raise FileNotFoundError("no wbvh binary: build the core (make build), or pass --wbvh PATH or set WBVH")
 
 
+def core_command(wbvh: Path, task: Task, command: str, values: dict[str, Any], json_output: bool) -> list[str]:
+    """`wbvh COMMAND` on the task's scene and views with the given parameter values (the
+    flags the command takes), on the run's device and within its time limit."""
+    run = task.run
+    line = [str(wbvh)] + (["--device", str(run.device)] if run.device is not None else [])
+    line += ["--timeout-s", repr(float(run.timeout_s)), *(["--json"] if json_output else []), command,
+             "--scene", str(task.scene.ply), "--views", str(task.scene.views), *wbvh_flags(values, command)]
+    return line
+
+
 def wbvh_command(wbvh: Path, task: Task) -> list[str]:
-    run, parameters = task.run, task.run.parameters
-    command = [str(wbvh)]
-    if run.device is not None:
-        command += ["--device", str(run.device)]
-    command += ["--timeout-s", f"{run.timeout_s:g}", "--json", "run",
-                "--scene", str(task.scene.ply), "--views", str(task.scene.views),
-                "--arity", str(parameters.arity), "--kernel", parameters.kernel,
-                "--workgroup", parameters.workgroup, "--ct", f"{parameters.ct:g}", "--ci", f"{parameters.ci:g}",
-                "--builder", parameters.builder, "--ploc-radius", str(parameters.ploc_radius),
-                "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
-                "--spp", str(run.spp), "--bounces", str(run.bounces),
-                "--resolution", f"{run.resolution[0]}x{run.resolution[1]}", "--repeat", str(run.repetitions),
-                "--language", parameters.language, "--nodes", parameters.nodes, "--counters"]
+    """The run itself: every repetition timed, counters counted, images kept where asked."""
+    command = core_command(wbvh, task, "run", task.run.core_parameters(), json_output=True)
     if task.image_dir is not None:
         command += ["--image-dir", str(task.image_dir)]
     return command
 
 
 def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
-    """`wbvh verify` of the run's variant on its scene and views (every ray against Embree):
-    {"passed", "detail"}; a verify that cannot finish counts as not passed."""
-    run, parameters = task.run, task.run.parameters
-    command = [str(wbvh)] + (["--device", str(run.device)] if run.device is not None else [])
-    command += ["--timeout-s", f"{run.timeout_s:g}", "verify", "--scene", str(task.scene.ply),
-                "--views", str(task.scene.views), "--arity", str(parameters.arity), "--kernel", parameters.kernel,
-                "--workgroup", parameters.workgroup, "--ct", f"{parameters.ct:g}", "--ci", f"{parameters.ci:g}",
-                "--builder", parameters.builder, "--ploc-radius", str(parameters.ploc_radius),
-                "--max-leaf-size", str(parameters.max_leaf_size), "--stack-size", str(parameters.stack_size),
-                "--language", parameters.language, "--nodes", parameters.nodes,
-                "--resolution", f"{run.resolution[0]}x{run.resolution[1]}",
-                "--spp", "1", "--bounces", str(run.bounces)]
+    """`wbvh verify` of the run's variant on its scene and views (every ray against Embree,
+    one sample per pixel): {"passed", "detail"}; a verify that cannot finish counts as not
+    passed."""
+    run = task.run
+    command = core_command(wbvh, task, "verify", {**run.core_parameters(), "spp": 1}, json_output=False)
     try:
         result = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s,
                                 preexec_fn=_die_with_parent)

@@ -28,12 +28,12 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from harness.files import atomic_write
+from harness.atomic_files import atomic_write
+from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, IMAGE_PATH, IMAGES,
+                                 PIPELINE, RAY_KINDS, RAYS, SAMPLES, SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION,
+                                 TRACE, VIEW, VIEW_MRPS, VIEW_NAME, VIEW_RAYS, VIEWS)
 from harness.runner import Outcome, Status
 from harness.stats import summarize
-
-RAY_KINDS = ("primary", "secondary")
-
 
 class StoreLocked(Exception):
     """Another sweep is writing the same results directory."""
@@ -75,25 +75,25 @@ def mesa_version(driver_info: str | None) -> str | None:
 def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: float) -> list[dict[str, Any]]:
     """The rows of one finished run: one per view and ray kind, with every parameter, all
     repetition samples (list columns) and their statistics, the build statistics and the
-    provenance. The only place that knows the layout of `wbvh run --json`."""
+    provenance. The fields of `wbvh run --json` it reads are named in harness.core_output."""
     document = outcome.document
-    version = document.get("schema_version") if isinstance(document, dict) else None
-    if version != 1:
-        raise ValueError(f"wbvh JSON schema_version {version!r}; the harness reads 1")
-    device = document["device"]
-    trace = dict(document["trace"])
-    views = trace.pop("views")
-    counters = trace.pop("counters", {}) or {}
-    images = trace.pop("images", None) or [None] * len(views)  # in view order
+    version = document.get(SCHEMA_VERSION) if isinstance(document, dict) else None
+    if version != SUPPORTED_SCHEMA_VERSION:
+        raise ValueError(f"wbvh JSON {SCHEMA_VERSION} {version!r}; the harness reads {SUPPORTED_SCHEMA_VERSION}")
+    trace = dict(document[TRACE])
+    views = trace.pop(VIEWS)
+    counters = trace.pop(COUNTERS, {}) or {}
+    images = trace.pop(IMAGES, None) or [None] * len(views)  # in view order
+    device = _flat(DEVICE, document[DEVICE])
     common = {
         **outcome.run.columns(),
-        **_flat("device", device),
-        "mesa_version": mesa_version(device.get("driver_info")),
-        **_flat("scene", document["scene"]),
-        **_flat("build", document["build"]),
-        **_flat("trace", trace),
-        **_flat("pipeline", document.get("pipeline") or {}),
-        **_flat("verify", document.get("verify") or {}),
+        **device,
+        "mesa_version": mesa_version(device.get(DEVICE_DRIVER_INFO)),
+        **_flat(SCENE, document[SCENE]),
+        **_flat(BUILD, document[BUILD]),
+        **_flat(TRACE, trace),
+        **_flat(PIPELINE, document.get(PIPELINE) or {}),
+        **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)
         **_provenance_columns(outcome, provenance),
     }
     rows = []
@@ -102,18 +102,18 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
             measured = view.get(ray_kind)
             if measured is None:
                 continue
-            row = {**common, "view": view["view"], "ray_kind": ray_kind, "rays": measured.get("rays"), "image_path": image,
-                   **_flat("view", {k: v for k, v in view.items() if k not in ("view", *RAY_KINDS)})}
-            for measure in ("ms", "mrps"):
+            row = {**common, VIEW_NAME: view[VIEW], "ray_kind": ray_kind, VIEW_RAYS: measured.get(RAYS),
+                   IMAGE_PATH: image, **_flat(VIEW, {k: v for k, v in view.items() if k not in (VIEW, *RAY_KINDS)})}
+            for measure in SAMPLES:
                 # A repetition the core could not time is null: kept as a null sample, not summarized.
                 samples = [None if x is None else float(x) for x in measured.get(measure, [])]
                 summary = summarize([x for x in samples if x is not None], unstable_threshold)
                 row.update({measure: samples, f"{measure}_median": summary.median,
                             f"{measure}_ci_low": summary.ci_low, f"{measure}_ci_high": summary.ci_high})
-                if measure == "mrps":
+                if measure == VIEW_MRPS:
                     row.update({"spread": summary.spread, "unstable": summary.unstable})
             # The core counts over all views of the run: the same totals on each view's row.
-            row.update(_flat("counters", counters.get(ray_kind) or {}))
+            row.update(_flat(COUNTERS_OF_KIND, counters.get(ray_kind) or {}))
             rows.append(row)
     if not rows:
         raise ValueError("wbvh JSON has no measured views")

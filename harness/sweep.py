@@ -14,11 +14,12 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
                            TimeRemainingColumn)
 from rich.table import Table
 
-from harness.config import PARAMETERS, LoadedConfig, Run, expand
-from harness.files import sha256_file
+from harness.config.runs import Run, expand
+from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
+from harness.hashing import sha256_file
 from harness.runner import Executor, LocalExecutor, Status, Task, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
-from harness.scenes.library import PreparedScene, prepare
+from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
@@ -51,12 +52,12 @@ def describe(run: Run) -> str:
 
 def print_runs(runs: list[Run], console: Console) -> None:
     table = Table(title=f"{len(runs)} runs")
-    for column in ("#", "scene", "method", *PARAMETERS, "run_key"):
+    for column in ("#", "scene", "method", *METHOD_PARAMETERS, "run_key"):
         table.add_column(column, overflow="fold")
     for index, run in enumerate(runs, 1):
         values = run.parameters.model_dump()
         table.add_row(str(index), run.scene.label, run.method, *(f"{values[name]:g}" if isinstance(values[name], float)
-                                                                  else str(values[name]) for name in PARAMETERS),
+                                                                  else str(values[name]) for name in METHOD_PARAMETERS),
                       run.run_key)
     console.print(table)
     console.print(f"{len(runs)} runs")

@@ -69,13 +69,26 @@ def test_a_valid_config_loads(tmp_path):
     ("methods:\n  Wide4: {arity: 4}\nsweep:\n  artiy: [2, 4]\n",
      "x.yaml:9: sweep.artiy: unknown key (did you mean 'arity'?)"),
     ("methods:\n  Wide4: {arity: 4}\nsweep:\n  workgroup:\n    - 32x2\n    - 64x64\n",
-     "x.yaml:11: sweep.workgroup[1]: 64x64 is 4096 invocations; a workgroup has at most 1024"),
+     "x.yaml:11: sweep.workgroup[1]: 64x64 is 4096 in all; the core's --workgroup takes at most 1024"),
+    # The core's limits, from its parameter table (harness/core_parameters.json).
+    ("methods:\n  Wide4: {arity: 4, ploc_radius: 65}\n",
+     "x.yaml:7: methods.Wide4.ploc_radius: input should be less than or equal to 64 (got 65)"),
+    ("methods:\n  Wide4: {arity: 4}\nbounces: 65\n",
+     "x.yaml:8: bounces: input should be less than or equal to 64 (got 65)"),
+    ("methods:\n  Wide4: {arity: 4}\nspp: 200000\nbounces: 8\n",
+     "x.yaml:8: spp: --spp x (--bounces + 1) is too large: the core requires spp * (bounces + 1) <= 1048576"),
     ("methods:\n  Wide4: {arity: 4}\nsweep:\n  ct: [1, 2, 2]\n",
      "x.yaml:9: sweep.ct[2]: 2.0 is listed twice"),
 ])
 def test_every_mistake_names_file_line_and_key(tmp_path, lines, expected):
     base = VALID[: VALID.index("methods:")]
     assert expected in problems_of(tmp_path, base + lines)
+
+
+def test_the_resolution_is_within_the_cores_pixel_limit(tmp_path):
+    text = VALID.replace("resolution: [64, 64]", "resolution: [16384, 8192]")
+    assert problems_of(tmp_path, text) == [
+        "x.yaml:5: resolution: 16384x8192 is 134217728 pixels; the core renders at most 67108864"]
 
 
 def test_scene_mistakes_name_the_scene(tmp_path):

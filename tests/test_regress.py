@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from harness.regress import compare
-from harness.report.data import load_results
+from harness.results_query import load_results
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"

@@ -12,7 +12,7 @@ import pandas as pd
 import pypdf
 import pytest
 
-from harness.report.data import load_results
+from harness.results_query import load_results
 from harness.report.document import build_report, generated_dir, typst_pictures
 from harness.report.render import scene_renders
 from harness.report.tables import table2_ct, table3_workgroups, table4_kernel_modes, table5_results

@@ -16,7 +16,7 @@ from rich.console import Console
 
 from harness.config import expand, load_config
 from harness.runner import Status, Task, execute, wbvh_command
-from harness.scenes.library import prepare
+from harness.scenes.scene_cache import prepare
 from harness.sweep import SweepOptions, run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
@@ -61,7 +61,7 @@ def alive(pid: int) -> bool:
 def test_the_command_carries_every_parameter(tmp_path):
     task = first_task(tmp_path)
     command = wbvh_command(Path("/bin/wbvh"), task)
-    assert command[:5] == ["/bin/wbvh", "--timeout-s", "30", "--json", "run"]
+    assert command[:5] == ["/bin/wbvh", "--timeout-s", "30.0", "--json", "run"]
     flags = dict(zip(command[5::2], command[6::2]))
     assert flags["--arity"] == "2" and flags["--workgroup"] == "32x2" and flags["--resolution"] == "16x16"
     assert flags["--repeat"] == "3" and flags["--max-leaf-size"] == "15" and flags["--ploc-radius"] == "16"

@@ -1,8 +1,9 @@
 """Reports like the paper's: its Tables 1 to 5 and Figures 4 and 5 from results tables,
 with the paper's values beside ours, as a Typst-built PDF (`python -m harness report`).
 
-data: loading results, the runs a table compares, MRays/s over views; paper: the paper's
-numbers; tables: one function per paper table; figures: Figure 5; render: Figure 4;
-bvhviz: a picture of a BVH level per scene; setup: the setup section; layout: tables as
-data; document: the Typst sources and the PDF.
+The results come through harness.results_query (shared with the regression check).
+paper: the paper's numbers; tables: one function per paper table; figures: Figure 5;
+render: Figure 4; bvhviz: a picture of a BVH level per scene; setup_section: the setup
+section; table_model: tables as data and their number formats; document: the Typst
+sources and the PDF.
 """

@@ -10,13 +10,14 @@ from typing import Sequence
 
 import typst
 
+from harness.core_output import SCENE_PATH
 from harness.report.bvhviz import CAPTION as BVH_CAPTION, bvh_picture
-from harness.report.data import load_results, resolve, scene_order, sources
+from harness.results_query import load_results, resolve, scene_order, sources
 from harness.report.figures import figure5_relative_mrps
-from harness.report.layout import Cell, Table
+from harness.report.table_model import Cell, Table
 from harness.report.paper import PAPER_SOURCE
 from harness.report.render import scene_renders
-from harness.report.setup import scenes_table, setup_table, unstable_table
+from harness.report.setup_section import scenes_table, setup_table, unstable_table
 from harness.report.tables import (table1_resources, table2_ct, table3_workgroups, table4_kernel_modes,
                                    table5_results)
 
@@ -43,7 +44,7 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
     renders = scene_renders(frame, folder / "renders")
     pictures = {}
     for scene in scene_order(frame):
-        ply = resolve(frame.loc[frame["scene"] == scene, "scene_path"].iloc[0])
+        ply = resolve(frame.loc[frame["scene"] == scene, SCENE_PATH].iloc[0])
         pictures[scene] = None if ply is None else bvh_picture(ply, folder / "bvh" / f"{scene}.png")
 
     title = f"Wide BVH benchmark report: {output.stem}"

@@ -9,7 +9,8 @@ import numpy as np
 import OpenImageIO as oiio
 import pandas as pd
 
-from harness.report.data import resolve, scene_order
+from harness.core_output import IMAGE_PATH
+from harness.results_query import resolve, scene_order
 
 WHITE_PERCENTILE = 99.5  # this radiance and above shows white; a few hot pixels do not darken the rest
 
@@ -17,13 +18,13 @@ WHITE_PERCENTILE = 99.5  # this radiance and above shows white; a few hot pixels
 def scene_renders(frame: pd.DataFrame, out_dir: Path) -> dict[str, Path | None]:
     """scene -> its tone-mapped PNG, None where no run of the scene left an image. The
     paper shows 4-ary renders: a 4-ary run's image is preferred, then the first view."""
-    if "image_path" not in frame:
+    if IMAGE_PATH not in frame:
         return {scene: None for scene in scene_order(frame)}
     renders = {}
     for scene in scene_order(frame):
         rows = frame[frame["scene"] == scene]
         rows = rows.assign(preference=rows["arity"] != 4).sort_values(["preference", "view"], kind="stable")
-        found = next((path for path in map(resolve, rows["image_path"]) if path is not None), None)
+        found = next((path for path in map(resolve, rows[IMAGE_PATH]) if path is not None), None)
         renders[scene] = None if found is None else tone_map(found, out_dir / scene)
     return renders
 

@@ -15,13 +15,13 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from harness.report.data import (RUN_IDENTITY, configuration_slice, is_true, method_order,
+from harness.results_query import (RUN_IDENTITY, configuration_slice, is_true, method_order,
                                  reference_configuration, reference_method, run_throughput, scene_method_summary,
                                  scene_order, sources, workgroup_order)
-from harness.report.layout import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
+from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
+from harness.core_output import DEVICE_DRIVER, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
 from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_modes, paper_resources,
                                   paper_scene_methods, paper_workgroups)
-from harness.store import RAY_KINDS
 
 ALARM_BELOW = 0.9  # Table 3: the paper's red values
 # Statistic names of VK_KHR_pipeline_executable_properties differ by driver (NVIDIA,
@@ -62,7 +62,7 @@ def table1_resources(frame: pd.DataFrame) -> Table:
                 paper=row.source == PAPER_SOURCE) for row in data.itertuples()]
     for source in sources(frame):
         if source not in set(ours["source"]):
-            driver = frame.loc[frame["source"] == source, "device_driver"].iloc[0]
+            driver = frame.loc[frame["source"] == source, DEVICE_DRIVER].iloc[0]
             rows.append(Row((*cells("every method", "", "", source), Cell(f"{NOT_REPORTED} ({driver})", colspan=3))))
     return Table(
         "Table 1",
@@ -205,10 +205,10 @@ def table5_results(frame: pd.DataFrame) -> Table:
 def pipeline_resources(run: pd.Series) -> dict[str, float] | None:
     """Registers, local and shared memory of the run's traversal pipeline from the
     store's pipeline columns; None where the driver reports no statistics."""
-    if not is_true(run.get("pipeline_available")):
+    if not is_true(run.get(PIPELINE_AVAILABLE)):
         return None
     executables = [executable for column, value in run.items()
-                   if str(column).startswith("pipeline_pipelines_") and isinstance(value, str)
+                   if str(column).startswith(f"{PIPELINE_PIPELINES}_") and isinstance(value, str)
                    for executable in json.loads(value)]
     resources = {}
     for name, pattern in RESOURCE_STATISTICS.items():

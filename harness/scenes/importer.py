@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.files import atomic_write, sha256_file
+from harness.atomic_files import atomic_write
+from harness.hashing import sha256_file
 from harness.scenes.geometry import bounds
 from harness.scenes.ply import read_ply, write_ply
 

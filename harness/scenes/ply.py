@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from harness.files import atomic_write
+from harness.atomic_files import atomic_write
 
 _HEADER = (
     "ply\nformat binary_little_endian 1.0\n"

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
-from harness.files import atomic_write
+from harness.atomic_files import atomic_write
 from harness.scenes.geometry import bounds
 
 VIEWS_VERSION = 1  # bump when generated views change, so cached view files are remade

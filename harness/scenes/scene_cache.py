@@ -10,9 +10,9 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.config import ExplicitView, GeneratedViews, ImportedScene, ProceduralScene, RegistryScene
-from harness.config import scene_identity, views_identity
-from harness.scenes import packages
+from harness.config.runs import scene_identity, views_identity
+from harness.config.schema import ExplicitView, GeneratedViews, ImportedScene, ProceduralScene, RegistryScene
+from harness.scenes import registry_meshes
 from harness.scenes.importer import import_mesh
 from harness.scenes.kinds import kinds
 from harness.scenes.ply import read_ply, write_ply
@@ -42,7 +42,7 @@ def scene_file(scene: ProceduralScene | ImportedScene | RegistryScene, cache_dir
         return procedural_file(scene.kind, scene.triangles, scene.seed, cache_dir, scene.label)
     if isinstance(scene, ImportedScene):
         return Path(import_mesh(Path(scene.path), cache_dir).output)
-    source = packages.fetch(scene.registry, scene.resolution, cache_dir)
+    source = registry_meshes.fetch(scene.registry, scene.resolution, cache_dir)
     return Path(import_mesh(source, cache_dir).output)
 
 

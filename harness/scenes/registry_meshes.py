@@ -18,7 +18,7 @@ import tarfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from harness.files import atomic_write
+from harness.atomic_files import atomic_write
 
 
 class PackageError(Exception):

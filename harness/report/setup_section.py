@@ -7,8 +7,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from harness.report.data import CONFIGURATION, RUN_IDENTITY, is_true, scene_order, sources
-from harness.report.layout import Cell, Row, Table, cells, triangle_count
+from harness.core_output import (DEVICE_API_VERSION, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_NAME, DEVICE_TYPE,
+                                 SCENE_PATH, SCENE_SHA256, SCENE_TRIANGLES, VIEW_NAME)
+from harness.results_query import (RUN_IDENTITY, configuration_text, is_true, scene_order, sources,
+                                   varied_parameters)
+from harness.report.table_model import Cell, Row, Table, cells, triangle_count
 
 UNSTABLE_LISTED = 40  # beyond this many, the table says how many more
 
@@ -17,11 +20,11 @@ def setup_table(frame: pd.DataFrame) -> Table:
     """One column per source (device), side by side."""
     columns = [frame[frame["source"] == source] for source in sources(frame)]
     facts = {
-        "Device": lambda rows: _values(rows, "device_name"),
-        "Type": lambda rows: _values(rows, "device_type"),
-        "Driver": lambda rows: " ".join(filter(None, (_values(rows, "device_driver"),
-                                                       _values(rows, "device_driver_info")))),
-        "Vulkan": lambda rows: _values(rows, "device_api_version"),
+        "Device": lambda rows: _values(rows, DEVICE_NAME),
+        "Type": lambda rows: _values(rows, DEVICE_TYPE),
+        "Driver": lambda rows: " ".join(filter(None, (_values(rows, DEVICE_DRIVER),
+                                                       _values(rows, DEVICE_DRIVER_INFO)))),
+        "Vulkan": lambda rows: _values(rows, DEVICE_API_VERSION),
         "Host": lambda rows: _values(rows, "host"),
         "Commit": _commits,
         "wbvh binary (sha256)": lambda rows: _values(rows, "binary_sha256", 12),
@@ -43,9 +46,9 @@ def scenes_table(frame: pd.DataFrame) -> Table:
     rows = []
     for scene in scene_order(frame):
         scene_rows = frame[frame["scene"] == scene]
-        rows.append(Row(cells(scene, triangle_count(int(scene_rows["scene_triangles"].iloc[0])),
-                              _values(scene_rows, "scene_path", transform=lambda path: Path(path).name),
-                              _values(scene_rows, "scene_sha256", 12), str(scene_rows["view"].nunique()))))
+        rows.append(Row(cells(scene, triangle_count(int(scene_rows[SCENE_TRIANGLES].iloc[0])),
+                              _values(scene_rows, SCENE_PATH, transform=lambda path: Path(path).name),
+                              _values(scene_rows, SCENE_SHA256, 12), str(scene_rows[VIEW_NAME].nunique()))))
     return Table("Scenes", "The scenes, as the core loaded them.", ("Scene", "Triangles", "File", "sha256", "Views"),
                  tuple(rows), labels=5)
 
@@ -54,10 +57,9 @@ def unstable_table(frame: pd.DataFrame) -> Table:
     """The rows whose repetitions spread wider than the sweep's threshold (their medians
     are in the tables all the same)."""
     flagged = frame[frame["unstable"].map(is_true)].sort_values("spread", ascending=False)
-    varied = [p for p in CONFIGURATION if frame.groupby("method")[p].nunique().max() > 1]
-    rows = [Row(cells(row["source"], row["scene"], row["method"],
-                      ", ".join(f"{p} {row[p]:g}" if isinstance(row[p], float) else f"{p} {row[p]}" for p in varied),
-                      row["view"], row["ray_kind"], f"{row['spread']:.0%}"))
+    varied = varied_parameters(frame)
+    rows = [Row(cells(row["source"], row["scene"], row["method"], configuration_text(row, varied), row[VIEW_NAME],
+                      row["ray_kind"], f"{row['spread']:.0%}"))
             for _, row in flagged.head(UNSTABLE_LISTED).iterrows()]
     if len(flagged) > UNSTABLE_LISTED:
         rows.append(Row((Cell(f"… and {len(flagged) - UNSTABLE_LISTED} more (the results' `unstable` column)",

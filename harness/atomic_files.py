@@ -1,7 +1,6 @@
 """Crash-safe file writes: a reader, or a sweep killed with -9, sees the old file or the
 new one, never a half-written one."""
 
-import hashlib
 import os
 from pathlib import Path
 
@@ -18,13 +17,3 @@ def atomic_write(path: Path, data: bytes | bytearray | memoryview) -> None:
         os.replace(temporary, path)
     finally:
         temporary.unlink(missing_ok=True)
-
-
-def sha256_file(path: Path, extra: bytes = b"") -> str:
-    """sha256 of a file's bytes (and of extra after them), lowercase hex."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as file:
-        for chunk in iter(lambda: file.read(1 << 22), b""):
-            digest.update(chunk)
-    digest.update(extra)
-    return digest.hexdigest()

@@ -10,12 +10,13 @@ from typing import Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from harness.config import BUILTIN_DEFAULTS, PARAMETERS
-from harness.store import RAY_KINDS
+from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
+from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME, RAY_KINDS,
+                                 SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
 
 RESULTS_FILE = "results.parquet"
 RENDER_SETTINGS = ("resolution", "spp", "bounces")
-CONFIGURATION = (*PARAMETERS, *RENDER_SETTINGS)
+CONFIGURATION = (*METHOD_PARAMETERS, *RENDER_SETTINGS)
 # One run of one source: the same configuration measured again is the same run.
 RUN_IDENTITY = ("source", "scene", "method", *CONFIGURATION)
 PAPER_REFERENCE_METHOD = "Binary"
@@ -46,7 +47,7 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
     # sweep added new rows to an old table) ran with its default.
     for parameter, default in BUILTIN_DEFAULTS.items():
         frame[parameter] = frame[parameter].fillna(default) if parameter in frame.columns else default
-    frame["source"] = frame["device_name"]
+    frame["source"] = frame[DEVICE_NAME]
     return latest_runs(frame)
 
 
@@ -73,8 +74,8 @@ def method_order(frame: pd.DataFrame) -> list[str]:
 
 def scene_order(frame: pd.DataFrame) -> list[str]:
     """Scenes by triangle count, as the paper lists them."""
-    scenes = frame.drop_duplicates("scene")[["scene", "scene_triangles"]]
-    return list(scenes.sort_values(["scene_triangles", "scene"])["scene"])
+    scenes = frame.drop_duplicates("scene")[["scene", SCENE_TRIANGLES]]
+    return list(scenes.sort_values([SCENE_TRIANGLES, "scene"])["scene"])
 
 
 def reference_method(frame: pd.DataFrame) -> str | None:
@@ -118,6 +119,16 @@ def configuration_slice(frame: pd.DataFrame, vary: Sequence[str] = ()) -> pd.Dat
     return frame[keep]
 
 
+def varied_parameters(frame: pd.DataFrame) -> list[str]:
+    """The configuration parameters that take more than one value within some method."""
+    return [p for p in CONFIGURATION if frame.groupby("method")[p].nunique(dropna=False).max() > 1]
+
+
+def configuration_text(row: pd.Series, parameters: Sequence[str]) -> str:
+    """"ct 1.5, workgroup 32x4": a row's values of the given parameters."""
+    return ", ".join(f"{p} {row[p]:g}" if isinstance(row[p], float) else f"{p} {row[p]}" for p in parameters)
+
+
 def workgroup_order(workgroups: Iterable[str]) -> list[str]:
     return sorted(set(workgroups), key=_sort_key)
 
@@ -134,8 +145,8 @@ def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
     """MRays/s of each repetition over all given rows (views, ray kinds): their rays over
     their summed traversal time. A repetition the core could not time in some row is left
     out."""
-    ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows["ms"]], dtype=float)
-    rates = rows["rays"].to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
+    ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows[VIEW_MS]], dtype=float)
+    rates = rows[VIEW_RAYS].to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
     return rates[np.isfinite(rates)]
 
 
@@ -158,11 +169,9 @@ def scene_method_summary(frame: pd.DataFrame) -> pd.DataFrame:
     of the same source and scene (Table 5, Figure 5)."""
     chosen = configuration_slice(frame)
     runs = chosen.drop_duplicates(list(RUN_IDENTITY))[[
-        "source", "scene", "method", "scene_triangles", "build_times_ms_total",
-        "build_stats_avg_children_per_node", "build_stats_avg_prims_per_leaf"]]
-    summary = runs.rename(columns={"scene_triangles": "triangles", "build_times_ms_total": "build_ms",
-                                   "build_stats_avg_children_per_node": "children",
-                                   "build_stats_avg_prims_per_leaf": "prims"})
+        "source", "scene", "method", SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF]]
+    summary = runs.rename(columns={SCENE_TRIANGLES: "triangles", BUILD_TOTAL_MS: "build_ms",
+                                   BUILD_CHILDREN_PER_NODE: "children", BUILD_PRIMS_PER_LEAF: "prims"})
     for kind in RAY_KINDS:
         throughput = run_throughput(chosen, (kind,))[["source", "scene", "method", "mrps"]]
         summary = summary.merge(throughput.rename(columns={"mrps": kind}), on=["source", "scene", "method"])

@@ -1,0 +1,106 @@
+"""A config's expansion into runs: scenes x methods x sweep product x zip rows, each with
+its run key (what identifies its results across sweeps, for resuming and baselines)."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from harness.config.schema import (BUILTIN_DEFAULTS, ExplicitView, GeneratedViews, ImportedScene, LoadedConfig,
+                                   MethodParameters, ProceduralScene, RegistryScene)
+from harness.hashing import sha256_file
+from harness.scenes.importer import IMPORTER_VERSION
+from harness.scenes.kinds import kinds
+from harness.scenes.registry_meshes import REGISTRY_MESHES
+from harness.scenes.views import VIEWS_VERSION
+
+
+@dataclass(frozen=True)
+class Run:
+    """One invocation of `wbvh run`: a method's parameters on one scene with its views."""
+
+    sweep: str
+    method: str
+    scene: ProceduralScene | ImportedScene | RegistryScene
+    views: GeneratedViews | tuple[ExplicitView, ...]
+    parameters: Any  # MethodParameters
+    resolution: tuple[int, int]
+    spp: int
+    bounces: int
+    repetitions: int
+    device: int | str | None
+    timeout_s: float
+    verify: bool
+    run_key: str
+
+    def columns(self) -> dict[str, Any]:
+        """The run's identity as flat table columns."""
+        return {
+            "sweep": self.sweep, "run_key": self.run_key, "method": self.method, "scene": self.scene.label,
+            **self.parameters.model_dump(),
+            "resolution": f"{self.resolution[0]}x{self.resolution[1]}", "spp": self.spp, "bounces": self.bounces,
+            "repetitions": self.repetitions, "device_selector": None if self.device is None else str(self.device),
+        }
+
+    def core_parameters(self) -> dict[str, Any]:
+        """The run's values of the core's parameters (harness.core_parameters), under their
+        names: the method's, the render settings, and counters, which every run records."""
+        return {**self.parameters.model_dump(), "resolution": f"{self.resolution[0]}x{self.resolution[1]}",
+                "spp": self.spp, "bounces": self.bounces, "repeat": self.repetitions, "counters": True}
+
+
+def expand(loaded: LoadedConfig) -> list[Run]:
+    """Every run of the config: scenes x methods x sweep product x zip rows."""
+    config = loaded.config
+    sweep = config.sweep.model_dump(exclude_none=True)
+    zipped = config.zip.model_dump(exclude_none=True)
+    products = [dict(zip(sweep, values)) for values in itertools.product(*sweep.values())]
+    rows = [dict(zip(zipped, values)) for values in zip(*zipped.values())] if zipped else [{}]
+    defaults = config.defaults.model_dump(exclude_none=True)
+    runs = []
+    for scene in config.scenes:
+        views = scene.views if scene.views is not None else config.views
+        views = tuple(views) if isinstance(views, list) else views
+        scene_key = scene_identity(scene)
+        for method, overrides in config.methods.items():
+            for product in products:
+                for row in rows:
+                    parameters = MethodParameters(**{**BUILTIN_DEFAULTS, **defaults,
+                                                     **overrides.model_dump(exclude_none=True), **product, **row})
+                    run = dict(sweep=config.name, method=method, scene=scene, views=views, parameters=parameters,
+                               resolution=tuple(config.resolution), spp=config.spp, bounces=config.bounces,
+                               repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s,
+                               verify=config.verify)
+                    runs.append(Run(**run, run_key=_run_key(run, scene_key)))
+    return runs
+
+
+def scene_identity(scene: ProceduralScene | ImportedScene | RegistryScene) -> dict[str, Any]:
+    """What determines a scene's geometry (its name included, as it labels the results)."""
+    if isinstance(scene, ProceduralScene):
+        return {"name": scene.label, "kind": scene.kind, "triangles": scene.triangles, "seed": scene.seed,
+                "generator_version": kinds()[scene.kind].VERSION}
+    if isinstance(scene, ImportedScene):
+        return {"name": scene.label, "source_sha256": sha256_file(Path(scene.path), f"importer {IMPORTER_VERSION}".encode())}
+    mesh = REGISTRY_MESHES[scene.registry]
+    return {"name": scene.label, "package": mesh.package, "version": mesh.version, "resolution": scene.resolution,
+            "importer_version": IMPORTER_VERSION}
+
+
+def views_identity(views: GeneratedViews | tuple[ExplicitView, ...]) -> Any:
+    if isinstance(views, GeneratedViews):
+        return {**views.model_dump(), "views_version": VIEWS_VERSION}
+    return [view.model_dump() for view in views]
+
+
+def _run_key(run: dict[str, Any], scene_key: dict[str, Any]) -> str:
+    identity = {
+        "scene": scene_key, "views": views_identity(run["views"]), "method": run["method"],
+        "parameters": run["parameters"].model_dump(),
+        **{key: run[key] for key in ("resolution", "spp", "bounces", "repetitions", "device")},
+    }
+    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]

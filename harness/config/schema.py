@@ -1,0 +1,309 @@
+"""The sweep configuration's schema (pydantic models).
+
+A config names scenes, views, render settings and methods (named traversal variants,
+each a set of method parameters over the `defaults:` block), plus `sweep:` axes expanded
+as a cartesian product and `zip:` axes varied together; sweep and zip values override
+the methods' own. The method parameters and the render settings' limits are the core's
+(harness.core_parameters); what pydantic cannot check is in semantic_problems.
+"""
+
+from __future__ import annotations
+
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (
+    AfterValidator,
+    BeforeValidator,
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationInfo,
+    create_model,
+    field_validator,
+)
+
+from harness.config.source import Problem, did_you_mean
+from harness.core_parameters import CONSTRAINTS, CORE_PARAMETERS, Parameter, parse_extent
+from harness.scenes.kinds import kinds
+from harness.scenes.registry_meshes import REGISTRY_MESHES
+from harness.scenes.views import DEFAULT_FOV_Y_DEG
+
+_STRICT = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+# The core's build and trace parameters a method sets (and sweeps vary), in the order of
+# the results' columns. `arity` has no built-in default: every method states it (or the
+# defaults block does).
+METHOD_PARAMETERS = ("arity", "language", "nodes", "kernel", "workgroup", "ct", "ci", "stack_size", "builder",
+                     "ploc_radius", "max_leaf_size")
+REQUIRED_PARAMETERS = ("arity",)
+BUILTIN_DEFAULTS = {name: CORE_PARAMETERS[name].default for name in METHOD_PARAMETERS
+                    if name not in REQUIRED_PARAMETERS}
+
+
+def _extent_text(parameter: Parameter):
+    def check(value: Any) -> Any:
+        if not isinstance(value, str):
+            raise ValueError(f'must be text XxY, for example "{parameter.default}"; YAML reads an unquoted 0x3 or 32 '
+                             "as a number")
+        return value
+    return check
+
+
+def _extent(parameter: Parameter):
+    def check(value: str) -> str:
+        size = parse_extent(value)
+        if size is None:
+            raise ValueError(f"must be XxY, for example {parameter.default}, not {value!r}")
+        x, y = size
+        if x < 1 or y < 1:
+            raise ValueError(f"both sizes must be positive, not {value!r}")
+        if x * y > parameter.max_area:
+            raise ValueError(f"{value} is {x * y} in all; the core's {parameter.flag} takes at most "
+                             f"{parameter.max_area}")
+        return f"{x}x{y}"
+    return check
+
+
+def value_type(parameter: Parameter) -> Any:
+    """The pydantic type of a core parameter's values, with its limits."""
+    if parameter.type == "choice":
+        return Literal[parameter.choices]  # type: ignore[valid-type]
+    if parameter.type == "integer":
+        return Annotated[int, Field(ge=parameter.minimum, le=parameter.maximum)]
+    if parameter.type == "real":
+        return Annotated[float, Field(gt=parameter.exclusive_minimum, ge=parameter.minimum, le=parameter.maximum)]
+    if parameter.type == "extent":
+        return Annotated[str, BeforeValidator(_extent_text(parameter)), AfterValidator(_extent(parameter))]
+    return bool
+
+
+_arities = " or ".join([", ".join(map(str, CORE_PARAMETERS["arity"].choices[:-1])),
+                         str(CORE_PARAMETERS["arity"].choices[-1])])
+_METHOD_TYPES = {name: value_type(CORE_PARAMETERS[name]) for name in METHOD_PARAMETERS}
+# Every parameter of one run, all required.
+MethodParameters = create_model("MethodParameters", __config__=_STRICT,
+                                **{name: (kind, ...) for name, kind in _METHOD_TYPES.items()})
+# A method, or the defaults block: any subset of the parameters.
+MethodOverrides = create_model("MethodOverrides", __config__=_STRICT,
+                               **{name: (typing.Optional[kind], None) for name, kind in _METHOD_TYPES.items()})
+# sweep: / zip: a list of values for any subset of the parameters.
+Axes = create_model("Axes", __config__=_STRICT, **{
+    name: (typing.Optional[Annotated[list[kind], Field(min_length=1)]], None) for name, kind in _METHOD_TYPES.items()
+})
+
+Point = Annotated[list[float], Field(min_length=3, max_length=3)]
+Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]  # names end up in file names
+FieldOfView = Annotated[float, Field(gt=0, lt=180)]
+
+
+class GeneratedViews(BaseModel):
+    """Views placed by harness.scenes.views from the scene's geometry."""
+
+    model_config = _STRICT
+    count: Annotated[int, Field(ge=1, le=1000)] = 8
+    seed: int = 0
+    fov_y_deg: FieldOfView = DEFAULT_FOV_Y_DEG
+
+
+class ExplicitView(BaseModel):
+    model_config = _STRICT
+    name: Annotated[str, Field(pattern=r"^[A-Za-z0-9_-]+$")] | None = None  # as the core accepts
+    position: Point
+    look_at: Point
+    up: Point = [0.0, 1.0, 0.0]
+    fov_y_deg: FieldOfView = DEFAULT_FOV_Y_DEG
+
+
+# Union tags name the form a value takes; they appear in pydantic's error locations, so
+# they contain a space, which no field name does (error paths skip them).
+GENERATED, EXPLICIT = "generated views", "explicit views"
+PROCEDURAL, IMPORTED, PACKAGED = "procedural scene", "mesh file", "registry mesh"
+
+
+def _views_form(value: Any) -> str:
+    return EXPLICIT if isinstance(value, list) else GENERATED
+
+
+Views = Annotated[
+    Union[Annotated[GeneratedViews, Tag(GENERATED)],
+          Annotated[Annotated[list[ExplicitView], Field(min_length=1)], Tag(EXPLICIT)]],
+    Discriminator(_views_form),
+]
+
+
+class ProceduralScene(BaseModel):
+    model_config = _STRICT
+    kind: str
+    triangles: Annotated[int, Field(ge=100, le=50_000_000)]
+    seed: int = 0
+    name: Name | None = None
+    views: Views | None = None
+
+    @field_validator("kind")
+    @classmethod
+    def _known_kind(cls, kind: str) -> str:
+        if kind not in kinds():
+            raise ValueError(f"unknown scene kind {kind!r}{did_you_mean(kind, kinds())} (known: {', '.join(kinds())})")
+        return kind
+
+    @property
+    def label(self) -> str:
+        return self.name or self.kind
+
+
+class ImportedScene(BaseModel):
+    """A mesh file, relative to the config file's folder."""
+
+    model_config = _STRICT
+    path: str
+    name: Name | None = None
+    views: Views | None = None
+
+    @field_validator("path")
+    @classmethod
+    def _existing_file(cls, path: str, info: ValidationInfo) -> str:
+        resolved = (Path(info.context["base"]) / path).resolve() if info.context else Path(path).resolve()
+        if not resolved.is_file():
+            raise ValueError(f"file not found: {resolved}")
+        return str(resolved)
+
+    @property
+    def label(self) -> str:
+        return self.name or Path(self.path).stem
+
+
+class RegistryScene(BaseModel):
+    """A mesh from a package registry (harness.scenes.registry_meshes)."""
+
+    model_config = _STRICT
+    registry: Literal[tuple(REGISTRY_MESHES)]  # type: ignore[valid-type]
+    resolution: int = 1
+    name: Name | None = None
+    views: Views | None = None
+
+    @field_validator("resolution")
+    @classmethod
+    def _packaged_resolution(cls, resolution: int, info: ValidationInfo) -> int:
+        mesh = REGISTRY_MESHES.get(info.data.get("registry"))
+        if mesh is not None and resolution not in mesh.members:
+            raise ValueError(f"{mesh.package} has resolutions {sorted(mesh.members)}, not {resolution}")
+        return resolution
+
+    @property
+    def label(self) -> str:
+        return self.name or self.registry
+
+
+def _scene_form(value: Any) -> str | None:
+    if isinstance(value, dict):
+        for key, form in (("kind", PROCEDURAL), ("path", IMPORTED), ("registry", PACKAGED)):
+            if key in value:
+                return form
+    return None
+
+
+Scene = Annotated[
+    Union[Annotated[ProceduralScene, Tag(PROCEDURAL)], Annotated[ImportedScene, Tag(IMPORTED)],
+          Annotated[RegistryScene, Tag(PACKAGED)]],
+    Discriminator(_scene_form, custom_error_type="scene_form",
+                  custom_error_message="a scene needs one of kind (procedural), path (a mesh file) "
+                                       "or registry (a packaged mesh)"),
+]
+
+
+def _limited(name: str) -> Any:
+    """An integer render setting within the core's limits."""
+    return value_type(CORE_PARAMETERS[name])
+
+
+def _pixels_within_limit(resolution: list[int]) -> list[int]:
+    limit = CORE_PARAMETERS["resolution"].max_area
+    if resolution[0] * resolution[1] > limit:
+        raise ValueError(f"{resolution[0]}x{resolution[1]} is {resolution[0] * resolution[1]} pixels; the core "
+                         f"renders at most {limit}")
+    return resolution
+
+
+Resolution = Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, max_length=2),
+                       AfterValidator(_pixels_within_limit)]
+
+
+class Config(BaseModel):
+    model_config = _STRICT
+    name: Name  # also the results folder's name
+    scenes: Annotated[list[Scene], Field(min_length=1)]
+    views: Views = GeneratedViews()
+    resolution: Resolution = [1920, 1080]
+    spp: _limited("spp") = 15  # type: ignore[valid-type]
+    bounces: _limited("bounces") = 8  # type: ignore[valid-type]
+    device: Annotated[int, Field(ge=0)] | str | None = None  # index or name substring; None: the core picks
+    repetitions: _limited("repeat") = 5  # type: ignore[valid-type]
+    timeout_s: Annotated[float, Field(gt=0)] = 600.0
+    unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
+    verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
+    defaults: MethodOverrides = MethodOverrides()  # type: ignore[valid-type]
+    methods: Annotated[dict[str, MethodOverrides], Field(min_length=1)]  # type: ignore[valid-type]
+    sweep: Axes = Axes()  # type: ignore[valid-type]
+    zip: Axes = Axes()  # type: ignore[valid-type]
+
+    def render_settings(self) -> dict[str, Any]:
+        """The render stage's parameters under the core's names."""
+        return {"resolution": f"{self.resolution[0]}x{self.resolution[1]}", "spp": self.spp,
+                "bounces": self.bounces, "repeat": self.repetitions}
+
+
+@dataclass(frozen=True)
+class LoadedConfig:
+    config: Config
+    path: Path
+    sha256: str
+
+
+def semantic_problems(config: Config) -> list[Problem]:
+    """What the models cannot see: missing arities, the core's rules over several render
+    settings, mismatched zip axes, duplicates."""
+    problems: list[Problem] = []
+    if config.defaults.arity is None:
+        for method, overrides in config.methods.items():
+            if overrides.arity is None:
+                problems.append(Problem(("methods", method), f"missing key 'arity' ({_arities}; here or in defaults)"))
+    settings = config.render_settings()
+    for constraint in CONSTRAINTS:
+        if not constraint.holds(settings):
+            problems.append(Problem(("spp",), f"{constraint.message}: the core requires {constraint.rule}"))
+    sweep = config.sweep.model_dump(exclude_none=True)
+    zipped = config.zip.model_dump(exclude_none=True)
+    for block, axes in (("sweep", sweep), ("zip", zipped)):
+        for axis, values in axes.items():
+            for index, value in enumerate(values):
+                if value in values[:index]:
+                    problems.append(Problem((block, axis, index), f"{value!r} is listed twice"))
+    for axis in zipped:
+        if axis in sweep:
+            problems.append(Problem(("zip", axis), f"{axis} is also a sweep axis; vary it in one of them"))
+    lengths = {axis: len(values) for axis, values in zipped.items()}
+    if len(set(lengths.values())) > 1:
+        first = next(iter(lengths))
+        for axis, length in lengths.items():
+            if length != lengths[first]:
+                problems.append(Problem(("zip", axis), f"zip axes must have equal lengths: {axis} has {length} values, "
+                                                f"{first} has {lengths[first]}"))
+    seen: dict[str, int] = {}
+    for index, scene in enumerate(config.scenes):
+        if scene.label in seen:
+            where = ("scenes", index, "name") if scene.name else ("scenes", index)
+            problems.append(Problem(where, f"duplicate scene name {scene.label!r} (also scenes[{seen[scene.label]}]); "
+                                    "give each scene its own name"))
+        seen.setdefault(scene.label, index)
+    for where, views in [(("views",), config.views)] + [
+            (("scenes", index, "views"), scene.views) for index, scene in enumerate(config.scenes)]:
+        if isinstance(views, list):
+            names = [view.name or f"view{i}" for i, view in enumerate(views)]
+            problems += [Problem(where + (i,), f"duplicate view name {name!r}")
+                         for i, name in enumerate(names) if name in names[:i]]
+    return problems
