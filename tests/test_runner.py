@@ -15,7 +15,7 @@ import pytest
 from rich.console import Console
 
 from harness.config import expand, load_config
-from harness.runner import Status, Task, execute, wbvh_command
+from harness.runner import Status, Task, core_command, execute, wbvh_command
 from harness.scenes.scene_cache import prepare
 from harness.sweep import SweepOptions, run_sweep
 
@@ -67,6 +67,21 @@ def test_the_command_carries_every_parameter(tmp_path):
     assert flags["--repeat"] == "3" and flags["--max-leaf-size"] == "15" and flags["--ploc-radius"] == "16"
     assert flags["--scene"] == str(task.scene.ply) and flags["--views"] == str(task.scene.views)
     assert flags["--language"] == "glsl" and flags["--nodes"] == "full" and "--counters" in command
+
+
+def test_run_and_verify_take_the_same_variant_and_reals_exactly(tmp_path):
+    path = tmp_path / "reals.yaml"
+    path.write_text(CONFIG.replace("Binary: {arity: 2}", "Binary: {arity: 2, ct: 0.30000000000000004, ci: 1.0e-7}")
+                    % {"timeout": 30})
+    task = Task(expand(load_config(path))[0], first_task(tmp_path).scene)
+    run = wbvh_command(Path("/bin/wbvh"), task)
+    verify = core_command(Path("/bin/wbvh"), task, "verify", {**task.run.core_parameters(), "spp": 1},
+                          json_output=False)
+    run_flags, verify_flags = dict(zip(run[5::2], run[6::2])), dict(zip(verify[4::2], verify[5::2]))
+    assert run_flags["--ct"] == "0.30000000000000004" and run_flags["--ci"] == "1e-07"
+    shared = {flag: value for flag, value in run_flags.items() if flag not in ("--repeat", "--spp", "--image-dir")}
+    assert {flag: verify_flags.get(flag) for flag in shared} == shared
+    assert verify_flags["--spp"] == "1" and "--repeat" not in verify and "--counters" not in verify
 
 
 def test_a_finished_run_is_done_with_its_json(tmp_path, fake_wbvh):
