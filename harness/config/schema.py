@@ -79,11 +79,11 @@ def value_type(parameter: Parameter) -> Any:
         return Annotated[float, Field(gt=parameter.exclusive_minimum, ge=parameter.minimum, le=parameter.maximum)]
     if parameter.type == "extent":
         return Annotated[str, BeforeValidator(_extent_text(parameter)), AfterValidator(_extent(parameter))]
-    return bool
+    if parameter.type == "flag":
+        return bool
+    raise ValueError(f"{parameter.name}: no config type for the core's parameter type {parameter.type!r}")
 
 
-_arities = " or ".join([", ".join(map(str, CORE_PARAMETERS["arity"].choices[:-1])),
-                         str(CORE_PARAMETERS["arity"].choices[-1])])
 _METHOD_TYPES = {name: value_type(CORE_PARAMETERS[name]) for name in METHOD_PARAMETERS}
 # Every parameter of one run, all required.
 MethodParameters = create_model("MethodParameters", __config__=_STRICT,
@@ -216,8 +216,8 @@ Scene = Annotated[
 ]
 
 
-def _limited(name: str) -> Any:
-    """An integer render setting within the core's limits."""
+def _render_setting(name: str) -> Any:
+    """A render setting's type, within the core's limits."""
     return value_type(CORE_PARAMETERS[name])
 
 
@@ -239,10 +239,10 @@ class Config(BaseModel):
     scenes: Annotated[list[Scene], Field(min_length=1)]
     views: Views = GeneratedViews()
     resolution: Resolution = [1920, 1080]
-    spp: _limited("spp") = 15  # type: ignore[valid-type]
-    bounces: _limited("bounces") = 8  # type: ignore[valid-type]
+    spp: _render_setting("spp") = 15  # type: ignore[valid-type]
+    bounces: _render_setting("bounces") = 8  # type: ignore[valid-type]
     device: Annotated[int, Field(ge=0)] | str | None = None  # index or name substring; None: the core picks
-    repetitions: _limited("repeat") = 5  # type: ignore[valid-type]
+    repetitions: _render_setting("repeat") = 5  # type: ignore[valid-type]
     timeout_s: Annotated[float, Field(gt=0)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
     verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
@@ -268,10 +268,12 @@ def semantic_problems(config: Config) -> list[Problem]:
     """What the models cannot see: missing arities, the core's rules over several render
     settings, mismatched zip axes, duplicates."""
     problems: list[Problem] = []
+    *others, last = CORE_PARAMETERS["arity"].choices
+    arities = f"{', '.join(map(str, others))} or {last}"
     if config.defaults.arity is None:
         for method, overrides in config.methods.items():
             if overrides.arity is None:
-                problems.append(Problem(("methods", method), f"missing key 'arity' ({_arities}; here or in defaults)"))
+                problems.append(Problem(("methods", method), f"missing key 'arity' ({arities}; here or in defaults)"))
     settings = config.render_settings()
     for constraint in CONSTRAINTS:
         if not constraint.holds(settings):
