@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
-from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME, RAY_KINDS,
-                                 SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
+from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
+                                 RAY_KINDS, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
 
 RESULTS_FILE = "results.parquet"
 RENDER_SETTINGS = ("resolution", "spp", "bounces")

@@ -35,6 +35,7 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 
+
 class StoreLocked(Exception):
     """Another sweep is writing the same results directory."""
 

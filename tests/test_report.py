@@ -12,10 +12,10 @@ import pandas as pd
 import pypdf
 import pytest
 
-from harness.results_query import load_results
 from harness.report.document import build_report, generated_dir, typst_pictures
 from harness.report.render import scene_renders
 from harness.report.tables import table2_ct, table3_workgroups, table4_kernel_modes, table5_results
+from harness.results_query import load_results
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"

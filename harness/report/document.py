@@ -12,14 +12,14 @@ import typst
 
 from harness.core_output import SCENE_PATH
 from harness.report.bvhviz import CAPTION as BVH_CAPTION, bvh_picture
-from harness.results_query import load_results, resolve, scene_order, sources
 from harness.report.figures import figure5_relative_mrps
-from harness.report.table_model import Cell, Table
 from harness.report.paper import PAPER_SOURCE
 from harness.report.render import scene_renders
 from harness.report.setup_section import scenes_table, setup_table, unstable_table
+from harness.report.table_model import Cell, Table
 from harness.report.tables import (table1_resources, table2_ct, table3_workgroups, table4_kernel_modes,
                                    table5_results)
+from harness.results_query import load_results, resolve, scene_order, sources
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "reports" / "templates" / "report.typ"
 PAPER = "Cezner, Wide Bounding Volume Hierarchies for Ray Tracing (CTU Prague, 2025)"

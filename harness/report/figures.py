@@ -9,9 +9,9 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from harness.results_query import method_order, reference_method, scene_method_summary, scene_order, sources
 from harness.core_output import RAY_KINDS
 from harness.report.paper import PAPER_SOURCE, paper_scene_methods
+from harness.results_query import method_order, reference_method, scene_method_summary, scene_order, sources
 
 # Fixed ids and no date in the SVG: the same results give the same file.
 _REPRODUCIBLE = {"svg.hashsalt": "widebvh", "svg.fonttype": "path"}

@@ -9,9 +9,8 @@ import pandas as pd
 
 from harness.core_output import (DEVICE_API_VERSION, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_NAME, DEVICE_TYPE,
                                  SCENE_PATH, SCENE_SHA256, SCENE_TRIANGLES, VIEW_NAME)
-from harness.results_query import (RUN_IDENTITY, configuration_text, is_true, scene_order, sources,
-                                   varied_parameters)
 from harness.report.table_model import Cell, Row, Table, cells, triangle_count
+from harness.results_query import RUN_IDENTITY, configuration_text, is_true, scene_order, sources, varied_parameters
 
 UNSTABLE_LISTED = 40  # beyond this many, the table says how many more
 

@@ -15,13 +15,13 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from harness.results_query import (RUN_IDENTITY, configuration_slice, is_true, method_order,
-                                 reference_configuration, reference_method, run_throughput, scene_method_summary,
-                                 scene_order, sources, workgroup_order)
-from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
 from harness.core_output import DEVICE_DRIVER, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
 from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_modes, paper_resources,
                                   paper_scene_methods, paper_workgroups)
+from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
+from harness.results_query import (RUN_IDENTITY, configuration_slice, is_true, method_order, reference_configuration,
+                                   reference_method, run_throughput, scene_method_summary, scene_order, sources,
+                                   workgroup_order)
 
 ALARM_BELOW = 0.9  # Table 3: the paper's red values
 # Statistic names of VK_KHR_pipeline_executable_properties differ by driver (NVIDIA,
