@@ -76,7 +76,8 @@ def test_a_valid_config_loads(tmp_path):
     ("methods:\n  Wide4: {arity: 4}\nbounces: 65\n",
      "x.yaml:8: bounces: input should be less than or equal to 64 (got 65)"),
     ("methods:\n  Wide4: {arity: 4}\nspp: 200000\nbounces: 8\n",
-     "x.yaml:8: spp: --spp x (--bounces + 1) is too large: the core requires spp * (bounces + 1) <= 1048576"),
+     "x.yaml:8: spp: the core requires spp * (bounces + 1) <= 1048576 (one view's launches (samples x (bounces + 1)) "
+     "each take a slot of the trace state)"),
     ("methods:\n  Wide4: {arity: 4}\nsweep:\n  ct: [1, 2, 2]\n",
      "x.yaml:9: sweep.ct[2]: 2.0 is listed twice"),
 ])

@@ -277,7 +277,7 @@ def semantic_problems(config: Config) -> list[Problem]:
     settings = config.render_settings()
     for constraint in CONSTRAINTS:
         if not constraint.holds(settings):
-            problems.append(Problem(("spp",), f"{constraint.message}: the core requires {constraint.rule}"))
+            problems.append(Problem(("spp",), f"the core requires {constraint.rule} ({constraint.message})"))
     sweep = config.sweep.model_dump(exclude_none=True)
     zipped = config.zip.model_dump(exclude_none=True)
     for block, axes in (("sweep", sweep), ("zip", zipped)):
