@@ -177,10 +177,25 @@ def expanded(schemas: dict[str, dict], node: dict) -> list[dict]:
 def test_every_field_the_harness_reads_is_in_the_run_schema():
     schemas = load_schemas()
     for path in core_output.PATHS_READ:
-        nodes = [schemas["run"]]
-        for key in re.findall(r"\[\]|[a-z_0-9]+", path):
-            nodes = [found for node in nodes for found in schema_node(schemas, node, key)]
-            assert nodes, f"{path}: {key} is not in run.schema.json"
+        assert nodes_at(schemas, path), f"{path} is not in run.schema.json"
+
+
+def nodes_at(schemas: dict[str, dict], path: str) -> list[dict]:
+    nodes = [schemas["run"]]
+    for key in re.findall(r"\[\]|[a-z_0-9]+", path):
+        nodes = [found for node in nodes for found in schema_node(schemas, node, key)]
+    return [part for node in nodes for part in expanded(schemas, node)]
+
+
+def test_the_run_schema_allows_exactly_the_choices_of_the_parameter_table():
+    schemas = load_schemas()
+    for parameter in CORE_PARAMETERS.values():
+        if parameter.type != "choice" or parameter.json_key is None:
+            continue
+        allowed = set()
+        for node in nodes_at(schemas, parameter.json_key):
+            allowed |= set(node.get("enum", [])) | ({node["const"]} if "const" in node else set())
+        assert allowed == set(parameter.choices), parameter.json_key
 
 
 def property_names(node) -> set[str]:
