@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from harness.config.schema import (BUILTIN_DEFAULTS, ExplicitView, GeneratedViews, ImportedScene, LoadedConfig,
-                                   MethodParameters, ProceduralScene, RegistryScene)
+                                   MethodParameters, ProceduralScene, RegistryScene, render_settings)
 from harness.hashing import sha256_file
 from harness.scenes.importer import IMPORTER_VERSION
 from harness.scenes.kinds import kinds
@@ -49,8 +49,8 @@ class Run:
     def core_parameters(self) -> dict[str, Any]:
         """The run's values of the core's parameters (harness.core_parameters), under their
         names: the method's, the render settings, and counters, which every run records."""
-        return {**self.parameters.model_dump(), "resolution": f"{self.resolution[0]}x{self.resolution[1]}",
-                "spp": self.spp, "bounces": self.bounces, "repeat": self.repetitions, "counters": True}
+        return {**self.parameters.model_dump(), **render_settings(self.resolution, self.spp, self.bounces,
+                                                                  self.repetitions), "counters": True}
 
 
 def expand(loaded: LoadedConfig) -> list[Run]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import typing
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Sequence, Union
 
 from pydantic import (
     AfterValidator,
@@ -252,9 +252,12 @@ class Config(BaseModel):
     zip: Axes = Axes()  # type: ignore[valid-type]
 
     def render_settings(self) -> dict[str, Any]:
-        """The render stage's parameters under the core's names."""
-        return {"resolution": f"{self.resolution[0]}x{self.resolution[1]}", "spp": self.spp,
-                "bounces": self.bounces, "repeat": self.repetitions}
+        return render_settings(self.resolution, self.spp, self.bounces, self.repetitions)
+
+
+def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitions: int) -> dict[str, Any]:
+    """The render stage's parameters under the core's names."""
+    return {"resolution": f"{resolution[0]}x{resolution[1]}", "spp": spp, "bounces": bounces, "repeat": repetitions}
 
 
 @dataclass(frozen=True)
