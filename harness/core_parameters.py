@@ -31,7 +31,9 @@ class Parameter:
     help: str
     commands: tuple[str, ...]
     json_key: str | None
-    specialization_constant: int | None
+    specialization_constants: tuple[int, ...]  # trace kernels' constant ids (layout.h)
+    verify_axis: bool  # `wbvh verify` takes a list and checks every value
+    gpu_only: bool  # meaningless for the Embree backend
     choices: tuple[Any, ...] | None = None
     minimum: float | None = None
     maximum: float | None = None
@@ -63,6 +65,7 @@ def _load() -> tuple[dict[str, Parameter], tuple[Constraint, ...]]:
     for entry in table["parameters"]:
         entry = dict(entry)
         entry["commands"] = tuple(entry["commands"])
+        entry["specialization_constants"] = tuple(entry["specialization_constants"])
         if "choices" in entry:
             entry["choices"] = tuple(entry["choices"])
         parameter = Parameter(**entry)

@@ -68,8 +68,8 @@ def test_a_valid_config_loads(tmp_path):
      "x.yaml:12: zip.stack_size: zip axes must have equal lengths: stack_size has 2 values, ci has 3"),
     ("methods:\n  Wide4: {arity: 4}\nsweep:\n  artiy: [2, 4]\n",
      "x.yaml:9: sweep.artiy: unknown key (did you mean 'arity'?)"),
-    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  workgroup:\n    - 32x2\n    - 64x64\n",
-     "x.yaml:11: sweep.workgroup[1]: 64x64 is 4096 in all; the core's --workgroup takes at most 1024"),
+    ("methods:\n  Wide4: {arity: 4}\nsweep:\n  workgroup:\n    - 32x2\n    - 2x0\n",
+     "x.yaml:11: sweep.workgroup[1]: both sizes must be positive, not '2x0'"),
     # The core's limits, from its parameter table (harness/core_parameters.json).
     ("methods:\n  Wide4: {arity: 4, ploc_radius: 65}\n",
      "x.yaml:7: methods.Wide4.ploc_radius: input should be less than or equal to 64 (got 65)"),

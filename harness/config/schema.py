@@ -62,7 +62,7 @@ def _extent(parameter: Parameter):
         x, y = size
         if x < 1 or y < 1:
             raise ValueError(f"both sizes must be positive, not {value!r}")
-        if x * y > parameter.max_area:
+        if parameter.max_area is not None and x * y > parameter.max_area:
             raise ValueError(f"{value} is {x * y} in all; the core's {parameter.flag} takes at most "
                              f"{parameter.max_area}")
         return f"{x}x{y}"
