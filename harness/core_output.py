@@ -19,6 +19,7 @@ BLOCKS = (DEVICE, SCENE, BUILD, TRACE, PIPELINE)
 VIEWS, VIEW, COUNTERS, IMAGES = "views", "view", "counters", "images"
 RAY_KINDS = ("primary", "secondary")
 RAYS = "rays"
+RENDERS_PER_SAMPLE = "renders_per_sample"
 SAMPLES = ("ms", "mrps")
 
 
@@ -51,8 +52,10 @@ BUILD_CHILDREN_PER_NODE = CoreColumn("build.stats.avg_children_per_node")
 BUILD_PRIMS_PER_LEAF = CoreColumn("build.stats.avg_prims_per_leaf")
 PIPELINE_AVAILABLE = CoreColumn("pipeline.available")
 PIPELINE_PIPELINES = CoreColumn("pipeline.pipelines")  # the prefix of a column per traversal shader
-# A row's own: its view's rays of its ray kind and the samples of each repetition.
+# A row's own: its view's rays of its ray kind in one render (a sample renders the view
+# renders_per_sample times, so its rays are RAYS x VIEW_RENDERS), and each sample's times.
 VIEW_RAYS = CoreColumn("trace.views[].{ray_kind}.rays", RAYS)
+VIEW_RENDERS = CoreColumn(f"trace.views[].{RENDERS_PER_SAMPLE}", f"view_{RENDERS_PER_SAMPLE}")
 VIEW_MS = CoreColumn("trace.views[].{ray_kind}.ms", "ms")
 VIEW_MRPS = CoreColumn("trace.views[].{ray_kind}.mrps", "mrps")
 VIEW_NAME = CoreColumn("trace.views[].view", VIEW)
@@ -61,7 +64,7 @@ IMAGE_PATH = CoreColumn("trace.images", "image_path")  # one per view, in view o
 
 COLUMNS = (DEVICE_NAME, DEVICE_TYPE, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_API_VERSION, SCENE_PATH, SCENE_SHA256,
            SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_STATS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
-           PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH)
+           PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_RENDERS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH)
 # Every path the store follows, for the test against the schema.
 PATHS_READ = (SCHEMA_VERSION, *BLOCKS, f"{TRACE}.{VIEWS}", f"{TRACE}.{COUNTERS}", f"{TRACE}.{IMAGES}",
               *(path for column in COLUMNS for path in column.paths()))

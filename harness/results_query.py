@@ -12,7 +12,8 @@ import pandas as pd
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
-                                 RAY_KINDS, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
+                                 RAY_KINDS, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
+                                 VIEW_RENDERS)
 
 RESULTS_FILE = "results.parquet"
 RENDER_SETTINGS = ("resolution", "spp", "bounces")
@@ -146,7 +147,9 @@ def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
     their summed traversal time. A repetition the core could not time in some row is left
     out."""
     ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows[VIEW_MS]], dtype=float)
-    rates = rows[VIEW_RAYS].to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
+    # Results from before samples repeated a view count one render per sample.
+    renders = rows[VIEW_RENDERS].fillna(1) if VIEW_RENDERS in rows else 1
+    rates = (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
     return rates[np.isfinite(rates)]
 
 

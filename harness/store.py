@@ -31,7 +31,8 @@ import pyarrow.parquet as pq
 from harness.atomic_files import atomic_write
 from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, IMAGE_PATH, IMAGES,
                                  PIPELINE, RAY_KINDS, RAYS, SAMPLES, SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION,
-                                 TRACE, VIEW, VIEW_MRPS, VIEW_NAME, VIEW_RAYS, VIEWS)
+                                 TRACE, VIEW, VIEW_MRPS, VIEW_NAME, VIEW_RAYS, VIEWS,
+                                 RENDERS_PER_SAMPLE)
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 
@@ -103,7 +104,10 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
             measured = view.get(ray_kind)
             if measured is None:
                 continue
-            row = {**common, VIEW_NAME: view[VIEW], "ray_kind": ray_kind, VIEW_RAYS: measured.get(RAYS),
+            # Rays of one render: an exact figure, whatever the sample's length.
+            rays = measured.get(RAYS)
+            rays = None if rays is None else rays // view.get(RENDERS_PER_SAMPLE, 1)
+            row = {**common, VIEW_NAME: view[VIEW], "ray_kind": ray_kind, VIEW_RAYS: rays,
                    IMAGE_PATH: image, **_flat(VIEW, {k: v for k, v in view.items() if k not in (VIEW, *RAY_KINDS)})}
             for measure in SAMPLES:
                 # A repetition the core could not time is null: kept as a null sample, not summarized.

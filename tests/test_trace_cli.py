@@ -146,7 +146,10 @@ def test_run_reports_every_ray_and_counters(wbvh, clutter):
     assert trace["dispatch"]["workgroups"] >= 1 and trace["dispatch"]["reason"]
     assert trace["intersection"]["triangle"] == "watertight"
     assert trace["rays_issued"] == trace["rays_finished"] > 0
-    assert trace["primary"]["rays"] == 3 * 24 * 16 * 2
+    # A sample renders each view renders_per_sample times (at least min_sample_ms).
+    assert trace["clock"] == "shader_clock" and trace["min_sample_ms"] == 200
+    assert trace["primary"]["rays"] == sum(v["renders_per_sample"] for v in trace["views"]) * 24 * 16 * 2
+    assert trace["counters"]["primary"]["rays"] == 3 * 24 * 16 * 2
     for v in trace["views"]:
         assert len(v["primary"]["ms"]) == len(v["primary"]["mrps"]) == 2
         assert all(m > 0 for m in v["primary"]["mrps"] + v["secondary"]["mrps"])
@@ -186,9 +189,11 @@ def test_embree_backend_traces_the_same_paths(wbvh, clutter):
     assert result.returncode == 0, result.stderr
     embree = json.loads(result.stdout)["trace"]
     assert embree["backend"] == "embree" and embree["embree"]["threads"] >= 1
-    assert embree["primary"]["rays"] == gpu["primary"]["rays"]
+    def per_render(trace, kind):
+        return sum(v[kind]["rays"] / v["renders_per_sample"] for v in trace["views"])
+    assert per_render(embree, "primary") == per_render(gpu, "primary")
     # Same camera, random numbers and shading: the bounces differ only by rounding.
-    assert abs(embree["secondary"]["rays"] - gpu["secondary"]["rays"]) <= 0.01 * gpu["secondary"]["rays"]
+    assert abs(per_render(embree, "secondary") - per_render(gpu, "secondary")) <= 0.01 * per_render(gpu, "secondary")
     assert embree["primary"]["mrps"] > 0 and embree["secondary"]["mrps"] > 0
 
 

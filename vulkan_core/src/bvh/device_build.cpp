@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <chrono>
 #include <cstring>
 #include <utility>
 
 #include "bvh/scan.h"
+#include "common/statistics.h"
 #include "bvh/params.h"
 #include "common/error.h"
 #include "device/commands.h"
@@ -303,6 +305,28 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   for (const auto& [stage, ms] : result.stage_ms) total += ms;
   result.stage_ms["total"] = total;
   return result;
+}
+
+TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
+                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates) {
+  BuildTiming timing;
+  std::optional<DeviceBuildResult> last;
+  for (std::uint32_t b = 0; b <= warm_builds; ++b) {
+    last.reset();  // its buffers go before the next build's
+    const auto start = std::chrono::steady_clock::now();
+    last.emplace(build_on_device(context, pipelines, triangles, config,
+                                 {.keep_intermediates = keep_intermediates && b == warm_builds}));
+    const double host_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (b == 0) {
+      timing.cold_host_ms = host_ms;
+      continue;
+    }
+    timing.host_samples_ms.push_back(host_ms);
+    for (const auto& [stage, ms] : last->stage_ms) timing.stage_samples_ms[stage].push_back(ms);
+  }
+  if (warm_builds > 0)
+    for (auto& [stage, ms] : last->stage_ms) ms = median(timing.stage_samples_ms[stage]);
+  return {std::move(*last), std::move(timing)};
 }
 
 }  // namespace wbvh

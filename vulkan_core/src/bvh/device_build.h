@@ -4,6 +4,7 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "bvh/bvh.h"
 #include "bvh/config.h"
@@ -47,5 +48,22 @@ struct DeviceBuildOptions {
 DeviceBuildResult build_on_device(const Context& context, PipelineCache& pipelines,
                                   std::span<const gpu::Triangle> triangles, const BuildConfig& config,
                                   const DeviceBuildOptions& options = {});
+
+// A build timed as the paper's: one cold build first (CPU drivers compile
+// the kernels at their first dispatch, and pipelines are created on first
+// use), then `warm_builds` timed builds. `result` is the last build, its
+// stage_ms the medians over the warm builds (the cold build's when there are
+// none).
+struct BuildTiming {
+  double cold_host_ms = 0;                                      // wall time of the cold build
+  std::vector<double> host_samples_ms;                          // wall time of each warm build
+  std::map<std::string, std::vector<double>> stage_samples_ms;  // device time per stage, per warm build
+};
+struct TimedBuild {
+  DeviceBuildResult result;
+  BuildTiming timing;
+};
+TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
+                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates);
 
 }  // namespace wbvh

@@ -70,25 +70,10 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     const double load_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
     DeviceSession session(global);
-    // Repetitions: the first build compiles the kernels (CPU drivers do it
-    // at the first dispatch) and is not timed when --repeat > 1... unless
-    // it is the only one.
-    std::map<std::string, std::vector<double>> samples;
-    std::vector<double> host_samples;
-    std::optional<DeviceBuildResult> built;
-    const std::uint32_t builds = o->repeat > 1 || !o->compare.empty() ? o->repeat + 1 : 1;
-    for (std::uint32_t r = 0; r < builds; ++r) {
-      const auto host_start = std::chrono::steady_clock::now();
-      built.emplace(build_on_device(session.context, session.pipelines, mesh.triangles, config,
-                                    {.keep_intermediates = r + 1 == builds}));
-      const double host_ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - host_start).count();
-      if (builds > 1 && r == 0) continue;
-      host_samples.push_back(host_ms);
-      for (const auto& [stage, ms] : built->stage_ms) samples[stage].push_back(ms);
-    }
-    DeviceBuildResult& result = *built;
-    for (auto& [stage, ms] : result.stage_ms) ms = median(samples[stage]);
+    // With --repeat 1 and nothing to compare, the only build is the cold one.
+    const std::uint32_t warm = o->repeat > 1 || !o->compare.empty() ? o->repeat : 0;
+    TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true);
+    DeviceBuildResult& result = timed.result;
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);
 
@@ -120,11 +105,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
       auto build = build_json(o->values, result, stats);
-      build["host_ms"] = median(host_samples);
-      build["repetitions"] = host_samples.size();
-      nlohmann::ordered_json stage_samples;
-      for (const auto& [stage, ms] : samples) stage_samples[stage] = ms;
-      build["samples_ms"] = stage_samples;
+      add_build_timing_json(build, result, timed.timing);
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene},

@@ -1,6 +1,7 @@
 #include "cli/json_blocks.h"
 
 #include "common/layout.h"
+#include "common/statistics.h"
 
 namespace wbvh::cli {
 
@@ -19,7 +20,7 @@ nlohmann::ordered_json scene_json(const Mesh& mesh) {
 nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceBuildResult& result,
                                   const BvhStats& stats) {
   nlohmann::ordered_json build;
-  write_parameters(build, parameters, ParameterStage::kBuild, true);
+  write_parameters(build, parameters, "build", true);
   nlohmann::ordered_json times;
   for (const auto& [stage, ms] : result.stage_ms) times[stage] = ms;
   build["widen_mode"] = "dispatch_per_level";
@@ -30,6 +31,24 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   build["widen_levels"] = result.widen_levels;
   build["stats"] = to_json(stats);
   return build;
+}
+
+void add_build_timing_json(nlohmann::ordered_json& build, const DeviceBuildResult& result, const BuildTiming& timing) {
+  const bool warm = !timing.host_samples_ms.empty();
+  build["host_ms"] = warm ? median(timing.host_samples_ms) : timing.cold_host_ms;
+  build["cold_host_ms"] = timing.cold_host_ms;
+  build["repetitions"] = warm ? timing.host_samples_ms.size() : 1;
+  nlohmann::ordered_json samples;
+  for (const auto& [stage, ms] : result.stage_ms)
+    samples[stage] = warm ? timing.stage_samples_ms.at(stage) : std::vector<double>{ms};
+  build["samples_ms"] = samples;
+}
+
+nlohmann::ordered_json pipelines_json(const PipelineCache& pipelines) {
+  nlohmann::ordered_json list = nlohmann::ordered_json::array();
+  for (const Pipeline* p : pipelines.created())
+    list.push_back({{"shader", p->desc.shader}, {"specialization", p->desc.specialization}, {"compile_ms", p->compile_ms}});
+  return list;
 }
 
 }  // namespace wbvh::cli

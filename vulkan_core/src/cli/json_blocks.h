@@ -18,4 +18,12 @@ nlohmann::ordered_json scene_json(const Mesh& mesh);
 nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceBuildResult& result,
                                   const BvhStats& stats);
 
+// The build block's timing: host_ms (median of the warm builds), cold_host_ms,
+// repetitions and samples_ms per stage.
+void add_build_timing_json(nlohmann::ordered_json& build, const DeviceBuildResult& result, const BuildTiming& timing);
+
+// "pipelines": every compute pipeline the process created, with its
+// creation (compile) time, in creation order.
+nlohmann::ordered_json pipelines_json(const PipelineCache& pipelines);
+
 }  // namespace wbvh::cli

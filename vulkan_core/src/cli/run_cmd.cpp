@@ -88,7 +88,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
     } else {
       bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build,
-                                  config.nodes == NodeFormat::kQuantized));
+                                  config.nodes == NodeFormat::kQuantized, parameters.build_repeat));
       // Timed renders run the kernel without counters; counters come from one
       // more render per view by a counting kernel without speculation, whose
       // per-ray work does not depend on which rays share a subgroup.
@@ -103,10 +103,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     auto render = [&](const View& view, std::uint32_t samples) {
       return embree ? embree_tracer->render(view, samples) : gpu_tracer->render(view, samples);
     };
-    const TimingSource timing = embree ? TimingSource::kHostWall
-                                : config.kernel == KernelMode::kSingle && gpu_tracer->uses_shader_clock()
-                                    ? TimingSource::kShaderClock
-                                    : TimingSource::kTimestamps;
+    // One clock for both kernel modes: the shader clock where the device has
+    // one, as the paper timed (docs/measurement.md).
+    const TimingSource timing = embree                             ? TimingSource::kHostWall
+                                : gpu_tracer->uses_shader_clock() ? TimingSource::kShaderClock
+                                                                  : TimingSource::kTimestamps;
+    const std::uint32_t min_sample_ms = effective_min_sample_ms(session.context, parameters.min_sample_ms);
 
     // Warm-up: CPU drivers compile pipelines at their first dispatch.
     render(views.front(), 1);
@@ -114,14 +116,24 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json view_list = nlohmann::ordered_json::array(), images = nlohmann::ordered_json::array();
     bool repeatable = true;
     for (const View& view : views) {
+      // A sample renders the view as often as it takes to last min_sample_ms,
+      // judged by one untimed render of it; every sample renders it as often.
+      const RenderResult probe = render(view, 0);
+      const RenderSummary probed = summarize(probe, config.bounces, timing);
+      check_render(probe, probed, view, config);
+      const std::uint32_t renders = renders_per_sample(probed, min_sample_ms);
       std::vector<RenderSummary>& reps = summaries.emplace_back();
       std::vector<float> first_image;
       for (std::uint32_t r = 0; r < config.repeat; ++r) {
-        RenderResult result = render(view, 0);
-        reps.push_back(summarize(result, config.bounces, timing));
-        check_render(result, reps.back(), view, config);
-        if (r == 0) first_image = std::move(result.image);
-        else repeatable = repeatable && result.image == first_image;
+        RenderSummary& sample = reps.emplace_back();
+        for (std::uint32_t i = 0; i < renders; ++i) {
+          RenderResult result = render(view, 0);
+          const RenderSummary one = summarize(result, config.bounces, timing);
+          check_render(result, one, view, config);
+          accumulate(sample, one);
+          if (first_image.empty()) first_image = std::move(result.image);
+          else repeatable = repeatable && result.image == first_image;
+        }
       }
       if (counting_tracer) {
         const RenderResult result = counting_tracer->render(view, 0);
@@ -139,8 +151,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       for (const RenderSummary& s : view) issued += s.issued, finished += s.finished;
 
     nlohmann::ordered_json trace;
-    write_parameters(trace, parameters, ParameterStage::kTrace, !embree);
-    write_parameters(trace, parameters, ParameterStage::kRender, !embree);
+    write_parameters(trace, parameters, "trace", !embree);
     if (embree) {
       trace["language"] = "c++ (Embree " + EmbreeScene::version() + ")";
       trace["embree"] = {{"version", EmbreeScene::version()},
@@ -158,6 +169,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     }
     trace["albedo"] = kAlbedo;
     trace["timing"] = describe(timing);
+    trace["clock"] = to_string(timing);
+    trace["min_sample_ms"] = min_sample_ms;
     trace["views"] = view_list;
     trace["primary"] = aggregate_json(summaries, true);
     trace["secondary"] = aggregate_json(summaries, false);
@@ -171,11 +184,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene_json(mesh)}};
-      if (bvh) doc["build"] = build_json(parameters, bvh->build, bvh->stats);
+      if (bvh) {
+        doc["build"] = build_json(parameters, bvh->build, bvh->stats);
+        add_build_timing_json(doc["build"], bvh->build, bvh->timing);
+      }
       doc["trace"] = trace;
       if (!embree) {
         const auto pipelines = gpu_tracer->traversal_pipelines();
         doc["pipeline"] = pipeline_statistics(session.context, pipelines);
+        doc["pipeline_compile"] = pipelines_json(session.pipelines);
       }
       emit_json(doc);
     } else {

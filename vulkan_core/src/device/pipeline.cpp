@@ -1,5 +1,6 @@
 #include "device/pipeline.h"
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -125,9 +126,12 @@ const Pipeline& PipelineCache::get(const PipelineDesc& desc) {
   info.layout = p->layout;
   if (context_.capabilities().pipeline_executable_properties)
     info.flags |= VK_PIPELINE_CREATE_CAPTURE_STATISTICS_BIT_KHR;
+  const auto start = std::chrono::steady_clock::now();
   const VkResult result = vkCreateComputePipelines(device, cache_, 1, &info, nullptr, &p->pipeline);
+  p->compile_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   vkDestroyShaderModule(device, module, nullptr);
   vk_check(result, what);
+  created_.push_back(p.get());
   return *pipelines_.emplace(desc, std::move(p)).first->second;
 }
 

@@ -34,6 +34,7 @@ struct Pipeline {
   VkPipeline pipeline = VK_NULL_HANDLE;
   VkPipelineLayout layout = VK_NULL_HANDLE;
   VkDescriptorSetLayout set_layout = VK_NULL_HANDLE;
+  double compile_ms = 0;  // wall time of vkCreateComputePipelines
 };
 
 // Creates pipelines once per description; the driver-level VkPipelineCache is
@@ -46,12 +47,15 @@ class PipelineCache {
   PipelineCache& operator=(const PipelineCache&) = delete;
 
   const Pipeline& get(const PipelineDesc& desc);
+  // Every pipeline made so far, in creation order.
+  const std::vector<const Pipeline*>& created() const { return created_; }
 
  private:
   const Context& context_;
   VkPipelineCache cache_ = VK_NULL_HANDLE;
   std::string cache_path_;
   std::map<PipelineDesc, std::unique_ptr<Pipeline>> pipelines_;
+  std::vector<const Pipeline*> created_;
 };
 
 }  // namespace wbvh

@@ -1,5 +1,8 @@
 #include "measure/ray_timing.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "common/statistics.h"
 
 namespace wbvh {
@@ -7,18 +10,42 @@ namespace wbvh {
 std::string describe(TimingSource source) {
   switch (source) {
     case TimingSource::kTimestamps:
-      return "device timestamps around each traversal dispatch";
+      return "device timestamps around each traversal dispatch (the device has no shader clock)";
     case TimingSource::kShaderClock:
       return "shader clock (device scope, ns): first invocation's start to last invocation's end of each "
-             "traversal stage";
+             "traversal stage, both kernel modes (separated kernels: device timestamps beside it)";
     case TimingSource::kHostWall:
       return "host wall time of the Embree intersect calls";
   }
   return "unknown";
 }
 
+std::string to_string(TimingSource source) {
+  switch (source) {
+    case TimingSource::kTimestamps:
+      return "timestamps";
+    case TimingSource::kShaderClock:
+      return "shader_clock";
+    case TimingSource::kHostWall:
+      return "host_wall";
+  }
+  return "unknown";
+}
+
+std::uint32_t effective_min_sample_ms(const Context& context, std::uint32_t requested) {
+  if (requested != 0) return requested;
+  return context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU ? kCpuMinSampleMs : kGpuMinSampleMs;
+}
+
+std::uint32_t renders_per_sample(const RenderSummary& probe, std::uint32_t min_sample_ms) {
+  const double ms = probe.traversal_ms();
+  if (!(ms > 0)) return 1;
+  return static_cast<std::uint32_t>(std::clamp(std::ceil(min_sample_ms / ms), 1.0, 1e6));
+}
+
 RenderSummary summarize(const RenderResult& render, std::uint32_t bounces, TimingSource source) {
   RenderSummary s;
+  s.renders = 1;
   s.total_ms = render.total_ms;
   for (std::size_t slot = 0; slot < render.launches.size(); ++slot) {
     const LaunchResult& l = render.launches[slot];
@@ -26,7 +53,7 @@ RenderSummary summarize(const RenderResult& render, std::uint32_t bounces, Timin
     kind.rays += l.rays;
     const std::optional<double> ms = source == TimingSource::kShaderClock ? l.clock_ms : std::optional<double>(l.ms);
     if (ms) kind.ms = kind.ms.value_or(0.0) + *ms;
-    if (l.clock_ms) kind.clock_ms = kind.clock_ms.value_or(0.0) + *l.clock_ms;
+    if (source == TimingSource::kShaderClock && l.ms > 0) kind.timestamp_ms = kind.timestamp_ms.value_or(0.0) + l.ms;
     kind.nodes_visited += l.nodes_visited;
     kind.boxes_tested += l.boxes_tested;
     kind.triangles_tested += l.triangles_tested;
@@ -34,6 +61,32 @@ RenderSummary summarize(const RenderResult& render, std::uint32_t bounces, Timin
     s.finished += l.finished;
   }
   return s;
+}
+
+namespace {
+
+void add(std::optional<double>& into, const std::optional<double>& value) {
+  if (value) into = into.value_or(0.0) + *value;
+}
+
+void add(RayKind& into, const RayKind& kind) {
+  into.rays += kind.rays;
+  add(into.ms, kind.ms);
+  add(into.timestamp_ms, kind.timestamp_ms);
+  into.nodes_visited += kind.nodes_visited;
+  into.boxes_tested += kind.boxes_tested;
+  into.triangles_tested += kind.triangles_tested;
+}
+
+}  // namespace
+
+void accumulate(RenderSummary& sample, const RenderSummary& render) {
+  add(sample.primary, render.primary);
+  add(sample.secondary, render.secondary);
+  sample.renders += render.renders;
+  sample.total_ms += render.total_ms;
+  sample.issued += render.issued;
+  sample.finished += render.finished;
 }
 
 nlohmann::ordered_json mrays_per_second(std::uint64_t rays, std::optional<double> ms) {
@@ -57,14 +110,17 @@ nlohmann::ordered_json kind_json(const std::vector<RenderSummary>& reps, bool pr
 }  // namespace
 
 nlohmann::ordered_json view_json(const std::string& view, const std::vector<RenderSummary>& reps) {
-  nlohmann::ordered_json j{{"view", view}, {"primary", kind_json(reps, true)}, {"secondary", kind_json(reps, false)}};
-  if (reps.front().primary.clock_ms) {
+  nlohmann::ordered_json j{{"view", view},
+                           {"renders_per_sample", reps.front().renders},
+                           {"primary", kind_json(reps, true)},
+                           {"secondary", kind_json(reps, false)}};
+  if (reps.front().primary.timestamp_ms) {
     nlohmann::ordered_json p = nlohmann::ordered_json::array(), s = nlohmann::ordered_json::array();
     for (const RenderSummary& r : reps) {
-      p.push_back(r.primary.clock_ms.value_or(0.0));
-      s.push_back(r.secondary.clock_ms.value_or(0.0));
+      p.push_back(r.primary.timestamp_ms.value_or(0.0));
+      s.push_back(r.secondary.timestamp_ms.value_or(0.0));
     }
-    j["clock_ms"] = {{"primary", p}, {"secondary", s}};
+    j["timestamps_ms"] = {{"primary", p}, {"secondary", s}};
   }
   nlohmann::ordered_json total = nlohmann::ordered_json::array();
   for (const RenderSummary& r : reps) total.push_back(r.total_ms);

@@ -183,6 +183,17 @@ std::vector<Parameter> make_table() {
                                         [](auto& v) -> auto& { return v.trace.repeat; }));
   repeat.commands = {"run"};
   repeat.json_key = "trace.repeat";
+  auto& build_repeat = t.emplace_back(integer("build_repeat", "--build-repeat", S::kRender,
+                                              "Timed warm builds after the cold one (median reported)", 1, 1000,
+                                              [](auto& v) -> auto& { return v.build_repeat; }));
+  build_repeat.commands = {"run"};  // build.repetitions shows the count used
+  // docs/measurement.md: why 200 ms on CPU drivers and 20 ms on GPUs.
+  auto& min_sample = t.emplace_back(integer(
+      "min_sample_ms", "--min-sample-ms", S::kRender,
+      "A timed sample renders a view until it lasts this long (0: 200 ms on CPU drivers, 20 ms on GPUs)", 0, 600000,
+      [](auto& v) -> auto& { return v.min_sample_ms; }));
+  min_sample.commands = {"run"};
+  min_sample.json_key = "trace.min_sample_ms_requested";  // trace.min_sample_ms: the one used
   auto& counters = t.emplace_back(base("counters", "--counters", S::kRender, ParameterType::kFlag,
                                        "Count nodes visited, boxes and triangles tested (exact)"));
   counters.specialization_constants = {gpu::kSpecCounters};
@@ -391,11 +402,11 @@ ParameterValue parameter_json(const Parameter& p, const RunParameters& values) {
   return {e.x, e.y};
 }
 
-void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, ParameterStage stage, bool gpu) {
+void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block, bool gpu) {
+  const std::string prefix = block + ".";
   for (const Parameter& p : parameter_table()) {
-    if (p.stage != stage || p.json_key.empty() || (p.gpu_only && !gpu) || p.type == ParameterType::kFlag) continue;
-    // Drop the top-level block name: `doc` is that block.
-    at_path(doc, p.json_key.substr(p.json_key.find('.') + 1)) = parameter_json(p, values);
+    if (!p.json_key.starts_with(prefix) || (p.gpu_only && !gpu) || p.type == ParameterType::kFlag) continue;
+    at_path(doc, p.json_key.substr(prefix.size())) = parameter_json(p, values);
   }
 }
 

@@ -23,6 +23,8 @@ struct RunParameters {
   BuildConfig build;
   TraceConfig trace;
   std::string backend = "gpu";  // gpu (Vulkan kernels) or embree (Embree 3 on the host)
+  std::uint32_t build_repeat = 3;   // warm builds timed after the cold one (`wbvh run`)
+  std::uint32_t min_sample_ms = 0;  // a timed sample lasts at least this long; 0: the device type's default
 };
 
 // The defaults (one shared instance).
@@ -76,9 +78,9 @@ void check_parameters(const RunParameters& values);
 nlohmann::ordered_json parameter_table_json();
 // A parameter's value as the JSON output shows it (extents as [x, y]).
 ParameterValue parameter_json(const Parameter& parameter, const RunParameters& values);
-// Sets json_key of every parameter of `stage` in `doc` (relative to its
-// root), skipping gpu_only ones when `gpu` is false.
-void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, ParameterStage stage, bool gpu);
+// Sets every parameter whose json_key lies in `block` ("build", "trace")
+// in `doc`, that block, skipping gpu_only ones when `gpu` is false.
+void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block, bool gpu);
 
 std::string to_string(ParameterStage stage);
 

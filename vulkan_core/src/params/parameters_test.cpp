@@ -92,13 +92,15 @@ TEST(Parameters, LaunchesOfOneViewAreBounded) {
 
 TEST(Parameters, JsonWriterFollowsTheKeys) {
   nlohmann::ordered_json trace;
-  write_parameters(trace, default_parameters(), ParameterStage::kTrace, true);
+  write_parameters(trace, default_parameters(), "trace", true);
   EXPECT_EQ(trace["nodes"]["format"], "full");
   EXPECT_EQ(trace["workgroup"], nlohmann::ordered_json({32, 2}));
   nlohmann::ordered_json embree;
-  write_parameters(embree, default_parameters(), ParameterStage::kTrace, false);
+  write_parameters(embree, default_parameters(), "trace", false);
   EXPECT_FALSE(embree.contains("kernel"));
   EXPECT_EQ(embree["backend"], "gpu");
+  EXPECT_EQ(embree["resolution"], nlohmann::ordered_json({256, 256}));
+  EXPECT_FALSE(embree.contains("arity")) << "build parameters stay in the build block";
 }
 
 }  // namespace

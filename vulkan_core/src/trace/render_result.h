@@ -11,7 +11,7 @@ namespace wbvh {
 struct LaunchResult {
   std::uint32_t rays = 0;      // issued by generate / shade
   std::uint32_t finished = 0;  // closest hits written by the traversal
-  double ms = 0;               // device time of the traversal dispatch (separated) or Embree's wall time
+  double ms = 0;  // device timestamps around the traversal dispatch (separated; 0 in the single kernel) or Embree's wall time
   std::optional<double> clock_ms;  // shader clock: first start to last end of the launch's traversal
   std::uint64_t nodes_visited = 0, boxes_tested = 0, triangles_tested = 0;  // with counters
 };

@@ -9,8 +9,9 @@
 namespace wbvh {
 
 TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config,
-                         bool quantized) {
-  TraceBvh t{build_on_device(context, pipelines, mesh.triangles, config, {.keep_intermediates = true}), {}, {}, {}};
+                         bool quantized, std::uint32_t warm_builds) {
+  TimedBuild timed = build_timed(context, pipelines, mesh.triangles, config, warm_builds, true);
+  TraceBvh t{std::move(timed.result), std::move(timed.timing), {}, {}, {}};
   t.wide = t.build.bvh.download();
   t.stats = compute_stats(t.wide, *t.build.binary, *t.build.collapse, config.ct, config.ci);
   if (quantized) {
