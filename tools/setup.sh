@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 APT_PACKAGES=(
   build-essential cmake ninja-build pkg-config python3-venv
   libvulkan-dev vulkan-tools vulkan-validationlayers
-  glslang-tools spirv-tools
+  glslang-tools spirv-tools spirv-headers
   libembree-dev nlohmann-json3-dev libcli11-dev libgtest-dev libssl-dev
   poppler-utils libegl1 libosmesa6
 )

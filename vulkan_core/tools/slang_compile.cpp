@@ -15,10 +15,12 @@
 //
 // The depfile (Makefile syntax, as CMake's DEPFILE wants) lists the source,
 // every #include'd file and every imported module, so editing any of them
-// recompiles the shader. The SPIR-V goes through a small post-pass (see
-// "SPIR-V post-pass" below; --keep-local-size-id / --keep-source-language
-// skip its two rewrites, for diagnosis only).
+// recompiles the shader. The SPIR-V goes through a small post-pass
+// (spirv_post_pass.h; --keep-local-size-id / --keep-source-language skip its
+// two rewrites, for diagnosis only).
 #include <slang.h>
+
+#include "spirv_post_pass.h"
 
 #include <cstdint>
 #include <cstdlib>
@@ -28,6 +30,7 @@
 #include <iostream>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -170,149 +173,6 @@ void write_file(const std::string& path, const std::string& text) {
   std::filesystem::rename(tmp, path);
 }
 
-// --- SPIR-V post-pass --------------------------------------------------------
-// Two rewrites that keep the module's meaning and make it acceptable to every
-// Vulkan 1.2 device and to the validation layer this project uses
-// (vulkan-validationlayers 1.3.239, whose SPIRV-Tools predate Slang 2026):
-//
-// 1. OpSource: Slang records SourceLanguage 11 ("Slang"), which older
-//    SPIRV-Tools reject ("Invalid source language operand: 11"). The operand
-//    is informational only; it becomes 0 (Unknown).
-// 2. Workgroup size: `[numthreads(X, Y, 1)]` with specialization constants
-//    becomes `OpExecutionModeId LocalSizeId`, which Vulkan allows only with
-//    the maintenance4 feature enabled (VUID-RuntimeSpirv-LocalSizeId-06434),
-//    and this project's context does not enable it. glslang's equivalent
-//    (local_size_x_id) is a `BuiltIn WorkgroupSize` OpSpecConstantComposite,
-//    honoured by every Vulkan version; the pass rewrites LocalSizeId into
-//    exactly that form (LocalSize 1 1 1 plus the decorated composite), so the
-//    host sets the workgroup with specialization constants as for GLSL.
-namespace spv {
-constexpr std::uint32_t kOpSource = 3, kOpTypeInt = 21, kOpTypeVector = 23, kOpConstant = 43,
-                        kOpSpecConstant = 50, kOpSpecConstantComposite = 51, kOpFunction = 54,
-                        kOpDecorate = 71, kOpExecutionMode = 16, kOpExecutionModeId = 331;
-constexpr std::uint32_t kSourceLanguageSlang = 11, kSourceLanguageUnknown = 0;
-constexpr std::uint32_t kModeLocalSize = 17, kModeLocalSizeId = 38;
-constexpr std::uint32_t kDecorationBuiltIn = 11, kBuiltInWorkgroupSize = 25;
-constexpr std::uint32_t word(std::uint32_t opcode, std::uint32_t count) { return (count << 16) | opcode; }
-}  // namespace spv
-
-struct Instruction {
-  std::size_t at;  // index of the first word
-  std::uint32_t opcode, count;
-};
-
-std::vector<Instruction> instructions(const std::vector<std::uint32_t>& w) {
-  std::vector<Instruction> out;
-  for (std::size_t i = 5; i < w.size();) {
-    const std::uint32_t count = w[i] >> 16;
-    if (count == 0 || i + count > w.size()) {
-      std::cerr << "slang_compile: malformed SPIR-V at word " << i << "\n";
-      std::exit(1);
-    }
-    out.push_back({i, w[i] & 0xFFFFu, count});
-    i += count;
-  }
-  return out;
-}
-
-void patch_source_language(std::vector<std::uint32_t>& w) {
-  for (const auto& in : instructions(w))
-    if (in.opcode == spv::kOpSource && in.count >= 2 && w[in.at + 1] == spv::kSourceLanguageSlang)
-      w[in.at + 1] = spv::kSourceLanguageUnknown;
-}
-
-void rewrite_local_size_id(std::vector<std::uint32_t>& w) {
-  auto list = instructions(w);
-  const Instruction* mode = nullptr;
-  for (const auto& in : list)
-    if (in.opcode == spv::kOpExecutionModeId && in.count == 6 && w[in.at + 2] == spv::kModeLocalSizeId) {
-      if (mode) {
-        std::cerr << "slang_compile: more than one LocalSizeId entry point; not supported\n";
-        std::exit(1);
-      }
-      mode = &in;
-    }
-  if (!mode) return;
-  const std::uint32_t ids[3] = {w[mode->at + 3], w[mode->at + 4], w[mode->at + 5]};
-
-  // Types and definitions of the three size operands.
-  std::uint32_t uint_type = 0, uvec3_type = 0;
-  const Instruction* first_decorate = nullptr;
-  const Instruction* first_function = nullptr;
-  struct Def {
-    std::uint32_t opcode = 0, type = 0, value = 0;
-  } defs[3];
-  for (const auto& in : list) {
-    if (in.opcode == spv::kOpTypeInt && in.count == 4 && w[in.at + 2] == 32 && w[in.at + 3] == 0)
-      uint_type = w[in.at + 1];
-    if (in.opcode == spv::kOpDecorate && !first_decorate) first_decorate = &in;
-    if (in.opcode == spv::kOpFunction && !first_function) first_function = &in;
-    if ((in.opcode == spv::kOpConstant || in.opcode == spv::kOpSpecConstant) && in.count == 4)
-      for (int k = 0; k < 3; ++k)
-        if (w[in.at + 2] == ids[k]) defs[k] = {in.opcode, w[in.at + 1], w[in.at + 3]};
-  }
-  for (const auto& in : list)
-    if (in.opcode == spv::kOpTypeVector && in.count == 4 && w[in.at + 2] == uint_type && w[in.at + 3] == 3)
-      uvec3_type = w[in.at + 1];
-  if (!uint_type || !first_function) {
-    std::cerr << "slang_compile: LocalSizeId without a 32-bit uint type; cannot rewrite\n";
-    std::exit(1);
-  }
-
-  std::uint32_t bound = w[3];
-  std::vector<std::uint32_t> globals;  // inserted before the first OpFunction
-  if (!uvec3_type) {
-    uvec3_type = bound++;
-    globals.insert(globals.end(), {spv::word(spv::kOpTypeVector, 4), uvec3_type, uint_type, 3});
-  }
-  std::uint32_t parts[3];
-  for (int k = 0; k < 3; ++k) {
-    if (defs[k].opcode == 0) {
-      std::cerr << "slang_compile: workgroup size operand %" << ids[k] << " is not a 32-bit constant\n";
-      std::exit(1);
-    }
-    if (defs[k].type == uint_type) {
-      parts[k] = ids[k];
-    } else if (defs[k].opcode == spv::kOpConstant) {  // e.g. the literal 1 typed as int
-      parts[k] = bound++;
-      globals.insert(globals.end(), {spv::word(spv::kOpConstant, 4), uint_type, parts[k], defs[k].value});
-    } else {
-      std::cerr << "slang_compile: declare workgroup-size specialization constants as uint\n";
-      std::exit(1);
-    }
-  }
-  const std::uint32_t composite = bound++;
-  globals.insert(globals.end(),
-                 {spv::word(spv::kOpSpecConstantComposite, 6), uvec3_type, composite, parts[0], parts[1], parts[2]});
-  const std::vector<std::uint32_t> decoration{spv::word(spv::kOpDecorate, 4), composite, spv::kDecorationBuiltIn,
-                                              spv::kBuiltInWorkgroupSize};
-  // OpExecutionModeId %entry LocalSizeId x y z -> OpExecutionMode %entry LocalSize 1 1 1
-  const std::vector<std::uint32_t> local_size{spv::word(spv::kOpExecutionMode, 6), w[mode->at + 1],
-                                              spv::kModeLocalSize, 1, 1, 1};
-
-  const std::size_t mode_at = mode->at, function_at = first_function->at;
-  const std::size_t decorate_at = first_decorate ? first_decorate->at : function_at;
-  // Rebuild back to front so earlier offsets stay valid.
-  std::vector<std::uint32_t> out(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(mode_at));
-  out.insert(out.end(), local_size.begin(), local_size.end());
-  std::size_t i = mode_at + 6;
-  auto copy_to = [&](std::size_t end) {
-    out.insert(out.end(), w.begin() + static_cast<std::ptrdiff_t>(i), w.begin() + static_cast<std::ptrdiff_t>(end));
-    i = end;
-  };
-  if (decorate_at < mode_at) {
-    std::cerr << "slang_compile: unexpected SPIR-V section order\n";
-    std::exit(1);
-  }
-  copy_to(decorate_at);
-  out.insert(out.end(), decoration.begin(), decoration.end());
-  copy_to(function_at);
-  out.insert(out.end(), globals.begin(), globals.end());
-  copy_to(w.size());
-  out[3] = bound;
-  w = std::move(out);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -413,8 +273,13 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::vector<std::uint32_t> words(raw, raw + code->getBufferSize() / 4);
-  if (!o.keep_source_language) patch_source_language(words);
-  if (!o.keep_local_size_id) rewrite_local_size_id(words);
+  try {
+    if (!o.keep_source_language) spirv_post_pass::patch_source_language(words);
+    if (!o.keep_local_size_id) spirv_post_pass::rewrite_local_size_id(words);
+  } catch (const std::runtime_error& e) {
+    std::cerr << "slang_compile: " << source.string() << ": " << e.what() << "\n";
+    return 1;
+  }
   const std::size_t count = words.size();
 
   // The header, formatted like glslang's --vn output.

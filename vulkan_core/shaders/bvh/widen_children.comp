@@ -82,19 +82,19 @@ void main() {
     }
   }
   uint words[kNodeWords];
-  words[0] = count;
-  words[1] = 0u;
+  words[kWideCountWord] = count;
+  words[kWideReservedWord] = 0u;
   uint internal = 0u, triangles = 0u;
   for (uint c = 0u; c < kArity; ++c) {
     const uint word = kWideHeaderWords + c * kWideChildWords;
     const bool used = c < count;
-    words[word + 0u] = used ? list[c].lo.x : 0u;
-    words[word + 1u] = used ? list[c].lo.y : 0u;
-    words[word + 2u] = used ? list[c].lo.z : 0u;
-    words[word + 3u] = used ? list[c].hi.x : 0u;
-    words[word + 4u] = used ? list[c].hi.y : 0u;
-    words[word + 5u] = used ? list[c].hi.z : 0u;
-    words[word + 6u] = 0u;
+    words[word + kChildMinWord] = used ? list[c].lo.x : 0u;
+    words[word + (kChildMinWord + 1u)] = used ? list[c].lo.y : 0u;
+    words[word + (kChildMinWord + 2u)] = used ? list[c].lo.z : 0u;
+    words[word + kChildMaxWord] = used ? list[c].hi.x : 0u;
+    words[word + (kChildMaxWord + 1u)] = used ? list[c].hi.y : 0u;
+    words[word + (kChildMaxWord + 2u)] = used ? list[c].hi.z : 0u;
+    words[word + kChildRefWord] = 0u;  // widen_write.comp writes the reference
     const uint leaf_prims = list[c].openable ? 0u : list[c].prims;
     children[e * kArity + c] = used ? uvec2(list[c].node, leaf_prims) : uvec2(kInvalidIndex, 0u);
     internal += used && list[c].openable ? 1u : 0u;

@@ -26,7 +26,7 @@ void main() {
   for (uint c = 0u; c < kArity; ++c) {
     const uvec2 child = children[e * kArity + c];
     if (child.x == kInvalidIndex) continue;
-    const uint ref_word = base + kWideHeaderWords + c * kWideChildWords + 6u;
+    const uint ref_word = base + kWideHeaderWords + c * kWideChildWords + kChildRefWord;
     if (child.y == 0u) {
       const uint wide_index = p.next_base + next;
       next_level[next++] = uvec2(child.x, wide_index);

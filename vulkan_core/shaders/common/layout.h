@@ -1,10 +1,17 @@
-// Data layouts shared by the C++ host code and the GLSL shaders.
-// Included by both: C++ sees plain structs (std430-compatible: scalars only,
-// so no vec3 padding rules apply), GLSL sees the same fields.
+// The GPU interface, defined once: the data layouts, the trace kernels'
+// descriptor bindings and specialization-constant ids, their push constants,
+// and the word offsets and bit fields of the node layouts. Included by the
+// C++ host code, the GLSL shaders (#include) and the Slang shaders (through
+// Slang's preprocessor): C++ sees plain structs (std430-compatible: scalars
+// only, so no vec3 padding rules apply) and checks sizes and offsets with
+// static_assert; the shaders see the same fields and constants. The
+// reflection test (trace/interface_reflection_test.cpp) checks the compiled
+// trace kernels against the bindings and ids named here.
 #ifndef WBVH_LAYOUT_H
 #define WBVH_LAYOUT_H
 
 #ifdef __cplusplus
+#include <cstddef>
 #include <cstdint>
 namespace wbvh::gpu {
 using uint = std::uint32_t;
@@ -52,6 +59,16 @@ struct BinaryNode {
 // Children of one node that are internal nodes are stored contiguously.
 WBVH_CONST kWideHeaderWords = 2u;
 WBVH_CONST kWideChildWords = 7u;
+WBVH_CONST kWideCountWord = 0u;     // node word: the child count
+WBVH_CONST kWideReservedWord = 1u;  // node word: always 0
+// Words of a child slot (from the slot's first word): its box, an Aabb
+// (min x y z at kChildMinWord, max x y z at kChildMaxWord), then its ref.
+WBVH_CONST kChildMinWord = 0u;
+WBVH_CONST kChildMaxWord = 3u;
+WBVH_CONST kChildRefWord = 6u;
+// Words of a node of arity k (a macro: GLSL and Slang need it in constant
+// expressions of the ARITY specialization constant).
+#define WBVH_WIDE_NODE_WORDS(k) (kWideHeaderWords + (k) * kWideChildWords)
 // ref: internal child -> its node index (bit 31 clear);
 //      leaf child -> bit 31 set, bits 27..30 triangle count (1..15),
 //      bits 0..26 first triangle in the reordered triangle buffer.
@@ -75,8 +92,36 @@ WBVH_CONST kMaxLeafSize = 15u;
 // A decoded plane is fma(q, 2^(e-127), origin) in float, and the encoder
 // checks in that same arithmetic that every decoded box contains the child.
 WBVH_CONST kQuantizedHeaderWords = 4u;
+WBVH_CONST kQuantizedOriginWord = 0u;     // words 0..2: the origin x y z
+WBVH_CONST kQuantizedInfoWord = 3u;       // the exponents and the child count
+WBVH_CONST kQuantizedExponentShift = 8u;  // axis a's exponent: bits [8a, 8a + 8) of the info word
+WBVH_CONST kQuantizedExponentMask = 0xFFu;
+WBVH_CONST kQuantizedCountShift = 24u;    // the child count: the info word's top byte
+WBVH_CONST kQuantizedChildBytes = 6u;     // child c's box: bytes [6c, 6c + 6) of the box words
+WBVH_CONST kQuantizedByteShift = 8u;      // byte b of a box word: bits [8b, 8b + 8)
+WBVH_CONST kQuantizedByteMask = 0xFFu;
+// A biased exponent e shifted into a float's exponent field is the float 2^(e-127).
+WBVH_CONST kFloatExponentShift = 23u;
+// Box words of a node of arity k (macros, as WBVH_WIDE_NODE_WORDS); they
+// start at word kQuantizedHeaderWords, the references right after them.
+#define WBVH_QUANTIZED_BOX_WORDS(k) ((3u * (k) + 3u) / 4u * 2u)
+#define WBVH_QUANTIZED_REF_WORD(k) (kQuantizedHeaderWords + WBVH_QUANTIZED_BOX_WORDS(k))
+#define WBVH_QUANTIZED_NODE_WORDS(k) (WBVH_QUANTIZED_REF_WORD(k) + (k))
 
 // ---------------------------------------------------------------------------
+// Descriptor set 0 of every trace kernel: one storage buffer per binding,
+// kTraceBufferCount of them, all pushed for each dispatch
+// (trace/gpu_tracer.cpp). The kernels read the nodes and triangles through
+// the device addresses in TracePush; bindings 0 and 1 keep them in the set.
+WBVH_CONST kBindingNodes = 0u;
+WBVH_CONST kBindingTriangles = 1u;
+WBVH_CONST kBindingRays = 2u;
+WBVH_CONST kBindingHits = 3u;
+WBVH_CONST kBindingPaths = 4u;
+WBVH_CONST kBindingState = 5u;
+WBVH_CONST kBindingImage = 6u;
+WBVH_CONST kTraceBufferCount = 7u;
+
 // Specialization-constant ids of the trace kernels (GLSL constant_id, Slang
 // vk::constant_id, the host's PipelineDesc.specialization in this order).
 WBVH_CONST kSpecWorkgroupX = 0u;
@@ -149,11 +194,27 @@ struct TracePush {
 };
 WBVH_CONST kTraceSlotWords = 12u;
 WBVH_CONST kTraceGlobalsWords = 3u;
+// Word offsets of the fields (the Slang kernels address the state buffer word
+// by word; C++ checks each against offsetof).
+WBVH_CONST kGlobalsStackOverflowsWord = 0u;
+WBVH_CONST kGlobalsBarrierArrivedWord = 1u;
+WBVH_CONST kGlobalsBarrierGenerationWord = 2u;
+WBVH_CONST kSlotRayCountWord = 0u;
+WBVH_CONST kSlotNextRayWord = 1u;
+WBVH_CONST kSlotFinishedWord = 2u;
+WBVH_CONST kSlotClockBaseWord = 3u;
+WBVH_CONST kSlotClockStartInvWord = 4u;
+WBVH_CONST kSlotClockEndWord = 5u;
+WBVH_CONST kSlotNodesVisitedWord = 6u;    // a Counter64: lo, then hi
+WBVH_CONST kSlotBoxesTestedWord = 8u;
+WBVH_CONST kSlotTrianglesTestedWord = 10u;
+WBVH_CONST kCounter64HighWord = 1u;       // Counter64.hi, after .lo
 
 #ifdef __cplusplus
-constexpr uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
-constexpr uint quantized_box_words(uint arity) { return (3u * arity + 3u) / 4u * 2u; }
-constexpr uint quantized_node_words(uint arity) { return kQuantizedHeaderWords + quantized_box_words(arity) + arity; }
+constexpr uint wide_node_words(uint arity) { return WBVH_WIDE_NODE_WORDS(arity); }
+constexpr uint quantized_box_words(uint arity) { return WBVH_QUANTIZED_BOX_WORDS(arity); }
+constexpr uint quantized_ref_word(uint arity) { return WBVH_QUANTIZED_REF_WORD(arity); }
+constexpr uint quantized_node_words(uint arity) { return WBVH_QUANTIZED_NODE_WORDS(arity); }
 static_assert(quantized_node_words(2) == 10 && quantized_node_words(4) == 14 && quantized_node_words(6) == 20 &&
               quantized_node_words(8) == 24);
 constexpr uint wide_node_bytes(uint arity) { return 4u * wide_node_words(arity); }
@@ -162,15 +223,48 @@ constexpr uint make_leaf_ref(uint first, uint count) {
 }
 static_assert(sizeof(Triangle) == 36 && sizeof(Aabb) == 24 && sizeof(BinaryNode) == 32);
 static_assert(wide_node_bytes(8) == 232);
+// A child slot is an Aabb and its ref; the GLSL kernel's load_child_pair
+// unpacks two slots from seven word pairs in this order.
+static_assert(kChildMinWord == offsetof(Aabb, min_x) / 4 && kChildMaxWord == offsetof(Aabb, max_x) / 4 &&
+              kChildRefWord == sizeof(Aabb) / 4 && kWideChildWords == kChildRefWord + 1);
+static_assert(kWideHeaderWords == 2 && kWideCountWord < kWideHeaderWords && kWideReservedWord < kWideHeaderWords);
+// The quantized header: origin, then the info word; exponents and count fit it.
+static_assert(kQuantizedInfoWord == kQuantizedOriginWord + 3 && kQuantizedHeaderWords == kQuantizedInfoWord + 1);
+static_assert(3 * kQuantizedExponentShift <= kQuantizedCountShift && kQuantizedCountShift + 8 == 32);
+static_assert(kQuantizedChildBytes == 6 && 4 * kQuantizedByteShift == 32);
 static_assert(sizeof(Ray) == 32 && sizeof(Hit) == 8 && sizeof(PathState) == 16);
 static_assert(sizeof(TraceSlot) == 4 * kTraceSlotWords && sizeof(TraceGlobals) == 4 * kTraceGlobalsWords);
+static_assert(offsetof(TraceGlobals, stack_overflows) == 4 * kGlobalsStackOverflowsWord &&
+              offsetof(TraceGlobals, barrier_arrived) == 4 * kGlobalsBarrierArrivedWord &&
+              offsetof(TraceGlobals, barrier_generation) == 4 * kGlobalsBarrierGenerationWord);
+static_assert(offsetof(TraceSlot, ray_count) == 4 * kSlotRayCountWord &&
+              offsetof(TraceSlot, next_ray) == 4 * kSlotNextRayWord &&
+              offsetof(TraceSlot, finished) == 4 * kSlotFinishedWord &&
+              offsetof(TraceSlot, clock_base) == 4 * kSlotClockBaseWord &&
+              offsetof(TraceSlot, clock_start_inv) == 4 * kSlotClockStartInvWord &&
+              offsetof(TraceSlot, clock_end) == 4 * kSlotClockEndWord &&
+              offsetof(TraceSlot, nodes_visited) == 4 * kSlotNodesVisitedWord &&
+              offsetof(TraceSlot, boxes_tested) == 4 * kSlotBoxesTestedWord &&
+              offsetof(TraceSlot, triangles_tested) == 4 * kSlotTrianglesTestedWord &&
+              offsetof(Counter64, hi) == 4 * kCounter64HighWord);
 static_assert(sizeof(TracePush) <= 128);
 }  // namespace wbvh::gpu
 #undef WBVH_CONST
 #else
-uint wide_node_words(uint arity) { return kWideHeaderWords + arity * kWideChildWords; }
-uint quantized_box_words(uint arity) { return (3u * arity + 3u) / 4u * 2u; }
-uint quantized_node_words(uint arity) { return kQuantizedHeaderWords + quantized_box_words(arity) + arity; }
+// The same sizes as functions, for the Slang modules (which do not see each
+// other's macros). Slang folds a call into a compile-time loop bound
+// ([ForceUnroll]) only when it is inlined before the loops unroll, which
+// [ForceInline] does too late (Slang 2026.12: "loop unrolling failed").
+#ifdef __SLANG__
+#define WBVH_SIZE_FUNCTION [__unsafeForceInlineEarly] uint
+#else
+#define WBVH_SIZE_FUNCTION uint
+#endif
+WBVH_SIZE_FUNCTION wide_node_words(uint arity) { return WBVH_WIDE_NODE_WORDS(arity); }
+WBVH_SIZE_FUNCTION quantized_box_words(uint arity) { return WBVH_QUANTIZED_BOX_WORDS(arity); }
+WBVH_SIZE_FUNCTION quantized_ref_word(uint arity) { return WBVH_QUANTIZED_REF_WORD(arity); }
+WBVH_SIZE_FUNCTION quantized_node_words(uint arity) { return WBVH_QUANTIZED_NODE_WORDS(arity); }
+#undef WBVH_SIZE_FUNCTION
 #endif
 
 #endif  // WBVH_LAYOUT_H

@@ -1,9 +1,10 @@
 // Buffers, push constants and specialization constants shared by every trace
-// kernel. The bindings are the same for all of them, so the host pushes one
-// list of seven buffers for each dispatch (trace/gpu_tracer.cpp). Bindings 0
-// and 1 hold the nodes and triangles for the set layout's sake (the Slang
-// kernel shares it); the kernels read the BVH through the device addresses
-// in the push constants.
+// kernel, bound and numbered as common/layout.h names them (kBinding*,
+// kSpec*). The bindings are the same for all kernels, so the host pushes one
+// list of kTraceBufferCount buffers for each dispatch (trace/gpu_tracer.cpp).
+// The nodes and triangles bindings are in the set layout for its sake (the
+// Slang kernel shares it); the kernels read the BVH through the device
+// addresses in the push constants.
 #ifndef WBVH_TRACE_RESOURCES_GLSL
 #define WBVH_TRACE_RESOURCES_GLSL
 
@@ -12,12 +13,12 @@
 #extension GL_EXT_shader_explicit_arithmetic_types_int64 : require
 #include "common/layout.h"
 
-layout(local_size_x_id = 0, local_size_y_id = 1, local_size_z = 1) in;
-layout(constant_id = 2) const uint ARITY = 4;             // 2, 4, 6 or 8
-layout(constant_id = 3) const uint STACK_SIZE = 64;       // traversal stack entries per ray
-layout(constant_id = 4) const bool COUNTERS = false;      // count nodes, boxes, triangles
-layout(constant_id = 5) const uint FETCH_THRESHOLD = 20;  // refill a subgroup below this many busy lanes
-layout(constant_id = 6) const bool QUANTIZED = false;     // nodes in the quantized layout (layout.h)
+layout(local_size_x_id = kSpecWorkgroupX, local_size_y_id = kSpecWorkgroupY, local_size_z = 1) in;
+layout(constant_id = kSpecArity) const uint ARITY = 4;                      // 2, 4, 6 or 8
+layout(constant_id = kSpecStackSize) const uint STACK_SIZE = 64;            // traversal stack entries per ray
+layout(constant_id = kSpecCounters) const bool COUNTERS = false;            // count nodes, boxes, triangles
+layout(constant_id = kSpecFetchThreshold) const uint FETCH_THRESHOLD = 20;  // refill below this many busy lanes
+layout(constant_id = kSpecQuantized) const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 
 // The single kernel hands data between workgroups inside one dispatch, so
 // its writes must bypass incoherent caches.
@@ -31,11 +32,11 @@ layout(constant_id = 6) const bool QUANTIZED = false;     // nodes in the quanti
 layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer Words { uint words[]; };
 layout(buffer_reference, std430, buffer_reference_align = 8) readonly buffer WordPairs { uint64_t pairs[]; };
 layout(buffer_reference, std430, buffer_reference_align = 4) readonly buffer TriangleList { Triangle list[]; };
-layout(std430, binding = 2) TRACE_COHERENT buffer Rays { Ray rays[]; };
-layout(std430, binding = 3) TRACE_COHERENT buffer Hits { Hit hits[]; };
-layout(std430, binding = 4) TRACE_COHERENT buffer Paths { PathState paths[]; };
-layout(std430, binding = 5) coherent buffer State { TraceGlobals globals; TraceSlot slots[]; };
-layout(std430, binding = 6) TRACE_COHERENT buffer Image { float image[]; };  // RGB sums per pixel
+layout(std430, binding = kBindingRays) TRACE_COHERENT buffer Rays { Ray rays[]; };
+layout(std430, binding = kBindingHits) TRACE_COHERENT buffer Hits { Hit hits[]; };
+layout(std430, binding = kBindingPaths) TRACE_COHERENT buffer Paths { PathState paths[]; };
+layout(std430, binding = kBindingState) coherent buffer State { TraceGlobals globals; TraceSlot slots[]; };
+layout(std430, binding = kBindingImage) TRACE_COHERENT buffer Image { float image[]; };  // RGB sums per pixel
 
 layout(push_constant) uniform Push { TracePush pc; };
 

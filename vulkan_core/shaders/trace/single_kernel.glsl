@@ -12,7 +12,7 @@
 #extension GL_EXT_control_flow_attributes : require
 #define TRACE_COHERENT coherent
 #include "trace/path.glsl"
-#include "trace/traversal.glsl"
+#include "trace/scheduler.glsl"
 
 // Waits until every workgroup arrived. One invocation per workgroup spins on
 // the other workgroups (never on a lane of its own subgroup); the rest wait at

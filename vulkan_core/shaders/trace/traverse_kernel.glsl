@@ -7,6 +7,6 @@
 #extension GL_KHR_shader_subgroup_vote : require
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #extension GL_EXT_control_flow_attributes : require
-#include "trace/traversal.glsl"
+#include "trace/scheduler.glsl"
 
 void main() { trace_launch(launch_slot(pc.sample_index, pc.bounce)); }

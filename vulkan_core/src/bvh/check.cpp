@@ -109,7 +109,8 @@ std::optional<std::string> check_wide_bvh(const WideBvh& bvh,
     if (count == 0 || count > k) {
       return name + ": child count " + str(count) + " is not in 1.." + str(k);
     }
-    if (bvh.word(node, 1) != 0) return name + ": reserved word is " + str(bvh.word(node, 1)) + ", not 0";
+    if (const std::uint32_t reserved = bvh.word(node, gpu::kWideReservedWord); reserved != 0)
+      return name + ": reserved word is " + str(reserved) + ", not 0";
     for (std::size_t w = gpu::kWideHeaderWords + count * gpu::kWideChildWords; w < words; ++w) {
       if (bvh.word(node, w) != 0) return name + ": unused child slot word " + str(w) + " is not 0";
     }

@@ -36,13 +36,13 @@ struct Options {
 // Damages the built BVH the way a buggy stage could, so tests can show that
 // --check notices (kinds: box, triangle, ref).
 void inject_fault(WideBvh& bvh, const std::string& kind) {
-  const std::uint32_t child0 = gpu::kWideHeaderWords;
+  const std::uint32_t child0 = gpu::kWideHeaderWords, child1 = child0 + gpu::kWideChildWords;  // of the root
   if (kind == "box") {
-    bvh.nodes[child0 + 3] = bvh.nodes[child0 + 0];  // max_x = min_x: the box loses its extent
+    bvh.nodes[child0 + gpu::kChildMaxWord] = bvh.nodes[child0 + gpu::kChildMinWord];  // max_x = min_x: no extent
   } else if (kind == "triangle") {
     std::swap(bvh.triangle_ids.front(), bvh.triangle_ids.back());
   } else if (kind == "ref") {
-    bvh.nodes[child0 + 6] = bvh.nodes[child0 + gpu::kWideChildWords + 6];  // two slots, one subtree
+    bvh.nodes[child0 + gpu::kChildRefWord] = bvh.nodes[child1 + gpu::kChildRefWord];  // two slots, one subtree
   }
 }
 

@@ -14,11 +14,11 @@ constexpr std::uint32_t kMaxQ = 255;
 constexpr std::uint32_t kExponentBias = 127;
 
 // The grid step 2^(e-127) for a biased exponent e in [1, 254] (a normal float).
-float step_of(std::uint32_t biased) { return std::bit_cast<float>(biased << 23); }
+float step_of(std::uint32_t biased) { return std::bit_cast<float>(biased << gpu::kFloatExponentShift); }
 float decode(std::uint32_t q, float step, float origin) { return std::fma(static_cast<float>(q), step, origin); }
 
 std::uint8_t box_byte(std::span<const std::uint32_t> box_words, std::uint32_t byte) {
-  return static_cast<std::uint8_t>(box_words[byte / 4] >> (8 * (byte % 4)));
+  return static_cast<std::uint8_t>(box_words[byte / 4] >> (gpu::kQuantizedByteShift * (byte % 4)));
 }
 
 // Grid coordinates of [lo, hi] on one axis whose decoded planes contain it,
@@ -59,7 +59,7 @@ std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
         top[a] = std::max(top[a], plane(c, 3 + a));
       }
     }
-    std::uint32_t header = count << 24;
+    std::uint32_t info = count << gpu::kQuantizedCountShift;
     for (std::uint32_t a = 0; a < 3; ++a) {
       // The smallest step with 255 steps covering the node, then larger ones
       // until every child's decoded planes contain it.
@@ -74,16 +74,16 @@ std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
           fits = quantize_interval(plane(c, a), plane(c, 3 + a), origin[a], step_of(e), q_lo[c], q_hi[c]);
         if (fits) break;
       }
-      header |= e << (8 * a);
+      info |= e << (gpu::kQuantizedExponentShift * a);
       for (std::uint32_t c = 0; c < count; ++c) {
-        const std::uint32_t lo_byte = 6 * c + a, hi_byte = 6 * c + 3 + a;
-        q[gpu::kQuantizedHeaderWords + lo_byte / 4] |= q_lo[c] << (8 * (lo_byte % 4));
-        q[gpu::kQuantizedHeaderWords + hi_byte / 4] |= q_hi[c] << (8 * (hi_byte % 4));
+        const std::uint32_t lo_byte = gpu::kQuantizedChildBytes * c + a, hi_byte = lo_byte + 3;  // lo x y z, hi x y z
+        q[gpu::kQuantizedHeaderWords + lo_byte / 4] |= q_lo[c] << (gpu::kQuantizedByteShift * (lo_byte % 4));
+        q[gpu::kQuantizedHeaderWords + hi_byte / 4] |= q_hi[c] << (gpu::kQuantizedByteShift * (hi_byte % 4));
       }
-      q[a] = std::bit_cast<std::uint32_t>(origin[a]);
+      q[gpu::kQuantizedOriginWord + a] = std::bit_cast<std::uint32_t>(origin[a]);
     }
-    q[3] = header;
-    for (std::uint32_t c = 0; c < k; ++c) q[gpu::kQuantizedHeaderWords + gpu::quantized_box_words(k) + c] = bvh.child_ref(n, c);
+    q[gpu::kQuantizedInfoWord] = info;
+    for (std::uint32_t c = 0; c < k; ++c) q[gpu::quantized_ref_word(k) + c] = bvh.child_ref(n, c);
   }
   return out;
 }
@@ -95,8 +95,10 @@ gpu::Aabb decode_quantized_box(std::span<const std::uint32_t> words, std::uint32
   std::array<float, 6> planes{};
   for (std::uint32_t i = 0; i < 6; ++i) {
     const std::uint32_t a = i % 3;
-    const float origin = std::bit_cast<float>(q[a]);
-    planes[i] = decode(box_byte(boxes, 6 * child + i), step_of((q[3] >> (8 * a)) & 0xFFu), origin);
+    const float origin = std::bit_cast<float>(q[gpu::kQuantizedOriginWord + a]);
+    const std::uint32_t exponent =
+        (q[gpu::kQuantizedInfoWord] >> (gpu::kQuantizedExponentShift * a)) & gpu::kQuantizedExponentMask;
+    planes[i] = decode(box_byte(boxes, gpu::kQuantizedChildBytes * child + i), step_of(exponent), origin);
   }
   return {planes[0], planes[1], planes[2], planes[3], planes[4], planes[5]};
 }

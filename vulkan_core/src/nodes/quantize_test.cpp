@@ -20,9 +20,10 @@ void expect_faithful(const WideBvh& bvh) {
   ASSERT_EQ(q.size(), std::size_t{bvh.node_count} * words);
   for (std::uint32_t n = 0; n < bvh.node_count; ++n) {
     const std::uint32_t* node = &q[std::size_t{n} * words];
-    ASSERT_EQ(node[3] >> 24, bvh.child_count(n)) << "node " << n;
+    const std::uint32_t info = node[gpu::kQuantizedInfoWord];
+    ASSERT_EQ(info >> gpu::kQuantizedCountShift, bvh.child_count(n)) << "node " << n;
     for (std::uint32_t c = 0; c < k; ++c) {
-      const std::uint32_t ref = node[gpu::kQuantizedHeaderWords + gpu::quantized_box_words(k) + c];
+      const std::uint32_t ref = node[gpu::quantized_ref_word(k) + c];
       ASSERT_EQ(ref, bvh.child_ref(n, c)) << "node " << n << " child " << c;
       if (c >= bvh.child_count(n)) continue;
       const gpu::Aabb exact = bvh.child_box(n, c), decoded = decode_quantized_box(q, k, n, c);
@@ -30,7 +31,8 @@ void expect_faithful(const WideBvh& bvh) {
       const float* d = &decoded.min_x;
       for (std::uint32_t i = 0; i < 6; ++i) {
         const std::uint32_t a = i % 3;
-        const float step = std::bit_cast<float>(((node[3] >> (8 * a)) & 0xFFu) << 23);
+        const float step = std::bit_cast<float>(
+            ((info >> (gpu::kQuantizedExponentShift * a)) & gpu::kQuantizedExponentMask) << gpu::kFloatExponentShift);
         const double looser = i < 3 ? double(e[i]) - d[i] : double(d[i]) - e[i];
         ASSERT_GE(looser, 0.0) << "node " << n << " child " << c << " plane " << i << " does not contain the child";
         ASSERT_LE(looser, 2.0 * step + std::abs(double(e[i])) * 1e-7) << "node " << n << " child " << c << " plane " << i;

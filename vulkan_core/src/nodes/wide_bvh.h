@@ -23,12 +23,15 @@ struct WideBvh {
   std::uint32_t word(std::uint32_t node, std::size_t w) const {
     return nodes[std::size_t{node} * gpu::wide_node_words(arity) + w];
   }
-  std::uint32_t child_count(std::uint32_t node) const { return word(node, 0); }
+  std::uint32_t child_count(std::uint32_t node) const { return word(node, gpu::kWideCountWord); }
   gpu::Aabb child_box(std::uint32_t node, std::uint32_t c) const {
-    auto f = [&](std::size_t i) { return std::bit_cast<float>(word(node, slot_word(c) + i)); };
-    return {f(0), f(1), f(2), f(3), f(4), f(5)};
+    auto f = [&](std::size_t first, std::size_t axis) {
+      return std::bit_cast<float>(word(node, slot_word(c) + first + axis));
+    };
+    return {f(gpu::kChildMinWord, 0), f(gpu::kChildMinWord, 1), f(gpu::kChildMinWord, 2),
+            f(gpu::kChildMaxWord, 0), f(gpu::kChildMaxWord, 1), f(gpu::kChildMaxWord, 2)};
   }
-  std::uint32_t child_ref(std::uint32_t node, std::uint32_t c) const { return word(node, slot_word(c) + 6); }
+  std::uint32_t child_ref(std::uint32_t node, std::uint32_t c) const { return word(node, slot_word(c) + gpu::kChildRefWord); }
 
  private:
   static std::size_t slot_word(std::uint32_t c) { return gpu::kWideHeaderWords + std::size_t{c} * gpu::kWideChildWords; }

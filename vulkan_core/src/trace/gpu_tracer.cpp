@@ -1,5 +1,7 @@
 #include "trace/gpu_tracer.h"
 
+#include <algorithm>
+#include <array>
 #include <cstring>
 #include <string>
 
@@ -10,8 +12,6 @@
 
 namespace wbvh {
 namespace {
-
-constexpr std::uint32_t kBufferCount = 7;  // bindings of shaders/trace/resources.glsl
 
 std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
   return static_cast<std::uint32_t>((items + per_group - 1) / per_group);
@@ -36,7 +36,39 @@ TraceConfig checked(const Context& context, const TraceConfig& config) {
 
 std::uint64_t combine(std::uint32_t lo, std::uint32_t hi) { return (std::uint64_t{hi} << 32) | lo; }
 
+// The generate and shade kernels declare only the workgroup's ids.
+std::vector<std::uint32_t> stage_specialization(const TraceConfig& config) {
+  std::vector<std::uint32_t> s(std::max(gpu::kSpecWorkgroupX, gpu::kSpecWorkgroupY) + 1);
+  s[gpu::kSpecWorkgroupX] = config.workgroup.x;
+  s[gpu::kSpecWorkgroupY] = config.workgroup.y;
+  return s;
+}
+
+// GpuTracer::dispatch lists the buffers in this order, binding i getting the
+// i-th: it must be the bindings' own order.
+constexpr std::array<std::uint32_t, gpu::kTraceBufferCount> kListedBindings{
+    gpu::kBindingNodes, gpu::kBindingTriangles, gpu::kBindingRays,  gpu::kBindingHits,
+    gpu::kBindingPaths, gpu::kBindingState,     gpu::kBindingImage};
+static_assert([] {
+  for (std::uint32_t i = 0; i < kListedBindings.size(); ++i)
+    if (kListedBindings[i] != i) return false;
+  return true;
+}());
+
 }  // namespace
+
+std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, std::uint32_t arity,
+                                                    std::uint32_t fetch_threshold) {
+  std::vector<std::uint32_t> s(gpu::kTraceSpecCount);
+  s[gpu::kSpecWorkgroupX] = config.workgroup.x;
+  s[gpu::kSpecWorkgroupY] = config.workgroup.y;
+  s[gpu::kSpecArity] = arity;
+  s[gpu::kSpecStackSize] = config.stack_size;
+  s[gpu::kSpecCounters] = config.counters ? 1u : 0u;
+  s[gpu::kSpecFetchThreshold] = fetch_threshold;
+  s[gpu::kSpecQuantized] = config.nodes == NodeFormat::kQuantized ? 1u : 0u;
+  return s;
+}
 
 GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
                      std::uint32_t arity, float ray_offset, const TraceConfig& config)
@@ -58,20 +90,18 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
       paths_(context, std::uint64_t{ray_regions_} * config_.pixels() * sizeof(gpu::PathState), "paths"),
       state_(context, 4ull * (gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * config_.launches()), "trace state"),
       image_(context, 3ull * 4 * config_.pixels(), "image") {
-  const std::vector<std::uint32_t> stage{config_.workgroup.x, config_.workgroup.y};
-  const std::vector<std::uint32_t> traversal{config_.workgroup.x, config_.workgroup.y, arity, config_.stack_size,
-                                             config_.counters ? 1u : 0u, fetch_threshold_,
-                                             config_.nodes == NodeFormat::kQuantized ? 1u : 0u};
+  const std::vector<std::uint32_t> stage = stage_specialization(config_);
+  const std::vector<std::uint32_t> traversal = traversal_specialization(config_, arity, fetch_threshold_);
   const std::string clock = shader_clock_ ? "_clock" : "";
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {
     const std::string single = config_.language == "slang" ? "trace/slang/single" : "trace/single";
-    single_ = &pipelines.get({single + clock, traversal, kBufferCount, push});
+    single_ = &pipelines.get({single + clock, traversal, gpu::kTraceBufferCount, push});
   } else {
-    generate_ = &pipelines.get({"trace/generate", stage, kBufferCount, push});
+    generate_ = &pipelines.get({"trace/generate", stage, gpu::kTraceBufferCount, push});
     const std::string traverse = config_.language == "slang" ? "trace/slang/traverse" : "trace/traverse";
-    traverse_ = &pipelines.get({traverse + clock, traversal, kBufferCount, push});
-    shade_ = &pipelines.get({"trace/shade", stage, kBufferCount, push});
+    traverse_ = &pipelines.get({traverse + clock, traversal, gpu::kTraceBufferCount, push});
+    shade_ = &pipelines.get({"trace/shade", stage, gpu::kTraceBufferCount, push});
   }
 }
 
@@ -104,26 +134,29 @@ gpu::TracePush GpuTracer::push_constants(const View& view, std::uint32_t samples
   return p;
 }
 
+void GpuTracer::dispatch(Commands& commands, const Pipeline& pipeline, const gpu::TracePush& push,
+                         std::uint32_t workgroups) const {
+  commands.dispatch(pipeline, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_},  // kListedBindings
+                    push, workgroups);
+}
+
 void GpuTracer::record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
                                  std::uint32_t samples) {
   const std::uint32_t pixel_groups = ceil_div(config_.pixels(), config_.workgroup.area());
   for (std::uint32_t s = 0; s < samples; ++s) {
     push.sample_index = s;
     push.bounce = 0;
-    commands.dispatch(*generate_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
-                      pixel_groups);
+    dispatch(commands, *generate_, push, pixel_groups);
     commands.barrier();
     for (std::uint32_t b = 0; b <= config_.bounces; ++b) {
       push.bounce = b;
       const std::uint32_t slot = s * (config_.bounces + 1) + b;
       // Timestamps bracket the traversal alone.
       timestamps.write(commands, 2 * slot);
-      commands.dispatch(*traverse_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
-                        dispatch_.workgroups);
+      dispatch(commands, *traverse_, push, dispatch_.workgroups);
       timestamps.write(commands, 2 * slot + 1);
       commands.barrier();
-      commands.dispatch(*shade_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
-                        pixel_groups);
+      dispatch(commands, *shade_, push, pixel_groups);
       commands.barrier();
     }
   }
@@ -146,8 +179,7 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
   if (separated)
     record_separated(commands, timestamps, push, samples);
   else
-    commands.dispatch(*single_, {&nodes_, &triangles_, &rays_, &hits_, &paths_, &state_, &image_}, push,
-                      dispatch_.workgroups);
+    dispatch(commands, *single_, push, dispatch_.workgroups);
   timestamps.write(commands, all_to);
   commands.submit_and_wait("trace view '" + view.name + "' (" + to_string(config_.kernel) + " kernel)");
 
@@ -155,7 +187,9 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
   const auto ticks = timestamps.read();
   result.total_ms = timestamps.elapsed_ms(ticks, all_from, all_to);
   const auto words = state_.download_vector<std::uint32_t>(gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * launches);
-  result.stack_overflows = words[0];
+  gpu::TraceGlobals globals;
+  std::memcpy(&globals, words.data(), sizeof(globals));
+  result.stack_overflows = globals.stack_overflows;
 
   result.launches.resize(launches);
   for (std::uint32_t slot = 0; slot < launches; ++slot) {

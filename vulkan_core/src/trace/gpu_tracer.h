@@ -15,6 +15,12 @@
 
 namespace wbvh {
 
+// The specialization constants of the traversal kernels (trace/traverse*,
+// trace/single*, both languages), indexed by the ids in layout.h (kSpec*);
+// `fetch_threshold` is effective_fetch_threshold's.
+std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, std::uint32_t arity,
+                                                    std::uint32_t fetch_threshold);
+
 // The wavefront path tracer on the device, over a wide BVH already in device
 // buffers (nodes and reordered triangles, layout.h).
 class GpuTracer {
@@ -38,10 +44,13 @@ class GpuTracer {
   gpu::TracePush push_constants(const View& view, std::uint32_t samples) const;
   void record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
                         std::uint32_t samples);
+  // Dispatches a trace kernel with every buffer bound (layout.h's kBinding*).
+  void dispatch(Commands& commands, const Pipeline& pipeline, const gpu::TracePush& push,
+                std::uint32_t workgroups) const;
 
   const Context& context_;
   TraceConfig config_;
-  const Buffer& nodes_;      // bindings 0 and 1; the kernels read them through their addresses
+  const Buffer& nodes_;      // bound, but the kernels read them through their addresses
   const Buffer& triangles_;
   float ray_offset_;
   bool shader_clock_;

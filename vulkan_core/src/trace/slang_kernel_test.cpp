@@ -2,13 +2,15 @@
 // tools/slang_compile) against the GLSL one (shaders/trace/traverse.comp):
 // its pipelines build from the same PipelineDesc as the GLSL kernel's (same
 // bindings, push constants, specialization constants) without a validation
-// message, and it returns the same hits, bit for bit, for the same rays.
+// message, and it returns the same hits, bit for bit, for the same rays, with
+// full and with quantized nodes.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,23 +22,48 @@
 #include "device/context.h"
 #include "device/embedded_shaders.h"
 #include "device/pipeline.h"
+#include "nodes/quantize.h"
+#include "trace/gpu_tracer.h"
 
 namespace wbvh {
 namespace {
 
-constexpr std::uint32_t kTraceBuffers = 7;  // bindings 0..6 of trace/resources.glsl
 constexpr std::uint32_t kArities[] = {2, 4, 6, 8};
-constexpr std::uint32_t kGroupX = 32, kGroupY = 2;
+constexpr NodeFormat kNodeFormats[] = {NodeFormat::kFull, NodeFormat::kQuantized};
 
-// What the trace host code passes to "trace/traverse" (gpu_tracer.cpp),
-// the shader name aside: workgroup x/y, arity, stack size, counters, fetch
-// threshold as specialization constants 0..5.
+// What the trace host code passes to "trace/traverse" (gpu_tracer.cpp), the
+// shader name aside: its specialization constants for the default 32x2
+// workgroup and these settings, every trace buffer, the push constants.
 PipelineDesc traversal_desc(const std::string& shader, std::uint32_t arity, std::uint32_t stack_size, bool counters,
-                            std::uint32_t fetch_threshold) {
-  return {shader,
-          {kGroupX, kGroupY, arity, stack_size, counters ? 1u : 0u, fetch_threshold},
-          kTraceBuffers,
+                            std::uint32_t fetch_threshold, NodeFormat nodes = NodeFormat::kFull) {
+  TraceConfig config;
+  config.stack_size = stack_size;
+  config.counters = counters;
+  config.nodes = nodes;
+  return {shader, traversal_specialization(config, arity, fetch_threshold), gpu::kTraceBufferCount,
           static_cast<std::uint32_t>(sizeof(gpu::TracePush))};
+}
+
+// The device BVH and, for quantized traversal, its nodes in that layout.
+struct TestBvh {
+  DeviceBuildResult build;
+  std::optional<Buffer> quantized_nodes;
+  const Buffer& nodes(NodeFormat format) const {
+    return format == NodeFormat::kQuantized ? *quantized_nodes : *build.bvh.nodes;
+  }
+};
+
+TestBvh build_test_bvh(const Context& context, PipelineCache& pipelines, const std::vector<gpu::Triangle>& triangles,
+                       std::uint32_t arity, NodeFormat format) {
+  BuildConfig config;
+  config.arity = arity;
+  TestBvh bvh{build_on_device(context, pipelines, triangles, config), {}};
+  if (format == NodeFormat::kQuantized) {
+    const std::vector<std::uint32_t> words = quantize_nodes(bvh.build.bvh.download());
+    bvh.quantized_nodes.emplace(context, words.size() * 4, "quantized nodes");
+    bvh.quantized_nodes->upload(std::span<const std::uint32_t>(words));
+  }
+  return bvh;
 }
 
 bool has_shader(const std::string& name) {
@@ -117,7 +144,7 @@ struct TraceRun {
   const gpu::TraceSlot& slot() const {
     return *reinterpret_cast<const gpu::TraceSlot*>(state.data() + gpu::kTraceGlobalsWords);
   }
-  std::uint32_t stack_overflows() const { return state[0]; }
+  std::uint32_t stack_overflows() const { return state[gpu::kGlobalsStackOverflowsWord]; }
 };
 
 bool same_bits(const gpu::Hit& a, const gpu::Hit& b) { return std::memcmp(&a, &b, sizeof(gpu::Hit)) == 0; }
@@ -138,13 +165,16 @@ class SlangKernel : public ::testing::Test {
     return std::max(1u, (20u * context_->capabilities().subgroup_size + 16u) / 32u);
   }
 
-  // Traces `rays` through `bvh` with the traversal kernel `shader` in one
-  // dispatch of `workgroups` persistent workgroups, as the separated kernels'
-  // stage 2 does for one launch (slot 0).
-  static TraceRun trace(const std::string& shader, const DeviceBvh& bvh, const std::vector<gpu::Ray>& rays,
-                        std::uint32_t stack_size, bool counters, std::uint32_t workgroups) {
+  // Traces `rays` through `bvh` (its nodes in `format`) with the traversal
+  // kernel `shader` in one dispatch of `workgroups` persistent workgroups, as
+  // the separated kernels' stage 2 does for one launch (slot 0).
+  static TraceRun trace(const std::string& shader, const TestBvh& test_bvh, const std::vector<gpu::Ray>& rays,
+                        std::uint32_t stack_size, bool counters, std::uint32_t workgroups,
+                        NodeFormat format = NodeFormat::kFull) {
+    const DeviceBvh& bvh = test_bvh.build.bvh;
+    const Buffer& nodes_buffer = test_bvh.nodes(format);
     const Pipeline& pipeline =
-        pipelines_->get(traversal_desc(shader, bvh.arity, stack_size, counters, fetch_threshold()));
+        pipelines_->get(traversal_desc(shader, bvh.arity, stack_size, counters, fetch_threshold(), format));
     const auto count = static_cast<std::uint32_t>(rays.size());
     Buffer ray_buffer(*context_, sizeof(gpu::Ray) * rays.size(), "rays");
     Buffer hit_buffer(*context_, sizeof(gpu::Hit) * rays.size(), "hits");
@@ -154,7 +184,7 @@ class SlangKernel : public ::testing::Test {
     Buffer state(*context_, 4 * state_words, "trace state");
     ray_buffer.upload(std::span<const gpu::Ray>(rays));
     std::vector<std::uint32_t> words(state_words, 0);
-    words[gpu::kTraceGlobalsWords + 0] = count;  // slot 0: ray_count
+    words[gpu::kTraceGlobalsWords + gpu::kSlotRayCountWord] = count;  // slot 0
     state.upload(std::span<const std::uint32_t>(words));
 
     gpu::TracePush push{};
@@ -164,7 +194,7 @@ class SlangKernel : public ::testing::Test {
     push.hit_regions = 1;
     push.max_rays = count;
     push.workgroups = workgroups;
-    const VkDeviceAddress nodes = bvh.nodes->address(), triangles = bvh.triangles->address();
+    const VkDeviceAddress nodes = nodes_buffer.address(), triangles = bvh.triangles->address();
     push.nodes_address_lo = static_cast<std::uint32_t>(nodes);
     push.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
     push.triangles_address_lo = static_cast<std::uint32_t>(triangles);
@@ -173,9 +203,10 @@ class SlangKernel : public ::testing::Test {
     Commands commands(*context_);
     commands.fill(hit_buffer, 0xFFFFFFFFu);  // NaN distances: a hit never written shows
     commands.barrier();
-    commands.dispatch(pipeline, {&*bvh.nodes, &*bvh.triangles, &ray_buffer, &hit_buffer, &paths, &state, &image}, push,
-                      workgroups);
-    commands.submit_and_wait(shader + " k=" + std::to_string(bvh.arity));
+    // In binding order (layout.h's kBinding*), as gpu_tracer.cpp binds them.
+    commands.dispatch(pipeline, {&nodes_buffer, &*bvh.triangles, &ray_buffer, &hit_buffer, &paths, &state, &image},
+                      push, workgroups);
+    commands.submit_and_wait(shader + " k=" + std::to_string(bvh.arity) + " " + to_string(format));
     return {hit_buffer.download_vector<gpu::Hit>(rays.size()), state.download_vector<std::uint32_t>(state_words)};
   }
 
@@ -192,55 +223,57 @@ TEST_F(SlangKernel, IsEmbeddedBesideTheGlslKernel) {
   EXPECT_TRUE(has_shader("trace/slang/traverse_clock"));
 }
 
-// The GLSL kernel's PipelineDesc with the Slang shader name: every arity,
-// the paper's stack sizes, with and without counters, with and without the
-// shader clock when the device has it.
+// The GLSL kernel's PipelineDesc with the Slang shader name: every arity and
+// node layout, the paper's stack sizes, with and without counters, with and
+// without the shader clock when the device has it.
 TEST_F(SlangKernel, PipelinesBuildWithoutValidationMessages) {
   const std::uint32_t before = validation_message_count();
   std::vector<std::string> shaders{"trace/slang/traverse"};
   if (context_->capabilities().shader_device_clock) shaders.push_back("trace/slang/traverse_clock");
   for (const auto& shader : shaders)
     for (std::uint32_t arity : kArities)
-      for (std::uint32_t stack : {64u, 96u})
-        for (bool counters : {false, true}) {
-          const Pipeline& p = pipelines_->get(traversal_desc(shader, arity, stack, counters, fetch_threshold()));
-          EXPECT_NE(p.pipeline, VK_NULL_HANDLE) << shader << " k=" << arity;
-        }
+      for (NodeFormat format : kNodeFormats)
+        for (std::uint32_t stack : {64u, 96u})
+          for (bool counters : {false, true}) {
+            const Pipeline& p =
+                pipelines_->get(traversal_desc(shader, arity, stack, counters, fetch_threshold(), format));
+            EXPECT_NE(p.pipeline, VK_NULL_HANDLE) << shader << " k=" << arity << " " << to_string(format);
+          }
   EXPECT_EQ(validation_message_count(), before);
 }
 
 // One persistent workgroup makes the lanes' ray order, and so every
 // traversal decision, deterministic on a CPU driver: the Slang kernel must
-// then agree with the GLSL kernel exactly, hits and event counters alike.
-TEST_F(SlangKernel, SameHitsAndCountersAsGlslForEveryArity) {
+// then agree with the GLSL kernel exactly, hits and event counters alike, for
+// every arity and node layout.
+TEST_F(SlangKernel, SameHitsAndCountersAsGlslForEveryArityAndLayout) {
   const auto triangles = test_scene();
   const auto rays = test_rays();
   const std::uint32_t before = validation_message_count();
-  for (std::uint32_t arity : kArities) {
-    BuildConfig config;
-    config.arity = arity;
-    const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
-    const std::string k = "k=" + std::to_string(arity);
-    const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 64, /*counters=*/true, 1);
-    const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 64, /*counters=*/true, 1);
-    ASSERT_EQ(glsl.slot().finished, rays.size()) << k;
-    ASSERT_EQ(slang.slot().finished, rays.size()) << k;
-    EXPECT_EQ(glsl.stack_overflows(), 0u) << k;
-    EXPECT_EQ(slang.stack_overflows(), 0u) << k;
-    std::size_t hit_count = 0, differ = 0;
-    for (std::size_t i = 0; i < rays.size(); ++i) {
-      if (glsl.hits[i].triangle != gpu::kInvalidIndex) ++hit_count;
-      if (!same_bits(glsl.hits[i], slang.hits[i]) && differ++ < 5)
-        ADD_FAILURE() << k << " ray " << i << ": glsl t=" << glsl.hits[i].t << " tri=" << glsl.hits[i].triangle
-                      << ", slang t=" << slang.hits[i].t << " tri=" << slang.hits[i].triangle;
+  for (std::uint32_t arity : kArities)
+    for (NodeFormat format : kNodeFormats) {
+      const TestBvh bvh = build_test_bvh(*context_, *pipelines_, triangles, arity, format);
+      const std::string k = "k=" + std::to_string(arity) + " " + to_string(format);
+      const TraceRun glsl = trace("trace/traverse", bvh, rays, 64, /*counters=*/true, 1, format);
+      const TraceRun slang = trace("trace/slang/traverse", bvh, rays, 64, /*counters=*/true, 1, format);
+      ASSERT_EQ(glsl.slot().finished, rays.size()) << k;
+      ASSERT_EQ(slang.slot().finished, rays.size()) << k;
+      EXPECT_EQ(glsl.stack_overflows(), 0u) << k;
+      EXPECT_EQ(slang.stack_overflows(), 0u) << k;
+      std::size_t hit_count = 0, differ = 0;
+      for (std::size_t i = 0; i < rays.size(); ++i) {
+        if (glsl.hits[i].triangle != gpu::kInvalidIndex) ++hit_count;
+        if (!same_bits(glsl.hits[i], slang.hits[i]) && differ++ < 5)
+          ADD_FAILURE() << k << " ray " << i << ": glsl t=" << glsl.hits[i].t << " tri=" << glsl.hits[i].triangle
+                        << ", slang t=" << slang.hits[i].t << " tri=" << slang.hits[i].triangle;
+      }
+      EXPECT_EQ(differ, 0u) << k;
+      EXPECT_GT(hit_count, rays.size() / 4) << k << ": the rays should mostly hit";
+      EXPECT_EQ(slang.slot().nodes_visited.lo, glsl.slot().nodes_visited.lo) << k;
+      EXPECT_EQ(slang.slot().boxes_tested.lo, glsl.slot().boxes_tested.lo) << k;
+      EXPECT_EQ(slang.slot().triangles_tested.lo, glsl.slot().triangles_tested.lo) << k;
+      EXPECT_GT(slang.slot().nodes_visited.lo, 0u) << k;
     }
-    EXPECT_EQ(differ, 0u) << k;
-    EXPECT_GT(hit_count, rays.size() / 4) << k << ": the rays should mostly hit";
-    EXPECT_EQ(slang.slot().nodes_visited.lo, glsl.slot().nodes_visited.lo) << k;
-    EXPECT_EQ(slang.slot().boxes_tested.lo, glsl.slot().boxes_tested.lo) << k;
-    EXPECT_EQ(slang.slot().triangles_tested.lo, glsl.slot().triangles_tested.lo) << k;
-    EXPECT_GT(slang.slot().nodes_visited.lo, 0u) << k;
-  }
   EXPECT_EQ(validation_message_count(), before);
 }
 
@@ -250,11 +283,9 @@ TEST_F(SlangKernel, SameHitsAndCountersAsGlslForEveryArity) {
 TEST_F(SlangKernel, SameDistancesAsGlslWithManyWorkgroups) {
   const auto triangles = test_scene();
   const auto rays = test_rays();
-  BuildConfig config;
-  config.arity = 4;
-  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
-  const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 64, false, 16);
-  const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 96, false, 16);
+  const TestBvh bvh = build_test_bvh(*context_, *pipelines_, triangles, 4, NodeFormat::kFull);
+  const TraceRun glsl = trace("trace/traverse", bvh, rays, 64, false, 16);
+  const TraceRun slang = trace("trace/slang/traverse", bvh, rays, 96, false, 16);
   ASSERT_EQ(slang.slot().finished, rays.size());
   std::size_t differ = 0;
   for (std::size_t i = 0; i < rays.size(); ++i) {
@@ -271,15 +302,13 @@ TEST_F(SlangKernel, SameDistancesAsGlslWithManyWorkgroups) {
 TEST_F(SlangKernel, StackSizeIsASpecializationConstant) {
   const auto triangles = test::random_triangles(20000, 21, 0.05f);
   const auto rays = test_rays();
-  BuildConfig config;
-  config.arity = 2;
-  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
-  const TraceRun glsl = trace("trace/traverse", build.bvh, rays, 2, false, 1);
-  const TraceRun slang = trace("trace/slang/traverse", build.bvh, rays, 2, false, 1);
+  const TestBvh bvh = build_test_bvh(*context_, *pipelines_, triangles, 2, NodeFormat::kFull);
+  const TraceRun glsl = trace("trace/traverse", bvh, rays, 2, false, 1);
+  const TraceRun slang = trace("trace/slang/traverse", bvh, rays, 2, false, 1);
   EXPECT_GT(glsl.stack_overflows(), 0u);
   EXPECT_EQ(slang.stack_overflows(), glsl.stack_overflows());
   EXPECT_EQ(slang.slot().finished, rays.size());
-  const TraceRun roomy = trace("trace/slang/traverse", build.bvh, rays, 96, false, 1);
+  const TraceRun roomy = trace("trace/slang/traverse", bvh, rays, 96, false, 1);
   EXPECT_EQ(roomy.stack_overflows(), 0u);
 }
 
@@ -288,11 +317,9 @@ TEST_F(SlangKernel, ClockVariantSameHitsAndRecordsTheLaunch) {
   if (!context_->capabilities().shader_device_clock) GTEST_SKIP() << "no device shader clock";
   const auto triangles = test_scene();
   const auto rays = test_rays();
-  BuildConfig config;
-  config.arity = 4;
-  const DeviceBuildResult build = build_on_device(*context_, *pipelines_, triangles, config);
-  const TraceRun glsl = trace("trace/traverse_clock", build.bvh, rays, 64, false, 1);
-  const TraceRun slang = trace("trace/slang/traverse_clock", build.bvh, rays, 64, false, 1);
+  const TestBvh bvh = build_test_bvh(*context_, *pipelines_, triangles, 4, NodeFormat::kFull);
+  const TraceRun glsl = trace("trace/traverse_clock", bvh, rays, 64, false, 1);
+  const TraceRun slang = trace("trace/slang/traverse_clock", bvh, rays, 64, false, 1);
   ASSERT_EQ(slang.slot().finished, rays.size());
   std::size_t differ = 0;
   for (std::size_t i = 0; i < rays.size(); ++i) differ += same_bits(glsl.hits[i], slang.hits[i]) ? 0 : 1;

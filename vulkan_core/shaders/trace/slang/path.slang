@@ -82,7 +82,7 @@ void shade_ray(uint slot, uint bounce, uint sample_index, uint i, bool valid) {
   if (continue_count == 0u) return;
   uint first = 0u;
   if (WaveIsFirstLane())
-    first = TraceState.atomic_add(TraceState.slot_word(slot + 1u, TraceState.kRayCount), continue_count);
+    first = TraceState.atomic_add(TraceState.slot_word(slot + 1u, kSlotRayCountWord), continue_count);
   first = WaveReadLaneFirst(first);
   if (continues) {
     const uint j = ray_base(slot + 1u) + first + WavePrefixCountBits(continues);

@@ -8,33 +8,33 @@
 // kernels' (common/layout.h, through Slang's C preprocessor).
 #include "common/layout.h"
 
-// --- Specialization constants (ids as in trace/resources.glsl) --------------
-[vk::constant_id(0)] const uint WORKGROUP_X = 32;
-[vk::constant_id(1)] const uint WORKGROUP_Y = 2;
-[vk::constant_id(2)] const uint ARITY = 4;            // 2, 4, 6 or 8
+// --- Specialization constants (ids: layout.h, as in trace/resources.glsl) ---
+[vk::constant_id(kSpecWorkgroupX)] const uint WORKGROUP_X = 32;
+[vk::constant_id(kSpecWorkgroupY)] const uint WORKGROUP_Y = 2;
+[vk::constant_id(kSpecArity)] const uint ARITY = 4;                      // 2, 4, 6 or 8
 // The paper's Slang kernel used 96 entries (its GLSL kernel 64): the default
 // when the host does not specialize it. The host passes --stack-size.
-[vk::constant_id(3)] const uint STACK_SIZE = 96;      // traversal stack entries per ray
-[vk::constant_id(4)] const bool COUNTERS = false;     // count nodes, boxes, triangles
-[vk::constant_id(5)] const uint FETCH_THRESHOLD = 20; // refill a subgroup below this many busy lanes
-[vk::constant_id(6)] const bool QUANTIZED = false;    // nodes in the quantized layout (layout.h)
+[vk::constant_id(kSpecStackSize)] const uint STACK_SIZE = 96;            // traversal stack entries per ray
+[vk::constant_id(kSpecCounters)] const bool COUNTERS = false;            // count nodes, boxes, triangles
+[vk::constant_id(kSpecFetchThreshold)] const uint FETCH_THRESHOLD = 20;  // refill a subgroup below this many busy lanes
+[vk::constant_id(kSpecQuantized)] const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 
-// --- Descriptor set 0 ----------------------------------------------------
-// Bindings 0 and 1 (the nodes and triangles buffers) stay in the set layout
-// for the host's single buffer list, but the kernels read the BVH through the
-// device addresses in the push constants (see WideBvh below), as in GLSL.
-// Bindings 4 (paths) and 6 (image) are used by the single kernel only. The
+// --- Descriptor set 0 (bindings: layout.h) ----------------------------------
+// The nodes and triangles bindings stay in the set layout for the host's
+// single buffer list, but the kernels read the BVH through the device
+// addresses in the push constants (see WideBvh below), as in GLSL.
+// The paths and image bindings are used by the single kernel only. The
 // single kernel hands rays, hits, paths and the image between workgroups in
 // one dispatch, so they are coherent (GLSL declares them so for its single
 // kernel only; a Slang module cannot be declared two ways).
-[[vk::binding(2, 0)]] globallycoherent RWStructuredBuffer<Ray> rays;
-[[vk::binding(3, 0)]] globallycoherent RWStructuredBuffer<Hit> hits;
-[[vk::binding(4, 0)]] globallycoherent RWStructuredBuffer<PathState> paths;
-[[vk::binding(6, 0)]] globallycoherent RWStructuredBuffer<float> image;  // RGB sums per pixel
+[[vk::binding(kBindingRays, 0)]] globallycoherent RWStructuredBuffer<Ray> rays;
+[[vk::binding(kBindingHits, 0)]] globallycoherent RWStructuredBuffer<Hit> hits;
+[[vk::binding(kBindingPaths, 0)]] globallycoherent RWStructuredBuffer<PathState> paths;
+[[vk::binding(kBindingImage, 0)]] globallycoherent RWStructuredBuffer<float> image;  // RGB sums per pixel
 // TraceGlobals followed by one TraceSlot per launch, as 32-bit words
 // (std430 layout of scalars: the same bytes as GLSL's `State` block).
 // Coherent as in GLSL: the single kernel hands it between workgroups.
-[[vk::binding(5, 0)]] globallycoherent RWStructuredBuffer<uint> state;
+[[vk::binding(kBindingState, 0)]] globallycoherent RWStructuredBuffer<uint> state;
 
 [[vk::push_constant]] ConstantBuffer<TracePush> pc;
 
@@ -48,23 +48,11 @@ uint ray_base(uint slot) { return (slot % pc.ray_regions) * pc.max_rays; }
 uint hit_base(uint slot) { return (slot % pc.hit_regions) * pc.max_rays; }
 
 // --- The state buffer, word by word ---------------------------------------
-// Word offsets of the TraceGlobals / TraceSlot fields (layout.h).
+// Fields are addressed by the word offsets layout.h names for TraceGlobals
+// (kGlobals*Word: the word itself) and TraceSlot (kSlot*Word, through
+// slot_word); C++ checks those offsets against the structs.
 struct TraceState {
-  static const uint kStackOverflows = 0;  // TraceGlobals.stack_overflows
-  static const uint kBarrierArrived = 1;  // .barrier_arrived
-  static const uint kBarrierGeneration = 2;  // .barrier_generation
-
-  static const uint kRayCount = 0;        // TraceSlot.ray_count
-  static const uint kNextRay = 1;         // .next_ray
-  static const uint kFinished = 2;        // .finished
-  static const uint kClockBase = 3;       // .clock_base
-  static const uint kClockStartInv = 4;   // .clock_start_inv
-  static const uint kClockEnd = 5;        // .clock_end
-  static const uint kNodesVisited = 6;    // .nodes_visited (lo, hi)
-  static const uint kBoxesTested = 8;     // .boxes_tested (lo, hi)
-  static const uint kTrianglesTested = 10; // .triangles_tested (lo, hi)
-
-  // Index in `state` of field `field` of launch `slot`.
+  // Index in `state` of field `field` (a kSlot*Word) of launch `slot`.
   static uint slot_word(uint slot, uint field) { return kTraceGlobalsWords + slot * kTraceSlotWords + field; }
 
   static uint load(uint word) { return state[word]; }
@@ -87,7 +75,7 @@ struct TraceState {
   // without 64-bit atomics, the carry out of the low word goes to the high.
   static void add_counter64(uint word, uint value) {
     const uint before = atomic_add(word, value);
-    if (before + value < before) atomic_add(word + 1u, 1u);
+    if (before + value < before) atomic_add(word + kCounter64HighWord, 1u);
   }
 }
 

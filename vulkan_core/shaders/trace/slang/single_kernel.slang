@@ -3,7 +3,7 @@
 // software scheduler runs the stages in order (generate, then per bounce
 // traverse and shade) with a device-wide barrier between stages; the host
 // sizes the dispatch so every workgroup is resident (pc.workgroups).
-__exported import traversal;
+__exported import scheduler;
 __exported import path;
 
 static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;
@@ -14,13 +14,13 @@ static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;
 void device_barrier(uint local_index) {
   DeviceMemoryBarrierWithGroupSync();
   if (local_index == 0u) {
-    const uint generation = TraceState.atomic_add(TraceState.kBarrierGeneration, 0u);
-    if (TraceState.atomic_add(TraceState.kBarrierArrived, 1u) == pc.workgroups - 1u) {
-      TraceState.atomic_exchange(TraceState.kBarrierArrived, 0u);
+    const uint generation = TraceState.atomic_add(kGlobalsBarrierGenerationWord, 0u);
+    if (TraceState.atomic_add(kGlobalsBarrierArrivedWord, 1u) == pc.workgroups - 1u) {
+      TraceState.atomic_exchange(kGlobalsBarrierArrivedWord, 0u);
       DeviceMemoryBarrier();
-      TraceState.atomic_add(TraceState.kBarrierGeneration, 1u);
+      TraceState.atomic_add(kGlobalsBarrierGenerationWord, 1u);
     } else {
-      while (TraceState.atomic_add(TraceState.kBarrierGeneration, 0u) == generation) {
+      while (TraceState.atomic_add(kGlobalsBarrierGenerationWord, 0u) == generation) {
       }
     }
     DeviceMemoryBarrier();
@@ -33,7 +33,7 @@ void run_single_kernel<Clock : IShaderClock>(uint workgroup, uint local_index) {
   const uint invocations = pc.workgroups * kWorkgroupInvocations;
   for (uint s = 0u; s < pc.spp; ++s) {
     const uint first_slot = launch_slot(s, 0u);
-    if (invocation == 0u) state[TraceState.slot_word(first_slot, TraceState.kRayCount)] = pc.max_rays;
+    if (invocation == 0u) state[TraceState.slot_word(first_slot, kSlotRayCountWord)] = pc.max_rays;
     for (uint pixel = invocation; pixel < pc.max_rays; pixel += invocations) generate_ray(first_slot, s, pixel);
     device_barrier(local_index);
     for (uint bounce = 0u; bounce <= pc.bounces; ++bounce) {
@@ -41,7 +41,7 @@ void run_single_kernel<Clock : IShaderClock>(uint workgroup, uint local_index) {
       trace_launch_any_arity<Clock>(slot);
       device_barrier(local_index);
       // Trip counts are the same for every invocation (shade_ray uses subgroup ops).
-      const uint ray_count = TraceState.load(TraceState.slot_word(slot, TraceState.kRayCount));
+      const uint ray_count = TraceState.load(TraceState.slot_word(slot, kSlotRayCountWord));
       for (uint start = 0u; start < ray_count; start += invocations)
         shade_ray(slot, bounce, s, start + invocation, start + invocation < ray_count);
       device_barrier(local_index);

@@ -2,7 +2,7 @@
 // twin of trace/traverse_clock.comp: devices without the clock get
 // traverse.slang, whose module does not declare the capability.
 // Embedded as "trace/slang/traverse_clock".
-import traversal;
+import scheduler;
 
 [shader("compute")]
 [numthreads(WORKGROUP_X, WORKGROUP_Y, 1)]

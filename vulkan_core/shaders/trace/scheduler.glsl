@@ -1,0 +1,70 @@
+// Ray scheduler of the traversal: persistent threads (Aila & Laine 2009)
+// fetch the rays of a launch in subgroup batches and run the while-while
+// traversal (traversal.glsl) on them, then write the hits and the launch's
+// counters; clock.glsl brackets the launch.
+//
+// Each lane owns one ray. The loop that fetches rays is subgroup-uniform:
+// when fewer than FETCH_THRESHOLD lanes are busy, one lane takes a batch of
+// ray indices with a single atomicAdd for all idle lanes.
+#ifndef WBVH_TRACE_SCHEDULER_GLSL
+#define WBVH_TRACE_SCHEDULER_GLSL
+
+#include "trace/clock.glsl"
+#include "trace/traversal.glsl"
+
+// Traces every ray of launch `slot`; called by all invocations of the
+// dispatch in uniform control flow.
+void trace_launch(uint slot) {
+  const uint ray_count = slots[slot].ray_count;
+  const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
+  const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
+  clock_launch_started(slot);
+  bool has_ray = false;
+  uint ray_index = 0u;
+  while (true) {
+    // Refill: one atomicAdd for all idle lanes of the subgroup.
+    const uvec4 idle = subgroupBallot(!has_ray);
+    const uint idle_count = subgroupBallotBitCount(idle);
+    if (lanes - idle_count < FETCH_THRESHOLD) {
+      uint first = 0u;
+      if (subgroupElect()) first = atomicAdd(slots[slot].next_ray, idle_count);
+      first = subgroupBroadcastFirst(first);
+      const uint candidate = first + subgroupBallotExclusiveBitCount(idle);
+      const bool take = !has_ray && candidate < ray_count;
+      const Ray r = rays[first_ray + (take ? candidate : 0u)];  // full-mask load, see traversal.glsl
+      if (take) {
+        ray_index = candidate;
+        start_traversal(r);
+        has_ray = true;
+      }
+    }
+    if (subgroupAll(!has_ray)) break;  // nothing left to fetch or trace
+    traverse_round(has_ray);
+    const bool done = has_ray && traversal_finished();
+    if (done) {
+      hits[first_hit + ray_index] = Hit(closest_t, closest_triangle);
+      if (stack_overflowed) atomicAdd(globals.stack_overflows, 1u);
+      has_ray = false;
+    }
+    const uvec4 finished = subgroupBallot(done);
+    if (finished != uvec4(0u)) {
+      uint nodes_sum = 0u, boxes_sum = 0u, triangles_sum = 0u;
+      if (COUNTERS) {
+        nodes_sum = subgroupAdd(done ? visited_nodes : 0u);
+        boxes_sum = subgroupAdd(done ? tested_boxes : 0u);
+        triangles_sum = subgroupAdd(done ? tested_triangles : 0u);
+      }
+      if (subgroupElect()) {
+        atomicAdd(slots[slot].finished, subgroupBallotBitCount(finished));
+        if (COUNTERS) {
+          ADD_COUNTER(slots[slot].nodes_visited, nodes_sum)
+          ADD_COUNTER(slots[slot].boxes_tested, boxes_sum)
+          ADD_COUNTER(slots[slot].triangles_tested, triangles_sum)
+        }
+      }
+    }
+  }
+  clock_launch_ended(slot);
+}
+
+#endif

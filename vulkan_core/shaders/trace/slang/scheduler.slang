@@ -1,0 +1,80 @@
+// Ray scheduler in Slang, the twin of trace/scheduler.glsl: persistent
+// threads fetch the rays of a launch in subgroup batches and run the
+// while-while traversal (traversal.slang) on them, then write the hits and
+// the launch's counters; the clock type (clock.slang) brackets the launch.
+//
+// Each lane owns one ray. The loop that fetches rays is subgroup-uniform:
+// when fewer than FETCH_THRESHOLD lanes are busy, one lane takes a batch of
+// ray indices with a single atomic add for all idle lanes. The ARITY
+// specialization constant picks the instantiation of trace_launch when the
+// pipeline is created (trace_launch_any_arity).
+__exported import traversal;
+__exported import clock;
+
+// Traces every ray of launch `slot`; called by all invocations of the
+// dispatch in uniform control flow.
+void trace_launch<Node : IWideNode, Clock : IShaderClock>(uint slot) {
+  const uint ray_count = TraceState.load(TraceState.slot_word(slot, kSlotRayCountWord));
+  const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
+  const uint lanes = WaveActiveCountBits(true);
+  Clock.launch_started(slot);
+  Traversal<Node> lane = Traversal<Node>();
+  bool has_ray = false;
+  uint ray_index = 0u;
+  while (true) {
+    // Refill: one atomic add for all idle lanes of the subgroup.
+    const uint idle_count = WaveActiveCountBits(!has_ray);
+    if (lanes - idle_count < FETCH_THRESHOLD) {
+      uint first = 0u;
+      if (WaveIsFirstLane()) first = TraceState.atomic_add(TraceState.slot_word(slot, kSlotNextRayWord), idle_count);
+      first = WaveReadLaneFirst(first);
+      const uint candidate = first + WavePrefixCountBits(!has_ray);
+      const bool take = !has_ray && candidate < ray_count;
+      const Ray r = rays[first_ray + (take ? candidate : 0u)];
+      if (take) {
+        ray_index = candidate;
+        lane.start(r);
+        has_ray = true;
+      }
+    }
+    if (WaveActiveAllTrue(!has_ray)) break;  // nothing left to fetch or trace
+    lane.round(has_ray);
+    const bool done = has_ray && lane.finished();
+    if (done) {
+      hits[first_hit + ray_index] = { lane.ray.closest_t, lane.ray.closest_triangle };
+      if (lane.stack.overflowed) TraceState.atomic_add(kGlobalsStackOverflowsWord, 1u);
+      has_ray = false;
+    }
+    const uint finished_count = WaveActiveCountBits(done);
+    if (finished_count != 0u) {
+      uint nodes_sum = 0u, boxes_sum = 0u, triangles_sum = 0u;
+      if (COUNTERS) {
+        nodes_sum = WaveActiveSum(done ? lane.visited_nodes : 0u);
+        boxes_sum = WaveActiveSum(done ? lane.tested_boxes : 0u);
+        triangles_sum = WaveActiveSum(done ? lane.tested_triangles : 0u);
+      }
+      if (WaveIsFirstLane()) {
+        TraceState.atomic_add(TraceState.slot_word(slot, kSlotFinishedWord), finished_count);
+        if (COUNTERS) {
+          TraceState.add_counter64(TraceState.slot_word(slot, kSlotNodesVisitedWord), nodes_sum);
+          TraceState.add_counter64(TraceState.slot_word(slot, kSlotBoxesTestedWord), boxes_sum);
+          TraceState.add_counter64(TraceState.slot_word(slot, kSlotTrianglesTestedWord), triangles_sum);
+        }
+      }
+    }
+  }
+  Clock.launch_ended(slot);
+}
+
+// The ARITY specialization constant selects the instantiation; the driver
+// folds the switch when it specializes the pipeline. Other arities trace
+// nothing (the host accepts only 2, 4, 6 and 8).
+void trace_launch_any_arity<Clock : IShaderClock>(uint slot) {
+  switch (ARITY) {
+    case 2: trace_launch<WideNode2, Clock>(slot); break;
+    case 4: trace_launch<WideNode4, Clock>(slot); break;
+    case 6: trace_launch<WideNode6, Clock>(slot); break;
+    case 8: trace_launch<WideNode8, Clock>(slot); break;
+    default: break;
+  }
+}
