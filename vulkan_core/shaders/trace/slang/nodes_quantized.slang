@@ -7,10 +7,9 @@ __exported import child_order;
 // Entry distances and references of the children of quantized node `index`
 // for `ray`, as open_full returns them; each plane decodes as
 // fma(q, grid, origin), the arithmetic the encoder checked containment in.
-struct QuantizedNodes<Node : IWideNode> {
-static const uint kBoxWords = quantized_box_words(Node.kChildren);
-static const uint kRefWord = quantized_ref_word(Node.kChildren);
-static uint open(RayState ray, uint index, inout ChildHits hits) {
+uint open_quantized<Node : IWideNode>(RayState ray, uint index, inout ChildHits hits) {
+  const uint kBoxWords = quantized_box_words(Node.kChildren);
+  const uint kRefWord = quantized_ref_word(Node.kChildren);
   const uint base = index * quantized_node_words(Node.kChildren);
   const float3 origin = float3(WideBvh.float_word(base + kQuantizedOriginWord),
                                WideBvh.float_word(base + kQuantizedOriginWord + 1u),
@@ -37,5 +36,4 @@ static uint open(RayState ray, uint index, inout ChildHits hits) {
     hits.entry[c] = c < count ? e : kInfinity;
   }
   return count;
-}
 }

@@ -104,7 +104,7 @@ struct Traversal<Node : IWideNode> {
   void visit_node(bool wanted) {
     ChildHits hits;
     const uint read = wanted ? node : 0u;
-    const uint count = QUANTIZED ? QuantizedNodes<Node>.open(ray, read, hits) : open_full<Node>(ray, read, hits);
+    const uint count = QUANTIZED ? open_quantized<Node>(ray, read, hits) : open_full<Node>(ray, read, hits);
     if (!wanted) return;
     if (COUNTERS) {
       ++visited_nodes;
