@@ -32,9 +32,11 @@ class CheckWide : public ::testing::Test {
     return node * gpu::wide_node_words(wide_.arity) + gpu::kWideHeaderWords +
            c * gpu::kWideChildWords;
   }
-  std::uint32_t& ref(std::uint32_t node, std::uint32_t c) { return wide_.nodes[slot(node, c) + 6]; }
+  std::uint32_t& ref(std::uint32_t node, std::uint32_t c) {
+    return wide_.nodes[slot(node, c) + gpu::kChildRefWord];
+  }
   std::uint32_t count(std::uint32_t node) const {
-    return wide_.nodes[node * gpu::wide_node_words(wide_.arity)];
+    return wide_.nodes[node * gpu::wide_node_words(wide_.arity) + gpu::kWideCountWord];
   }
   bool is_leaf(std::uint32_t node, std::uint32_t c) { return ref(node, c) & gpu::kLeafFlag; }
 
@@ -70,8 +72,8 @@ TEST_F(CheckWide, SwappedTriangle) {
 
 TEST_F(CheckWide, ShrunkLeafBox) {
   const auto [node, c] = find_slot([&](auto n, auto c) { return is_leaf(n, c); });
-  float& max_x = reinterpret_cast<float&>(wide_.nodes[slot(node, c) + 3]);
-  max_x = std::bit_cast<float>(wide_.nodes[slot(node, c) + 0]);  // max_x = min_x
+  float& max_x = reinterpret_cast<float&>(wide_.nodes[slot(node, c) + gpu::kChildMaxWord]);
+  max_x = std::bit_cast<float>(wide_.nodes[slot(node, c) + gpu::kChildMinWord]);  // max_x = min_x
   const std::string expected = "node " + std::to_string(node) + " child " + std::to_string(c) +
                                ": box does not contain triangle ";
   EXPECT_TRUE(HasSubstr(violation(), expected));
@@ -79,8 +81,8 @@ TEST_F(CheckWide, ShrunkLeafBox) {
 
 TEST_F(CheckWide, ShrunkInternalBox) {
   const auto [node, c] = find_slot([&](auto n, auto c) { return !is_leaf(n, c); });
-  float& min_y = reinterpret_cast<float&>(wide_.nodes[slot(node, c) + 1]);
-  min_y = std::bit_cast<float>(wide_.nodes[slot(node, c) + 4]);  // min_y = max_y
+  float& min_y = reinterpret_cast<float&>(wide_.nodes[slot(node, c) + gpu::kChildMinWord + 1]);
+  min_y = std::bit_cast<float>(wide_.nodes[slot(node, c) + gpu::kChildMaxWord + 1]);  // min_y = max_y
   const std::string expected =
       "node " + std::to_string(node) + " child " + std::to_string(c) +
       ": box does not contain node ";
@@ -108,7 +110,7 @@ TEST_F(CheckWide, NonContiguousChildren) {
 TEST_F(CheckWide, ExceededArity) {
   const auto [node, c] = find_slot([&](auto n, auto c) { return c == 0 && count(n) == 4; });
   (void)c;
-  wide_.nodes[node * gpu::wide_node_words(4)] = 5;
+  wide_.nodes[node * gpu::wide_node_words(4) + gpu::kWideCountWord] = 5;
   EXPECT_TRUE(
       HasSubstr(violation(), "node " + std::to_string(node) + ": child count 5 is not in 1..4"));
 }

@@ -63,7 +63,8 @@ void expect_equal(const DeviceBuildResult& device, const cpu::BuildOutput& cpu, 
   const std::uint32_t words = gpu::wide_node_words(wide.arity);
   for (std::size_t i = 0; i < wide.nodes.size(); ++i) {
     const std::uint32_t word = i % words;
-    const bool box_word = word >= gpu::kWideHeaderWords && (word - gpu::kWideHeaderWords) % gpu::kWideChildWords < 6;
+    const bool box_word =
+        word >= gpu::kWideHeaderWords && (word - gpu::kWideHeaderWords) % gpu::kWideChildWords < gpu::kChildRefWord;
     float a, b;
     std::memcpy(&a, &wide.nodes[i], 4);
     std::memcpy(&b, &cpu.wide.nodes[i], 4);

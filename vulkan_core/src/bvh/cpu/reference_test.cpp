@@ -43,12 +43,11 @@ std::vector<NamedMesh> test_meshes() {
 // slot order are exactly 1, 2, ...; leaf ranges in the same order tile the
 // triangle buffer.
 void expect_breadth_first_layout(const WideBvh& wide) {
-  const std::size_t words = gpu::wide_node_words(wide.arity);
   std::uint32_t next_node = 1;
   std::uint32_t next_triangle = 0;
   for (std::uint32_t node = 0; node < wide.node_count; ++node) {
-    for (std::uint32_t c = 0; c < wide.nodes[node * words]; ++c) {
-      const std::uint32_t ref = wide.nodes[node * words + 2 + c * 7 + 6];
+    for (std::uint32_t c = 0; c < wide.child_count(node); ++c) {
+      const std::uint32_t ref = wide.child_ref(node, c);
       if (ref & gpu::kLeafFlag) {
         ASSERT_EQ(ref & gpu::kLeafFirstMask, next_triangle) << "node " << node << " child " << c;
         next_triangle += (ref >> gpu::kLeafCountShift) & gpu::kLeafCountMask;
@@ -236,9 +235,7 @@ TEST(CpuWiden, HandBuiltLayout) {
   const std::vector<gpu::Triangle> triangles{box_triangle(0, 1), box_triangle(1, 2),
                                              box_triangle(10, 11), box_triangle(15, 16)};
   const BinaryBvh bvh = build_ploc(triangles, sort_by_code(compute_morton(triangles).codes), 16);
-  auto ref = [](const WideBvh& w, std::uint32_t node, std::uint32_t c) {
-    return w.nodes[node * gpu::wide_node_words(w.arity) + 2 + c * 7 + 6];
-  };
+  auto ref = [](const WideBvh& w, std::uint32_t node, std::uint32_t c) { return w.child_ref(node, c); };
 
   // Nothing collapses: [4, 5] -> open 5 (area 13 > 5) -> [4, 2, 3] -> open 4
   // -> [0, 2, 3, 1].
@@ -265,12 +262,13 @@ TEST(CpuWiden, HandBuiltLayout) {
   const CollapseResult collapsed = collapse(bvh, 1.0f, 1.0f, 15);
   const WideBvh leafy = widen(bvh, collapsed, triangles, 4);
   ASSERT_EQ(leafy.node_count, 1u);
-  EXPECT_EQ(leafy.nodes[0], 3u);
+  EXPECT_EQ(leafy.child_count(0), 3u);
   EXPECT_EQ(ref(leafy, 0, 0), gpu::make_leaf_ref(0, 2));
   EXPECT_EQ(ref(leafy, 0, 1), gpu::make_leaf_ref(2, 1));
   EXPECT_EQ(ref(leafy, 0, 2), gpu::make_leaf_ref(3, 1));
   EXPECT_EQ(leafy.triangle_ids, (std::vector<std::uint32_t>{0, 1, 2, 3}));
-  for (std::size_t w = 2 + 3 * 7; w < gpu::wide_node_words(4); ++w) EXPECT_EQ(leafy.nodes[w], 0u);
+  for (std::size_t w = gpu::kWideHeaderWords + 3 * gpu::kWideChildWords; w < gpu::wide_node_words(4); ++w)
+    EXPECT_EQ(leafy.nodes[w], 0u);  // the fourth slot is unused
 
   // Everything in one leaf: the root is not openable and is the only child.
   const WideBvh single = widen(bvh, collapse(bvh, 1e3f, 1.0f, 15), triangles, 8);
@@ -292,7 +290,7 @@ TEST(CpuWiden, ValidForEveryArityAndCost) {
       expect_breadth_first_layout(wide);
       std::uint64_t children = 0;
       for (std::uint32_t n = 0; n < wide.node_count; ++n) {
-        children += wide.nodes[n * gpu::wide_node_words(arity)];
+        children += wide.child_count(n);
       }
       // The greedy conversion does not make this monotone for every cost
       // (at ct = 3 this mesh has 3.78 children per node for K=6, 3.71 for

@@ -84,8 +84,8 @@ class WideConverter {
 
   void write_child(std::size_t offset, const gpu::Aabb& box, std::uint32_t ref) {
     const float coords[6] = {box.min_x, box.min_y, box.min_z, box.max_x, box.max_y, box.max_z};
-    for (int k = 0; k < 6; ++k) out_.nodes[offset + k] = std::bit_cast<std::uint32_t>(coords[k]);
-    out_.nodes[offset + 6] = ref;
+    for (int k = 0; k < 6; ++k) out_.nodes[offset + gpu::kChildMinWord + k] = std::bit_cast<std::uint32_t>(coords[k]);
+    out_.nodes[offset + gpu::kChildRefWord] = ref;
   }
 
   // The binary leaves below `node`, left subtree before right subtree.
