@@ -248,3 +248,22 @@ def test_slang_traversal_kernel_agrees_with_embree(wbvh, slivers):
     assert doc["passed"] and all(v["language"] == "slang" for v in doc["variants"])
     assert {(v["kernel"], v["nodes"]) for v in doc["variants"]} == {
         (kernel, nodes) for kernel in ("separated", "single") for nodes in ("full", "quantized")}
+
+
+def test_both_stack_entries_trace_the_same_image(wbvh, clutter, tmp_path):
+    """Node-only entries (the paper's) skip no entry at pop, so they visit at least the
+    nodes that entries with distances visit, and find the same closest hits."""
+    path, views = clutter
+    counters = {}
+    for entry in ("node", "node_distance"):
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--stack-entry", entry,
+                     *SMALL, "--repeat", "1", "--counters", "--image-dir", tmp_path / entry, "--json")
+        assert result.returncode == 0, result.stderr
+        trace = json.loads(result.stdout)["trace"]
+        assert trace["stack_entry"] == entry and trace["stack_size"] == 64 and trace["stack_size_requested"] == 0
+        counters[entry] = trace["counters"]
+    for kind in ("primary", "secondary"):
+        assert counters["node"][kind]["nodes_visited"] >= counters["node_distance"][kind]["nodes_visited"] > 0
+    assert counters["node"]["secondary"]["nodes_visited"] > counters["node_distance"]["secondary"]["nodes_visited"]
+    for image in (tmp_path / "node").iterdir():
+        assert image.read_bytes() == (tmp_path / "node_distance" / image.name).read_bytes(), image.name

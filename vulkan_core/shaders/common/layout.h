@@ -131,7 +131,13 @@ WBVH_CONST kSpecStackSize = 3u;
 WBVH_CONST kSpecCounters = 4u;
 WBVH_CONST kSpecFetchThreshold = 5u;
 WBVH_CONST kSpecQuantized = 6u;
-WBVH_CONST kTraceSpecCount = 7u;
+WBVH_CONST kSpecStackEntry = 7u;
+WBVH_CONST kTraceSpecCount = 8u;
+// What a traversal stack entry holds (kSpecStackEntry): the node reference
+// alone (4 bytes, the paper's), or the reference and its box's entry distance
+// (8 bytes: entries farther than the closest hit so far are skipped at pop).
+WBVH_CONST kStackEntryNode = 0u;
+WBVH_CONST kStackEntryNodeDistance = 1u;
 
 // ---------------------------------------------------------------------------
 // Path tracing (trace/*.comp). A ray covers [tmin, tmax]; both finite or +inf.

@@ -29,9 +29,13 @@ uint node, leaf;
 float node_entry;  // entry distance of `node`'s box, to cull it once closer hits exist
 uint triangle_next, triangle_end;
 uint stack_size;
-// Entries pack a reference (low word) with its box's entry distance (high
-// word): one 8-byte access per push or pop instead of two 4-byte ones.
-uint64_t stack[STACK_SIZE];
+// With kStackEntryNodeDistance, entries pack a reference (low word) with its
+// box's entry distance (high word): one 8-byte access per push or pop instead
+// of two 4-byte ones. With kStackEntryNode (the paper's) an entry is the
+// reference alone. The array the specialization does not use is dead code.
+const bool kStackDistances = STACK_ENTRY == kStackEntryNodeDistance;
+uint64_t stack_pairs[STACK_SIZE];
+uint stack_refs[STACK_SIZE];
 bool stack_overflowed;
 uint visited_nodes, tested_boxes, tested_triangles;
 
@@ -53,19 +57,31 @@ bool is_leaf(uint ref) { return ref >= kLeafFlag && ref != kInvalidIndex; }
 
 void push(uint ref, float entry) {
   if (stack_size < STACK_SIZE) {
-    stack[stack_size] = packUint2x32(uvec2(ref, floatBitsToUint(entry)));
+    if (kStackDistances)
+      stack_pairs[stack_size] = packUint2x32(uvec2(ref, floatBitsToUint(entry)));
+    else
+      stack_refs[stack_size] = ref;
     ++stack_size;
   } else {
     stack_overflowed = true;  // reported by the host as an error, never ignored
   }
 }
 
-// Pops into `node` the nearest entry that may still hold a closer hit.
+// Pops into `node` the nearest entry that may still hold a closer hit (with
+// node-only entries: the top one; its children's box tests cull instead).
 void pop_next() {
   node = kInvalidIndex;
+  if (!kStackDistances) {
+    if (stack_size > 0u) {
+      --stack_size;
+      node = stack_refs[stack_size];
+      node_entry = ray_tmin;
+    }
+    return;
+  }
   while (stack_size > 0u) {
     --stack_size;
-    const uvec2 top = unpackUint2x32(stack[stack_size]);
+    const uvec2 top = unpackUint2x32(stack_pairs[stack_size]);
     if (uintBitsToFloat(top.y) <= closest_t) {
       node = top.x;
       node_entry = uintBitsToFloat(top.y);

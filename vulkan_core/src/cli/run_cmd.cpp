@@ -43,7 +43,7 @@ std::optional<std::filesystem::path> image_path(const Options& o, const View& vi
 void check_render(const RenderResult& render, const RenderSummary& summary, const View& view, const TraceConfig& c) {
   if (render.stack_overflows > 0)
     throw Error("traversal stack overflow: " + std::to_string(render.stack_overflows) + " rays of view '" +
-                    view.name + "' needed more than --stack-size " + std::to_string(c.stack_size) +
+                    view.name + "' needed more than --stack-size " + std::to_string(effective_stack_size(c)) +
                     " entries, so their hits may be wrong",
                 ExitCode::kCheckFailed);
   if (summary.issued != summary.finished)
@@ -163,6 +163,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       trace["dispatch"] = to_json(gpu_tracer->dispatch());
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
+      trace["stack_size"] = effective_stack_size(config);
       trace["nodes"]["node_size_bytes"] = bvh->node_size_bytes(config.nodes);
       trace["nodes"]["bytes"] = bvh->nodes(config.nodes).bytes();
       trace["intersection"] = intersection_json();

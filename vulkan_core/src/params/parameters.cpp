@@ -133,9 +133,20 @@ std::vector<Parameter> make_table() {
   nodes.put = [](RunParameters& v, const Value& x) { v.trace.nodes = node_format_from_string(x.get<std::string>()); };
 
   auto& stack = t.emplace_back(integer("stack_size", "--stack-size", S::kTrace,
-                                       "Traversal stack entries per ray (overflow is an error)", 1, 1024,
-                                       [](auto& v) -> auto& { return v.trace.stack_size; }));
+                                       "Traversal stack entries per ray, overflow is an error (0: the paper's 64 in "
+                                       "GLSL, 96 in Slang)",
+                                       0, 1024, [](auto& v) -> auto& { return v.trace.stack_size; }));
   stack.specialization_constants = {gpu::kSpecStackSize};
+  stack.json_key = "trace.stack_size_requested";  // trace.stack_size: the one used
+
+  auto& entry = t.emplace_back(choice("stack_entry", "--stack-entry", S::kTrace,
+                                      "What a stack entry holds: the node reference (4 bytes, the paper's) or the "
+                                      "reference and its entry distance (8 bytes, culled at pop)",
+                                      {"node", "node_distance"}));
+  entry.specialization_constants = {gpu::kSpecStackEntry};
+  entry.verify_axis = true;
+  entry.get = [](const RunParameters& v) { return Value(to_string(v.trace.stack_entry)); };
+  entry.put = [](RunParameters& v, const Value& x) { v.trace.stack_entry = stack_entry_from_string(x.get<std::string>()); };
 
   auto& fetch = t.emplace_back(integer(
       "fetch_threshold", "--fetch-threshold", S::kTrace,

@@ -63,10 +63,12 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
   s[gpu::kSpecWorkgroupX] = config.workgroup.x;
   s[gpu::kSpecWorkgroupY] = config.workgroup.y;
   s[gpu::kSpecArity] = arity;
-  s[gpu::kSpecStackSize] = config.stack_size;
+  s[gpu::kSpecStackSize] = effective_stack_size(config);
   s[gpu::kSpecCounters] = config.counters ? 1u : 0u;
   s[gpu::kSpecFetchThreshold] = fetch_threshold;
   s[gpu::kSpecQuantized] = config.nodes == NodeFormat::kQuantized ? 1u : 0u;
+  s[gpu::kSpecStackEntry] = config.stack_entry == StackEntry::kNodeDistance ? gpu::kStackEntryNodeDistance
+                                                                              : gpu::kStackEntryNode;
   return s;
 }
 

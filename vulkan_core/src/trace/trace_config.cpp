@@ -24,6 +24,19 @@ NodeFormat node_format_from_string(const std::string& name) {
   throw Error("unknown node format " + name);
 }
 
+std::string to_string(StackEntry entry) { return entry == StackEntry::kNodeDistance ? "node_distance" : "node"; }
+
+StackEntry stack_entry_from_string(const std::string& name) {
+  if (name == "node") return StackEntry::kNode;
+  if (name == "node_distance") return StackEntry::kNodeDistance;
+  throw Error("unknown stack entry " + name);
+}
+
+std::uint32_t effective_stack_size(const TraceConfig& config) {
+  if (config.stack_size != 0) return config.stack_size;
+  return config.language == "slang" ? 96 : 64;  // the paper's (Table 1's caption)
+}
+
 Extent2 parse_extent(const std::string& text, const std::string& flag) {
   Extent2 e;
   const auto x = text.find('x');

@@ -18,6 +18,12 @@ enum class NodeFormat { kFull, kQuantized };
 std::string to_string(NodeFormat format);
 NodeFormat node_format_from_string(const std::string& name);  // throws wbvh::Error
 
+// What a traversal stack entry holds: the node reference (the paper's 4
+// bytes), or the reference and its box's entry distance (8 bytes, culled at pop).
+enum class StackEntry { kNode, kNodeDistance };
+std::string to_string(StackEntry entry);
+StackEntry stack_entry_from_string(const std::string& name);  // throws wbvh::Error
+
 struct Extent2 {
   std::uint32_t x = 0, y = 0;
   std::uint64_t area() const { return std::uint64_t{x} * y; }
@@ -30,7 +36,8 @@ struct TraceConfig {
   KernelMode kernel = KernelMode::kSeparated;
   Extent2 workgroup{32, 2};
   Extent2 resolution{256, 256};
-  std::uint32_t stack_size = 64;              // entries per ray (specialization constant)
+  std::uint32_t stack_size = 0;               // entries per ray; 0: the paper's 64 (GLSL) or 96 (Slang)
+  StackEntry stack_entry = StackEntry::kNode;  // specialization constant
   std::uint32_t spp = 15;                     // samples per pixel
   std::uint32_t bounces = 8;                  // diffuse bounces after the primary hit
   std::uint32_t repeat = 3;                   // timed renders of every view
@@ -44,6 +51,9 @@ struct TraceConfig {
   std::uint32_t launches() const { return spp * (bounces + 1); }
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
 };
+
+// Traversal stack entries per ray: stack_size, or the paper's for the language.
+std::uint32_t effective_stack_size(const TraceConfig& config);
 
 // Checks the config against the parameter table (params/parameters.h);
 // throws wbvh::Error naming the flag.

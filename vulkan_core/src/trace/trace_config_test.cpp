@@ -40,7 +40,7 @@ TEST(TraceConfig, KernelModesAndLimits) {
   TraceConfig c;
   EXPECT_NO_THROW(validate(c));
   EXPECT_EQ(c.launches(), 15u * 9u);
-  c.stack_size = 0;
+  c.stack_size = 1025;
   EXPECT_THROW(validate(c), Error);
   c = {};
   c.spp = 0;

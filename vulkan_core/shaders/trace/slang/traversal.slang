@@ -17,6 +17,9 @@ __exported import nodes_full;
 __exported import nodes_quantized;
 
 // --- Traversal stack -----------------------------------------------------------
+// With kStackEntryNode (the paper's) an entry is the reference alone and
+// `entry` is dead code; with kStackEntryNodeDistance it holds the box's entry
+// distance too, so farther entries are skipped at pop.
 struct TraversalStack {
   uint size;
   uint ref[STACK_SIZE];
@@ -32,7 +35,7 @@ struct TraversalStack {
   void push(uint r, float e) {
     if (size < STACK_SIZE) {
       ref[size] = r;
-      entry[size] = e;
+      if (STACK_ENTRY == kStackEntryNodeDistance) entry[size] = e;
       ++size;
     } else {
       overflowed = true;
@@ -80,10 +83,19 @@ struct Traversal<Node : IWideNode> {
 
   bool finished() { return node == kInvalidIndex && leaf == kInvalidIndex && triangle_next == triangle_end; }
 
-  // Pops into `node` the nearest entry that may still hold a closer hit.
+  // Pops into `node` the nearest entry that may still hold a closer hit (with
+  // node-only entries: the top one; its children's box tests cull instead).
   [mutating]
   void pop_next() {
     node = kInvalidIndex;
+    if (STACK_ENTRY == kStackEntryNode) {
+      if (stack.size > 0u) {
+        --stack.size;
+        node = stack.ref[stack.size];
+        node_entry = ray.tmin;
+      }
+      return;
+    }
     while (stack.size > 0u) {
       --stack.size;
       if (stack.entry[stack.size] <= ray.closest_t) {
