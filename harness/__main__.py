@@ -84,7 +84,10 @@ def _scenes_import(args: argparse.Namespace) -> int:
     console.print(f"{report.output}\n  {report.triangles} triangles ({report.degenerate} degenerate), "
                   f"area {report.area:.6g}, bounds {list(report.bounds_min)} .. {list(report.bounds_max)}\n"
                   f"  checked against {report.reference}"
-                  + ("; tabs in the OBJ were replaced by spaces" if report.whitespace_normalized else ""))
+                  + ("; the OBJ's tabs, indents and end-of-line comments were rewritten for trimesh"
+                     if report.whitespace_normalized else "")
+                  + ("; its relative face indices were made absolute for trimesh"
+                     if report.relative_indices_resolved else ""))
     return EXIT_OK
 
 
@@ -205,6 +208,7 @@ COMMANDS = [add_scenes_command, add_sweep_command, add_report_command, add_regre
 
 def main(argv: list[str] | None = None) -> int:
     from harness.config import ConfigError
+    from harness.scenes import SceneInputError
 
     parser = argparse.ArgumentParser(prog="python -m harness", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -216,6 +220,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         error_console.print(str(error), markup=False)
         return EXIT_USAGE
+    except SceneInputError as error:
+        error_console.print(str(error), markup=False)
+        return EXIT_FAILURES
     except KeyboardInterrupt:
         error_console.print("interrupted: finished runs are stored; run the sweep again to go on")
         return EXIT_INTERRUPTED

@@ -2,13 +2,20 @@
 the core's canonical PLY, cached by content, and checked against the source: the
 triangle count, total area and bounds of what was written must match what the file holds.
 
-The check exists because loaders drop geometry silently: trimesh skips OBJ lines that
-separate their fields with tabs ("v\\t1.0\\t2.0\\t3.0"), and a scene flattened without its
-node transforms has the right triangle count but the wrong area and bounds.
+The check exists because loaders get geometry wrong silently: trimesh skips OBJ lines
+that separate their fields with tabs ("v\\t1.0\\t2.0\\t3.0"), or start with blanks, or
+end in a comment; it counts negative (relative) OBJ indices from the end of the file,
+not from the vertices defined so far ("f -4 -3 -2 -1" after each object's four
+vertices, as the classic archives write them, makes every face the last one); and a
+scene flattened without its node transforms has the right triangle count but the wrong
+area and bounds. An OBJ is therefore handed to trimesh rewritten where it has those
+quirks, and read independently, strictly (any malformed record is an error naming its
+line), for the check.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import struct
@@ -19,15 +26,16 @@ from pathlib import Path
 import numpy as np
 
 from harness.files import atomic_write, sha256_file
+from harness.scenes import SceneInputError
 from harness.scenes.geometry import bounds
 from harness.scenes.ply import read_ply, write_ply
 
-IMPORTER_VERSION = 1
+IMPORTER_VERSION = 2  # 2: relative OBJ indices are resolved; new report fields
 AREA_RELATIVE_TOLERANCE = 1e-4  # float32 rounding of the written vertices
 BOUNDS_RELATIVE_TOLERANCE = 1e-6  # of the largest coordinate
 
 
-class ImportCheckError(Exception):
+class ImportCheckError(SceneInputError):
     """The written mesh does not match its source."""
 
 
@@ -55,7 +63,8 @@ class ImportReport:
     bounds_min: tuple[float, float, float]
     bounds_max: tuple[float, float, float]
     reference: str  # how the source's own statistics were obtained
-    whitespace_normalized: bool
+    whitespace_normalized: bool  # OBJ tabs, leading blanks or end-of-line comments rewritten for trimesh
+    relative_indices_resolved: bool  # negative OBJ indices made absolute for trimesh
 
     @classmethod
     def read(cls, path: Path) -> "ImportReport":
@@ -72,13 +81,14 @@ def triangle_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 def import_mesh(source: Path, cache_dir: Path) -> ImportReport:
     """Imports source into cache_dir (once per content), returning what was imported."""
     source = Path(source)
+    _check_readable(source)
     digest = sha256_file(source, f"importer {IMPORTER_VERSION}".encode())
     output = cache_dir / f"{_safe_stem(source)}-{digest[:16]}.ply"
     report_path = output.with_suffix(".import.json")
     if output.exists() and report_path.exists():
         return ImportReport.read(report_path)
 
-    vertices, faces, reference, how, normalized = _load_with_reference(source)
+    vertices, faces, reference, how, rewritten = _load_with_reference(source)
     write_ply(output, vertices, faces)
     written_vertices, written_faces = read_ply(output)
     written = MeshStats.of(written_vertices, written_faces)
@@ -89,7 +99,8 @@ def import_mesh(source: Path, cache_dir: Path) -> ImportReport:
     report = ImportReport(
         source=str(source), output=str(output), source_sha256=digest, triangles=written.triangles,
         degenerate=int((triangle_areas(written_vertices, written_faces) == 0).sum()), area=written.area,
-        bounds_min=written.bounds_min, bounds_max=written.bounds_max, reference=how, whitespace_normalized=normalized,
+        bounds_min=written.bounds_min, bounds_max=written.bounds_max, reference=how,
+        whitespace_normalized=rewritten.whitespace, relative_indices_resolved=rewritten.relative_indices,
     )
     atomic_write(report_path, json.dumps(asdict(report), indent=1).encode())
     return report
@@ -115,52 +126,107 @@ def _safe_stem(path: Path) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", path.stem)
 
 
-def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStats, str, bool]:
+def _check_readable(source: Path) -> None:
+    if source.is_dir():
+        raise SceneInputError(f"{source}: is a directory, not a mesh file")
+    if not source.is_file():
+        raise SceneInputError(f"{source}: no such file")
+    try:
+        with open(source, "rb") as file:
+            empty = not file.read(1)
+    except OSError as error:
+        raise SceneInputError(f"{source}: cannot read: {error.strerror or error}") from None
+    if empty:
+        raise SceneInputError(f"{source}: empty file")
+
+
+def _check_mesh(source: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
+    """What the core needs of any mesh, whichever loader read it: triangles whose indices
+    are in range, and finite coordinates."""
+    if len(faces) == 0:
+        raise SceneInputError(f"{source}: holds no triangles")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        bad = faces[(faces < 0) | (faces >= len(vertices))][0]
+        raise SceneInputError(f"{source}: a face refers to vertex {bad}, out of range (vertex count {len(vertices)})")
+    finite = np.isfinite(vertices).all(axis=1)
+    if not finite.all():
+        index = int(np.argmin(finite))
+        raise SceneInputError(f"{source}: vertex {index}: a coordinate is not finite ({vertices[index].tolist()})")
+
+
+@dataclass(frozen=True)
+class _Rewritten:
+    """What of an OBJ was rewritten in the copy that trimesh loads."""
+
+    whitespace: bool = False
+    relative_indices: bool = False
+
+
+def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStats, str, _Rewritten]:
     """The mesh to write (via trimesh), the source's statistics from an independent reading
-    where one is cheap, a description of that reading, and whether whitespace was fixed."""
+    where one is cheap, a description of that reading, and what was rewritten for trimesh."""
     suffix = source.suffix.lower()
     if suffix == ".obj":
-        text = source.read_text(errors="replace")
-        reference = obj_reference(text)
-        normalized = _has_odd_whitespace(text)
-        if normalized:
-            # trimesh splits OBJ records on single spaces: load a copy with plain spaces.
+        text = _obj_text(source)
+        reference = obj_reference(text, source)
+        rewritten = _Rewritten(whitespace=_has_odd_whitespace(text) or _has_trailing_comments(text),
+                               relative_indices=_has_relative_indices(text))
+        if rewritten == _Rewritten():
+            vertices, faces = _trimesh_load(source, source)
+        else:
             with tempfile.TemporaryDirectory() as scratch:
                 copy = Path(scratch) / source.name
-                copy.write_text(_normalize_whitespace(text))
-                vertices, faces = _trimesh_load(copy)
-        else:
-            vertices, faces = _trimesh_load(source)
-        return vertices, faces, reference, "OBJ records parsed by the importer", normalized
+                copy.write_text(_rewrite_for_trimesh(text, rewritten))
+                vertices, faces = _trimesh_load(copy, source)
+        return vertices, faces, reference, "OBJ records parsed by the importer", rewritten
     if suffix in (".glb", ".gltf"):
         import trimesh
 
-        scene = trimesh.load(source, force="scene", process=False)
-        vertices, faces = _flatten(scene)
+        try:
+            scene = trimesh.load(source, force="scene", process=False)
+            triangles = gltf_triangle_count(source)
+        except Exception as error:  # the loaders raise whatever a malformed file makes them hit
+            raise SceneInputError(f"{source}: not a glTF scene the importer can read: {_first_line(error)}") from None
         instances = [MeshStats.of(v, f) for v, f in _scene_instances(scene)]
         if not instances:
-            raise ImportCheckError(f"{source}: the scene holds no triangle mesh")
+            raise SceneInputError(f"{source}: the scene holds no triangle mesh")
+        vertices, faces = _flatten(scene)
+        _check_mesh(source, vertices, faces)
         reference = MeshStats(
-            triangles=gltf_triangle_count(source),
+            triangles=triangles,
             area=sum(instance.area for instance in instances),
             bounds_min=tuple(np.min([instance.bounds_min for instance in instances], axis=0).tolist()),
             bounds_max=tuple(np.max([instance.bounds_max for instance in instances], axis=0).tolist()),
         )
-        return vertices, faces, reference, "glTF accessors and per-node transformed geometry", False
-    vertices, faces = _trimesh_load(source)
-    return vertices, faces, MeshStats.of(vertices, faces), "the mesh as trimesh loaded it", False
+        return vertices, faces, reference, "glTF accessors and per-node transformed geometry", _Rewritten()
+    vertices, faces = _trimesh_load(source, source)
+    return vertices, faces, MeshStats.of(vertices, faces), "the mesh as trimesh loaded it", _Rewritten()
 
 
-def _trimesh_load(path: Path) -> tuple[np.ndarray, np.ndarray]:
+def _first_line(error: Exception) -> str:
+    lines = str(error).strip().splitlines()
+    return lines[0] if lines else type(error).__name__
+
+
+def _trimesh_load(path: Path, source: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The mesh trimesh reads from path (source, or a rewritten copy of it)."""
     import trimesh
 
-    # Only geometry matters: skip the materials (loading an OBJ scene's textures is slow).
-    loaded = trimesh.load(path, process=False, skip_materials=True)
+    try:
+        # Only geometry matters: skip the materials (loading an OBJ scene's textures is slow).
+        loaded = trimesh.load(path, process=False, skip_materials=True)
+    except Exception as error:  # trimesh raises whatever a malformed file makes its parsers hit
+        raise SceneInputError(f"{source}: trimesh cannot read it: {_first_line(error)}") from None
     if isinstance(loaded, trimesh.Scene):
-        return _flatten(loaded)
-    if not isinstance(loaded, trimesh.Trimesh):
-        raise ImportCheckError(f"{path}: holds no triangle mesh (trimesh read a {type(loaded).__name__})")
-    return np.asarray(loaded.vertices), np.asarray(loaded.faces)
+        if not _scene_instances(loaded):
+            raise SceneInputError(f"{source}: holds no triangle mesh")
+        vertices, faces = _flatten(loaded)
+    elif isinstance(loaded, trimesh.Trimesh):
+        vertices, faces = np.asarray(loaded.vertices), np.asarray(loaded.faces)
+    else:
+        raise SceneInputError(f"{source}: holds no triangle mesh (trimesh read a {type(loaded).__name__})")
+    _check_mesh(source, vertices, faces)
+    return vertices, faces
 
 
 def _scene_instances(scene) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -188,56 +254,166 @@ def _flatten(scene) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices), np.asarray(mesh.faces)
 
 
+# --- OBJ -----------------------------------------------------------------------------
+# [^\S\n] is any whitespace but a line break: the reference reading tolerates tabs and runs
+# of blanks anywhere. A keyword is followed by whitespace, a comment or the line's end.
+_OBJ_ANY_VERTEX = re.compile(r"^[^\S\n]*v(?![^\s#])", re.MULTILINE)
+_OBJ_VERTEX = re.compile(r"^[^\S\n]*v[^\S\n]+([^\s#]+[^\S\n]+[^\s#]+[^\S\n]+[^\s#]+)", re.MULTILINE)
+_OBJ_FACE = re.compile(r"^[^\S\n]*f(?![^\s#])([^\n#]*)", re.MULTILINE)
+_OBJ_RELATIVE_FACE = re.compile(r"^([^\S\n]*f[^\S\n]+)([^\n#]*-[^\n#]*)", re.MULTILINE)
+_OBJ_ELEMENTS = {kind: re.compile(rf"^[^\S\n]*{kind}(?![^\s#])", re.MULTILINE) for kind in ("v", "vt", "vn")}
+_NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)", re.IGNORECASE)
+_CORNER = re.compile(r"([+-]?\d+)(?:/[+-]?\d*(?:/[+-]?\d*)?)?")  # v, v/vt, v//vn, v/vt/vn
+_CORNER_SUFFIX = re.compile(r"/\d*(?:/\d*)?(?!\S)")  # the /vt/vn part, when well-formed
 _ODD_WHITESPACE = {ord("\t"): " ", ord("\v"): " ", ord("\f"): " "}
+_TRAILING_COMMENT = re.compile(r"^([^#\n]*[^\s#])[^\S\n]*#[^\n]*", re.MULTILINE)
+
+
+def _obj_text(source: Path) -> str:
+    """The OBJ's text with plain line breaks (CRLF and CR as LF), strictly UTF-8."""
+    data = source.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        raise SceneInputError(f"{source}: line {line}: not UTF-8 text (byte {data[error.start]:#04x})") from None
+    return text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
 
 
 def _has_odd_whitespace(text: str) -> bool:
-    """Whether any field may be separated by other whitespace than spaces (then trimesh
-    would silently skip the record)."""
-    return any(character in text for character in "\t\v\f")
+    """Whether a field may be separated by other whitespace than spaces, or a record
+    indented (then trimesh would silently skip the record)."""
+    return any(character in text for character in "\t\v\f") or re.search(r"^ ", text, re.MULTILINE) is not None
 
 
-def _normalize_whitespace(text: str) -> str:
-    return text.translate(_ODD_WHITESPACE)
+def _has_trailing_comments(text: str) -> bool:
+    """Whether a record may end in a comment (then trimesh fails on, or skips, the record)."""
+    return re.search(r"[^\s#][^\S\n]*#", text) is not None
 
 
-# [^\S\n] is any whitespace but a line break: the reference reading tolerates tabs.
-_OBJ_VERTEX = re.compile(r"^[^\S\n]*v[^\S\n]+(\S+[^\S\n]+\S+[^\S\n]+\S+)", re.MULTILINE)
-_OBJ_FACE = re.compile(r"^[^\S\n]*f[^\S\n]+([^\n#]*)", re.MULTILINE)
+def _has_relative_indices(text: str) -> bool:
+    return _OBJ_RELATIVE_FACE.search(text) is not None
 
 
-def obj_reference(text: str) -> MeshStats:
+def _rewrite_for_trimesh(text: str, rewritten: _Rewritten) -> str:
+    if rewritten.whitespace:
+        text = re.sub(r"^ +", "", text.translate(_ODD_WHITESPACE), flags=re.MULTILINE)
+        text = _TRAILING_COMMENT.sub(r"\1", text)
+    if rewritten.relative_indices:
+        text = _absolute_indices(text)
+    return text
+
+
+def _absolute_indices(text: str) -> str:
+    """The text with every negative face index (v, vt and vn) replaced by the absolute one
+    it means: counted back from the last such element defined before the face record.
+    The reference reading has checked every face record before."""
+    starts = [np.array([m.start() for m in pattern.finditer(text)], dtype=np.int64) for pattern in _OBJ_ELEMENTS.values()]
+
+    def absolute(record: re.Match) -> str:
+        defined = [int(np.searchsorted(positions, record.start())) for positions in starts]
+        corners = ["/".join(str(defined[kind] + 1 + int(part)) if part.startswith("-") else part
+                            for kind, part in enumerate(corner.split("/")))
+                   for corner in record.group(2).split()]
+        return record.group(1) + " ".join(corners)
+
+    return _OBJ_RELATIVE_FACE.sub(absolute, text)
+
+
+def obj_reference(text: str, source: Path) -> MeshStats:
     """Triangle count, area and bounds of an OBJ read straight from its records, tolerant of
-    any whitespace: polygons are fan-triangulated as trimesh does, indices may carry /vt/vn
-    parts and may be negative (relative to the vertices defined so far)."""
-    # numpy's text parsing (np.fromstring with a separator) reads millions of numbers in C.
-    vertices = np.fromstring(" ".join(_OBJ_VERTEX.findall(text)), dtype=np.float64, sep=" ").reshape(-1, 3)
-    records = " 0 ".join(_OBJ_FACE.findall(text)) + " 0"  # 0 is no OBJ index: it ends each record
-    if "-" in records:
-        corners, sizes = _relative_face_corners(text)
-    else:
-        tokens = np.fromstring(re.sub(r"/\S*", "", records), dtype=np.int64, sep=" ")
-        ends = np.flatnonzero(tokens == 0)
+    any whitespace and strict about everything else (an error names the line): polygons are
+    fan-triangulated as trimesh does, indices may carry /vt/vn parts and may be negative
+    (relative to the vertices defined so far)."""
+    vertices = _obj_vertices(text, source)
+    corners, sizes = _obj_faces(text, len(vertices), source)
+    return MeshStats.of(vertices, _fan_triangulate(corners, sizes))
+
+
+def _line(text: str, position: int) -> int:
+    return text.count("\n", 0, position) + 1
+
+
+def _record_error(source: Path, text: str, position: int, what: str) -> SceneInputError:
+    end = text.find("\n", position)
+    record = text[position : end if end >= 0 else len(text)].strip()
+    shown = record if len(record) <= 60 else record[:57] + "..."
+    return SceneInputError(f"{source}: line {_line(text, position)}: {what} ({shown!r})")
+
+
+def _obj_vertices(text: str, source: Path) -> np.ndarray:
+    # numpy's text parsing (np.fromstring with a separator) reads millions of numbers in C;
+    # only when that fails are the records looked at one by one, to name the bad one.
+    coordinates = _OBJ_VERTEX.findall(text)
+    if len(coordinates) != len(_OBJ_ANY_VERTEX.findall(text)):
+        for record in _OBJ_ANY_VERTEX.finditer(text):
+            if not _OBJ_VERTEX.match(text, record.start()):
+                raise _record_error(source, text, record.start(), "a vertex needs three coordinates")
+    try:
+        values = np.fromstring(" ".join(coordinates), dtype=np.float64, sep=" ")
+    except ValueError:
+        values = None
+    if values is None or len(values) != 3 * len(coordinates):
+        for record in _OBJ_VERTEX.finditer(text):
+            for token in record.group(1).split():
+                if not _NUMBER.fullmatch(token):
+                    raise _record_error(source, text, record.start(), f"vertex coordinate {token!r} is not a number")
+        raise SceneInputError(f"{source}: a vertex coordinate is not a number")
+    vertices = values.reshape(-1, 3)
+    finite = np.isfinite(vertices).all(axis=1)
+    if not finite.all():
+        record = next(itertools.islice(_OBJ_VERTEX.finditer(text), int(np.argmin(finite)), None))
+        raise _record_error(source, text, record.start(), "a vertex coordinate is not finite")
+    return vertices
+
+
+def _obj_faces(text: str, vertex_count: int, source: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-based corners of all face records back to back, and each record's size."""
+    records = _OBJ_FACE.findall(text)
+    if not records:
+        raise SceneInputError(f"{source}: no faces (the file has no 'f' records)")
+    body = "\n".join(records)
+    if "-" not in body:  # absolute indices only: all records at once
+        try:
+            # -1 (no index here) ends each record.
+            tokens = np.fromstring(_CORNER_SUFFIX.sub("", body).replace("\n", " -1 ") + " -1", dtype=np.int64, sep=" ")
+        except ValueError:
+            tokens = np.zeros(0, dtype=np.int64)
+        ends = np.flatnonzero(tokens == -1)
         sizes = np.diff(np.concatenate([[-1], ends])) - 1
-        corners = tokens[tokens != 0] - 1
-    polygon = np.repeat(np.arange(len(sizes)), sizes)
-    kept = sizes >= 3
-    triangles = _fan_triangulate(corners[kept[polygon]], sizes[kept])
-    if len(triangles) == 0:
-        raise ImportCheckError("the OBJ file has no faces")
-    return MeshStats.of(vertices, triangles)
+        corners = tokens[tokens != -1] - 1
+        if (len(ends) == len(records) and (sizes >= 3).all() and len(corners)
+                and corners.min() >= 0 and corners.max() < vertex_count):
+            return corners, sizes
+    return _obj_faces_record_by_record(text, vertex_count, source)
 
 
-def _relative_face_corners(text: str) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-based corners and polygon sizes of face records that may use negative indices
-    (record by record: rare, and each needs the count of vertices defined before it)."""
-    vertex_starts = np.array([m.start() for m in _OBJ_VERTEX.finditer(text)])
+def _obj_faces_record_by_record(text: str, vertex_count: int, source: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Face records one by one: those with negative indices need the count of vertices
+    defined before each (rare), and a bad record is named by its line."""
+    vertex_starts = np.array([m.start() for m in _OBJ_ANY_VERTEX.finditer(text)], dtype=np.int64)
     corners, sizes = [], []
     for record in _OBJ_FACE.finditer(text):
-        indices = [int(token.split("/")[0]) for token in record.group(1).split()]
+        tokens = record.group(1).split()
+        if len(tokens) < 3:
+            raise _record_error(source, text, record.start(), "a face needs at least three corners")
         defined = int(np.searchsorted(vertex_starts, record.start()))
-        corners.extend(i - 1 if i > 0 else defined + i for i in indices)
-        sizes.append(len(indices))
+        for token in tokens:
+            corner = _CORNER.fullmatch(token)
+            if not corner:
+                raise _record_error(source, text, record.start(),
+                                    f"face corner {token!r} is not v, v/vt, v//vn or v/vt/vn")
+            index = int(corner.group(1))
+            if index == 0:
+                raise _record_error(source, text, record.start(), "face index 0 (OBJ indices start at 1)")
+            if index > vertex_count:
+                raise _record_error(source, text, record.start(),
+                                    f"face index {index} is out of range (the file has {vertex_count} vertices)")
+            if index < 0 and defined + index < 0:
+                raise _record_error(source, text, record.start(), f"relative face index {index} is out of range "
+                                    f"({defined} vertices defined before this line)")
+            corners.append(index - 1 if index > 0 else defined + index)
+        sizes.append(len(tokens))
     return np.array(corners, dtype=np.int64), np.array(sizes, dtype=np.int64)
 
 
