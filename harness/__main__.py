@@ -92,13 +92,18 @@ def _scenes_import(args: argparse.Namespace) -> int:
 
 
 def _scenes_views(args: argparse.Namespace) -> int:
+    from harness.scenes import SceneInputError
     from harness.scenes.ply import read_ply
     from harness.scenes.views import DEFAULT_FOV_Y_DEG, generate_views, write_views
 
     vertices, faces = read_ply(args.scene)
     output = args.output or args.scene.with_suffix(".views.json")
     fov = DEFAULT_FOV_Y_DEG if args.fov_y_deg is None else args.fov_y_deg
-    write_views(output, generate_views(vertices, faces, args.count, args.seed, fov))
+    try:
+        views = generate_views(vertices, faces, args.count, args.seed, fov)
+    except SceneInputError as error:
+        raise SceneInputError(f"{args.scene}: {error}") from None
+    write_views(output, views)
     console.print(str(output))
     return EXIT_OK
 

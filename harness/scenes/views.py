@@ -14,12 +14,14 @@ as the inside of a building or a box are not.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
 from harness.files import atomic_write
+from harness.scenes import SceneInputError
 from harness.scenes.geometry import bounds
 
 VIEWS_VERSION = 1  # bump when generated views change, so cached view files are remade
@@ -28,36 +30,142 @@ UP = (0.0, 1.0, 0.0)
 GRID_CELLS = 128  # along the longest side of the bounds
 EYE_HEIGHT = 1.7  # metres, or a quarter of the scene's height when that is less
 DIRECTIONS_TRIED = 96
+DECIMALS = 5  # of the coordinates written
+VIEW_KEYS = ("name", "position", "look_at", "up", "fov_y_deg")
+MIN_UP_ANGLE_SINE = 1e-3  # up this close to the view direction leaves the camera's roll undefined
 
 
 def generate_views(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int,
                    fov_y_deg: float = DEFAULT_FOV_Y_DEG) -> list[dict]:
+    """count views placed in the scene; a SceneInputError where no valid view can be placed
+    (a scene without surface, or too small for the coordinates' decimals)."""
+    if count < 1:
+        raise SceneInputError(f"cannot place {count} views: the count must be at least 1")
+    _check_fov(fov_y_deg)
+    _check_surface(vertices, faces)
     rng = np.random.Generator(np.random.PCG64(seed))
     grid = _VoxelGrid(vertices, faces, rng)
-    cameras = grid.spread(grid.eye_height_candidates(), count, rng)
+    candidates = grid.eye_height_candidates()
+    if len(candidates) == 0:
+        raise SceneInputError("cannot place views: the scene has no open space to stand in")
     views = []
-    for index, voxel in enumerate(cameras):
+    for index, voxel in enumerate(grid.spread(candidates, count, rng)):
         position = grid.center(voxel) + rng.uniform(-0.25, 0.25, 3) * grid.voxel
-        views.append({
-            "name": f"view{index}",
-            "position": _rounded(position),
-            "look_at": _rounded(grid.far_target(position, rng)),
-            "up": list(UP),
-            "fov_y_deg": fov_y_deg,
-        })
+        view = {"name": f"view{index}", "position": _rounded(position),
+                "look_at": _rounded(grid.far_target(position, rng)), "up": list(UP), "fov_y_deg": fov_y_deg}
+        if view_problem(view):  # the target rounds onto the camera, or straight above or below it
+            view["look_at"] = _rounded(grid.horizontal_target(np.array(view["position"])))
+        problem = view_problem(view)
+        if problem:
+            extent = " x ".join(f"{side:.3g}" for side in grid.high - grid.low)
+            raise SceneInputError(f"cannot place a valid view {index}: {problem} (the scene spans {extent}; "
+                                  f"coordinates have {DECIMALS} decimals)")
+        views.append(view)
     return views
 
 
 def write_views(path: Path, views: list[dict]) -> None:
+    """Writes the views after checking each (see view_problem)."""
+    _check_views(Path(path), views)
     atomic_write(Path(path), (json.dumps({"views": views}, indent=1) + "\n").encode())
 
 
 def read_views(path: Path) -> list[dict]:
-    return json.loads(Path(path).read_text())["views"]
+    """The views of a views JSON, each checked (see view_problem)."""
+    path = Path(path)
+    try:
+        document = json.loads(path.read_bytes())
+    except OSError as error:
+        raise SceneInputError(f"{path}: cannot read: {error.strerror or error}") from None
+    except json.JSONDecodeError as error:
+        raise SceneInputError(f"{path}: not JSON: {error.msg} (line {error.lineno}, column {error.colno})") from None
+    except (ValueError, RecursionError) as error:  # not UTF-8 text, or nested too deep
+        raise SceneInputError(f"{path}: not a JSON text the harness can read: {error}") from None
+    if not isinstance(document, dict) or set(document) != {"views"} or not isinstance(document["views"], list):
+        raise SceneInputError(f'{path}: expected {{"views": [...]}}')
+    _check_views(path, document["views"])
+    return document["views"]
+
+
+def view_problem(view) -> str | None:
+    """What makes a view unusable by the core, in words (None: nothing): its keys are
+    VIEW_KEYS, the points finite, look_at away from position, up finite, non-zero and not
+    along the view direction, the field of view within (0, 180) degrees."""
+    if not isinstance(view, dict):
+        return "not an object"
+    if set(view) != set(VIEW_KEYS):
+        return f"has the keys {sorted(map(str, view))}, not {list(VIEW_KEYS)}"
+    if not isinstance(view["name"], str) or not view["name"]:
+        return "the name is not a non-empty string"
+    points = {}
+    for key in ("position", "look_at", "up"):
+        points[key] = _point(view[key])
+        if points[key] is None:
+            return f"{key} is not three finite numbers"
+    if not _is_number(view["fov_y_deg"]) or not 0 < view["fov_y_deg"] < 180:
+        return "fov_y_deg is not a number between 0 and 180"
+    direction = points["look_at"] - points["position"]
+    length, up_length = np.linalg.norm(direction), np.linalg.norm(points["up"])
+    if not length > 0:
+        return "look_at is the position"
+    if not up_length > 0:
+        return "up is zero"
+    if np.linalg.norm(np.cross(direction / length, points["up"] / up_length)) < MIN_UP_ANGLE_SINE:
+        return "up is along the view direction"
+    return None
+
+
+def _check_views(path: Path, views: list) -> None:
+    if not views:
+        raise SceneInputError(f"{path}: no views")
+    names = set()
+    for index, view in enumerate(views):
+        problem = view_problem(view)
+        if problem:
+            raise SceneInputError(f"{path}: view {index}: {problem}")
+        if view["name"] in names:
+            raise SceneInputError(f"{path}: view {index}: the name {view['name']!r} is taken by an earlier view")
+        names.add(view["name"])
+
+
+def _is_number(value) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int beyond float range
+        return False
+
+
+def _point(value) -> np.ndarray | None:
+    if not isinstance(value, list) or len(value) != 3 or not all(_is_number(c) for c in value):
+        return None
+    point = np.array(value, dtype=np.float64)
+    return point if np.isfinite(point).all() else None
+
+
+def _check_fov(fov_y_deg: float) -> None:
+    if not _is_number(fov_y_deg) or not 0 < fov_y_deg < 180:
+        raise SceneInputError(f"cannot place views with a field of view of {fov_y_deg} degrees (0 to 180)")
+
+
+def _check_surface(vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Views need something to look at: a surface with an extent."""
+    if len(faces) == 0:
+        raise SceneInputError("cannot place views: the scene has no triangles")
+    low, high = bounds(vertices, faces)
+    if not (high > low).any():
+        raise SceneInputError("cannot place views: all vertices of the scene are at one point")
+    chunk = 1 << 20  # mostly the first chunk has a triangle with area: bounded memory, early exit
+    for start in range(0, len(faces), chunk):
+        corners = np.asarray(vertices, dtype=np.float64)[faces[start : start + chunk]]
+        if np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]).any():
+            return
+    raise SceneInputError("cannot place views: every triangle of the scene has zero area (no surface to see)")
 
 
 def _rounded(point: np.ndarray) -> list[float]:
-    return [round(float(c), 5) for c in point]
+    return [round(float(c), DECIMALS) for c in point]
 
 
 class _VoxelGrid:
@@ -147,6 +255,13 @@ class _VoxelGrid:
         far = np.flatnonzero(reach >= np.quantile(reach[first >= 0], 0.75))
         pick = far[rng.integers(len(far))]
         return points[pick, first[pick]]
+
+    def horizontal_target(self, position: np.ndarray) -> np.ndarray:
+        """The corner of the bounds at the camera's height farthest from it: a level view
+        across the scene, for where far_target found no usable target."""
+        corners = np.array([[x, position[1], z] for x in (self.low[0], self.high[0])
+                            for z in (self.low[2], self.high[2])])
+        return corners[np.argmax(np.linalg.norm(corners - position, axis=1))]
 
 
 def _surface_samples(vertices: np.ndarray, faces: np.ndarray, spacing: float, rng: np.random.Generator,
