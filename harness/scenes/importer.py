@@ -33,6 +33,7 @@ from harness.scenes.ply import read_ply, write_ply
 IMPORTER_VERSION = 2  # 2: relative OBJ indices are resolved; new report fields
 AREA_RELATIVE_TOLERANCE = 1e-4  # float32 rounding of the written vertices
 BOUNDS_RELATIVE_TOLERANCE = 1e-6  # of the largest coordinate
+FLOAT32_MAX = float(np.finfo(np.float32).max)  # the PLY's coordinates are float32
 
 
 class ImportCheckError(SceneInputError):
@@ -148,10 +149,11 @@ def _check_mesh(source: Path, vertices: np.ndarray, faces: np.ndarray) -> None:
     if faces.min() < 0 or faces.max() >= len(vertices):
         bad = faces[(faces < 0) | (faces >= len(vertices))][0]
         raise SceneInputError(f"{source}: a face refers to vertex {bad}, out of range (vertex count {len(vertices)})")
-    finite = np.isfinite(vertices).all(axis=1)
+    finite = (np.abs(vertices) <= FLOAT32_MAX).all(axis=1)  # NaN compares false too
     if not finite.all():
         index = int(np.argmin(finite))
-        raise SceneInputError(f"{source}: vertex {index}: a coordinate is not finite ({vertices[index].tolist()})")
+        raise SceneInputError(f"{source}: vertex {index}: a coordinate is not finite in float32 "
+                              f"({vertices[index].tolist()})")
 
 
 @dataclass(frozen=True)
@@ -360,10 +362,10 @@ def _obj_vertices(text: str, source: Path) -> np.ndarray:
                     raise _record_error(source, text, record.start(), f"vertex coordinate {token!r} is not a number")
         raise SceneInputError(f"{source}: a vertex coordinate is not a number")
     vertices = values.reshape(-1, 3)
-    finite = np.isfinite(vertices).all(axis=1)
+    finite = (np.abs(vertices) <= FLOAT32_MAX).all(axis=1)  # NaN compares false too
     if not finite.all():
         record = next(itertools.islice(_OBJ_VERTEX.finditer(text), int(np.argmin(finite)), None))
-        raise _record_error(source, text, record.start(), "a vertex coordinate is not finite")
+        raise _record_error(source, text, record.start(), "a vertex coordinate is not finite (in float32)")
     return vertices
 
 

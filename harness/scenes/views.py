@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +33,8 @@ EYE_HEIGHT = 1.7  # metres, or a quarter of the scene's height when that is less
 DIRECTIONS_TRIED = 96
 DECIMALS = 5  # of the coordinates written
 VIEW_KEYS = ("name", "position", "look_at", "up", "fov_y_deg")
-MIN_UP_ANGLE_SINE = 1e-3  # up this close to the view direction leaves the camera's roll undefined
+PARALLEL_SINE = 1e-6  # up this close to the view direction counts as along it (as the core counts)
+_VIEW_NAME = re.compile(r"[A-Za-z0-9_-]+")  # as the core accepts
 
 
 def generate_views(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int,
@@ -88,29 +90,31 @@ def read_views(path: Path) -> list[dict]:
 
 
 def view_problem(view) -> str | None:
-    """What makes a view unusable by the core, in words (None: nothing): its keys are
-    VIEW_KEYS, the points finite, look_at away from position, up finite, non-zero and not
-    along the view direction, the field of view within (0, 180) degrees."""
+    """What makes a view one the core refuses, in words (None: nothing), checked as the core
+    checks it: the keys are VIEW_KEYS, the name is made of A-Z a-z 0-9 _ -, the points are
+    three finite float32 numbers, look_at is away from position, up is non-zero and not
+    along the view direction, the field of view is within (0, 180) degrees."""
     if not isinstance(view, dict):
         return "not an object"
     if set(view) != set(VIEW_KEYS):
         return f"has the keys {sorted(map(str, view))}, not {list(VIEW_KEYS)}"
-    if not isinstance(view["name"], str) or not view["name"]:
-        return "the name is not a non-empty string"
+    if not isinstance(view["name"], str) or not _VIEW_NAME.fullmatch(view["name"]):
+        return f"the name {view['name']!r} is not a non-empty string of A-Z a-z 0-9 _ -"
     points = {}
     for key in ("position", "look_at", "up"):
         points[key] = _point(view[key])
         if points[key] is None:
-            return f"{key} is not three finite numbers"
+            return f"{key} is not three finite numbers (float32)"
     if not _is_number(view["fov_y_deg"]) or not 0 < view["fov_y_deg"] < 180:
         return "fov_y_deg is not a number between 0 and 180"
-    direction = points["look_at"] - points["position"]
-    length, up_length = np.linalg.norm(direction), np.linalg.norm(points["up"])
-    if not length > 0:
+    direction, up = points["look_at"] - points["position"], points["up"]
+    if not direction.any():
         return "look_at is the position"
-    if not up_length > 0:
+    if not up.any():
         return "up is zero"
-    if np.linalg.norm(np.cross(direction / length, points["up"] / up_length)) < MIN_UP_ANGLE_SINE:
+    # In units of the largest component, so that tiny or huge vectors do not under- or overflow.
+    direction, up = direction / np.abs(direction).max(), up / np.abs(up).max()
+    if np.linalg.norm(np.cross(direction, up)) <= PARALLEL_SINE * np.linalg.norm(direction) * np.linalg.norm(up):
         return "up is along the view direction"
     return None
 
@@ -138,10 +142,13 @@ def _is_number(value) -> bool:
 
 
 def _point(value) -> np.ndarray | None:
-    if not isinstance(value, list) or len(value) != 3 or not all(_is_number(c) for c in value):
+    """The point in float32 as the core reads it (as float64, for exact differences)."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(_is_number(c) for c in value):
         return None
     point = np.array(value, dtype=np.float64)
-    return point if np.isfinite(point).all() else None
+    if not (np.abs(point) <= np.finfo(np.float32).max).all():
+        return None
+    return point.astype(np.float32).astype(np.float64)
 
 
 def _check_fov(fov_y_deg: float) -> None:
