@@ -86,8 +86,8 @@ def _scenes_import(args: argparse.Namespace) -> int:
                   f"  checked against {report.reference}"
                   + ("; the OBJ's tabs, indents and end-of-line comments were rewritten for trimesh"
                      if report.whitespace_normalized else "")
-                  + ("; its relative face indices were made absolute for trimesh"
-                     if report.relative_indices_resolved else ""))
+                  + ("; its face corners were rewritten as absolute vertex indices for trimesh"
+                     if report.face_corners_rewritten else ""))
     return EXIT_OK
 
 

@@ -6,7 +6,8 @@ The check exists because loaders get geometry wrong silently: trimesh skips OBJ 
 that separate their fields with tabs ("v\\t1.0\\t2.0\\t3.0"), or start with blanks, or
 end in a comment; it counts negative (relative) OBJ indices from the end of the file,
 not from the vertices defined so far ("f -4 -3 -2 -1" after each object's four
-vertices, as the classic archives write them, makes every face the last one); and a
+vertices, as the classic archives write them, makes every face the last one); it
+misreads face records whose corners take different forms (v/vt/vn, v/vt); and a
 scene flattened without its node transforms has the right triangle count but the wrong
 area and bounds. An OBJ is therefore handed to trimesh rewritten where it has those
 quirks, and read independently, strictly (any malformed record is an error naming its
@@ -65,7 +66,7 @@ class ImportReport:
     bounds_max: tuple[float, float, float]
     reference: str  # how the source's own statistics were obtained
     whitespace_normalized: bool  # OBJ tabs, leading blanks or end-of-line comments rewritten for trimesh
-    relative_indices_resolved: bool  # negative OBJ indices made absolute for trimesh
+    face_corners_rewritten: bool  # OBJ face corners written as absolute vertex indices for trimesh
 
     @classmethod
     def read(cls, path: Path) -> "ImportReport":
@@ -101,7 +102,7 @@ def import_mesh(source: Path, cache_dir: Path) -> ImportReport:
         source=str(source), output=str(output), source_sha256=digest, triangles=written.triangles,
         degenerate=int((triangle_areas(written_vertices, written_faces) == 0).sum()), area=written.area,
         bounds_min=written.bounds_min, bounds_max=written.bounds_max, reference=how,
-        whitespace_normalized=rewritten.whitespace, relative_indices_resolved=rewritten.relative_indices,
+        whitespace_normalized=rewritten.whitespace, face_corners_rewritten=rewritten.corners,
     )
     atomic_write(report_path, json.dumps(asdict(report), indent=1).encode())
     return report
@@ -161,7 +162,7 @@ class _Rewritten:
     """What of an OBJ was rewritten in the copy that trimesh loads."""
 
     whitespace: bool = False
-    relative_indices: bool = False
+    corners: bool = False
 
 
 def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStats, str, _Rewritten]:
@@ -172,7 +173,7 @@ def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStat
         text = _obj_text(source)
         reference = obj_reference(text, source)
         rewritten = _Rewritten(whitespace=_has_odd_whitespace(text) or _has_trailing_comments(text),
-                               relative_indices=_has_relative_indices(text))
+                               corners=_OBJ_FACE_CORNER_PARTS.search(text) is not None)
         if rewritten == _Rewritten():
             vertices, faces = _trimesh_load(source, source)
         else:
@@ -263,10 +264,11 @@ _OBJ_ANY_VERTEX = re.compile(r"^[^\S\n]*v(?![^\s#])", re.MULTILINE)
 _OBJ_VERTEX = re.compile(r"^[^\S\n]*v[^\S\n]+([^\s#]+[^\S\n]+[^\s#]+[^\S\n]+[^\s#]+)", re.MULTILINE)
 _OBJ_FACE = re.compile(r"^[^\S\n]*f(?![^\s#])([^\n#]*)", re.MULTILINE)
 _OBJ_RELATIVE_FACE = re.compile(r"^([^\S\n]*f[^\S\n]+)([^\n#]*-[^\n#]*)", re.MULTILINE)
-_OBJ_ELEMENTS = {kind: re.compile(rf"^[^\S\n]*{kind}(?![^\s#])", re.MULTILINE) for kind in ("v", "vt", "vn")}
+# A face record with a negative index or a /vt/vn part.
+_OBJ_FACE_CORNER_PARTS = re.compile(r"^[^\S\n]*f[^\S\n][^\n#]*[-/]", re.MULTILINE)
 _NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)", re.IGNORECASE)
 _CORNER = re.compile(r"([+-]?\d+)(?:/[+-]?\d*(?:/[+-]?\d*)?)?")  # v, v/vt, v//vn, v/vt/vn
-_CORNER_SUFFIX = re.compile(r"/\d*(?:/\d*)?(?!\S)")  # the /vt/vn part, when well-formed
+_CORNER_SUFFIX = re.compile(r"(?<=\d)/[+-]?\d*(?:/[+-]?\d*)?(?!\S)")  # the /vt/vn part, when well-formed
 _ODD_WHITESPACE = {ord("\t"): " ", ord("\v"): " ", ord("\f"): " "}
 _TRAILING_COMMENT = re.compile(r"^([^#\n]*[^\s#])[^\S\n]*#[^\n]*", re.MULTILINE)
 
@@ -293,33 +295,32 @@ def _has_trailing_comments(text: str) -> bool:
     return re.search(r"[^\s#][^\S\n]*#", text) is not None
 
 
-def _has_relative_indices(text: str) -> bool:
-    return _OBJ_RELATIVE_FACE.search(text) is not None
-
-
 def _rewrite_for_trimesh(text: str, rewritten: _Rewritten) -> str:
     if rewritten.whitespace:
         text = re.sub(r"^ +", "", text.translate(_ODD_WHITESPACE), flags=re.MULTILINE)
         text = _TRAILING_COMMENT.sub(r"\1", text)
-    if rewritten.relative_indices:
-        text = _absolute_indices(text)
+    if rewritten.corners:
+        text = _plain_corners(text)
     return text
 
 
-def _absolute_indices(text: str) -> str:
-    """The text with every negative face index (v, vt and vn) replaced by the absolute one
-    it means: counted back from the last such element defined before the face record.
-    The reference reading has checked every face record before."""
-    starts = [np.array([m.start() for m in pattern.finditer(text)], dtype=np.int64) for pattern in _OBJ_ELEMENTS.values()]
+def _plain_corners(text: str) -> str:
+    """The text with every face corner as its absolute vertex index: a negative index is
+    counted back from the last vertex defined before the face record, and /vt/vn parts
+    are dropped (only geometry is imported, and trimesh misreads records whose corners
+    take different forms but add up to as many numbers, "f 1/1/1 2/1/1 3/1/1 4/1/1" and
+    "f 5/1 6/1 7/1 8/1 9/1 10/1"). The reference reading has checked every face record."""
+    vertex_starts = np.array([m.start() for m in _OBJ_ANY_VERTEX.finditer(text)], dtype=np.int64)
 
     def absolute(record: re.Match) -> str:
-        defined = [int(np.searchsorted(positions, record.start())) for positions in starts]
-        corners = ["/".join(str(defined[kind] + 1 + int(part)) if part.startswith("-") else part
-                            for kind, part in enumerate(corner.split("/")))
-                   for corner in record.group(2).split()]
-        return record.group(1) + " ".join(corners)
+        defined = int(np.searchsorted(vertex_starts, record.start()))
+        indices = (int(corner.split("/")[0]) for corner in record.group(2).split())
+        return record.group(1) + " ".join(str(defined + 1 + i if i < 0 else i) for i in indices)
 
-    return _OBJ_RELATIVE_FACE.sub(absolute, text)
+    # Records with a negative index one by one; the /vt/vn parts of the others in one pass
+    # (the substitution needs a digit before a slash and only digits after it, which no
+    # record but a face record has where it changes geometry).
+    return _CORNER_SUFFIX.sub("", _OBJ_RELATIVE_FACE.sub(absolute, text))
 
 
 def obj_reference(text: str, source: Path) -> MeshStats:
