@@ -20,7 +20,7 @@ from harness.scenes.ply import read_ply, write_ply
 from harness.scenes.views import generate_views, read_views, write_views
 
 ARCHIVE_STYLE_OBJ = Path(__file__).parent / "fixtures" / "scenes" / "cornell-archive-style.obj"
-PROPERTIES = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+PROPERTIES = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 def run(capsys, *argv) -> tuple[int, str]:

@@ -175,10 +175,14 @@ def _positions(path: Path, element: _Element, table: np.ndarray) -> np.ndarray:
             raise SceneInputError(f"{path}: the vertex element has no property '{axis}'")
         if fields[axis][1] != "<f4":
             raise SceneInputError(f"{path}: vertex property '{axis}' is not float (float32); {IMPORT_HINT}")
-    vertices = np.stack([table[fields[axis][0]] for axis in "xyz"], axis=1).astype(np.float32)
-    finite = np.isfinite(vertices).all(axis=1)
-    if not finite.all():
-        index = int(np.argmin(finite))
+    if [p.name for p in element.properties] == ["x", "y", "z"]:  # write_ply's layout: one copy
+        vertices = table.view("<f4").reshape(-1, 3).copy()
+    else:
+        vertices = np.empty((len(table), 3), dtype=np.float32)
+        for axis, name in enumerate("xyz"):
+            vertices[:, axis] = table[fields[name][0]]
+    if not np.isfinite(vertices).all():
+        index = int(np.argmin(np.isfinite(vertices).all(axis=1)))
         raise SceneInputError(f"{path}: vertex {index}: a coordinate is not finite ({vertices[index].tolist()})")
     return vertices
 
@@ -220,7 +224,7 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
     fits = (len(data) - offset) // record.itemsize >= element.count
     records = np.frombuffer(data, record, element.count, offset) if fits else None
     if records is not None and (records["count"] == corners).all():
-        polygons = [records["indices"].astype(np.int64)]
+        polygons = [np.ascontiguousarray(records["indices"])]  # reduced faster than in place
         offset += element.count * record.itemsize
     else:
         polygons = []
@@ -230,19 +234,20 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
             offset = start + corners * np.dtype(index_list.type).itemsize + suffix.itemsize
             if offset > len(data):
                 raise SceneInputError(f"{path}: face {face}: truncated (the file ends inside this face)")
-            polygons.append(np.frombuffer(data, index_list.type, corners, start).astype(np.int64)[None, :])
-    triangles = np.concatenate([_fan(polygon) for polygon in polygons])
-    bad = (triangles < 0) | (triangles >= vertex_count)
-    if bad.any():
-        triangle = int(np.argmax(bad.any(axis=1)))
-        index = int(triangles[triangle][bad[triangle]][0])
-        raise SceneInputError(f"{path}: a face refers to vertex {index}, out of range (vertex count {vertex_count})")
-    return triangles.astype(np.int32), offset
+            polygons.append(np.frombuffer(data, index_list.type, corners, start)[None, :].copy())
+    for block in polygons:
+        if block.min() < 0 or block.max() >= vertex_count:
+            index = int(block[(block < 0) | (block >= vertex_count)][0])
+            raise SceneInputError(f"{path}: a face refers to vertex {index}, out of range (vertex count {vertex_count})")
+    triangles = _fan(polygons[0]) if len(polygons) == 1 else np.concatenate([_fan(block) for block in polygons])
+    return triangles.astype(np.int32, copy=False), offset
 
 
 def _fan(polygons: np.ndarray) -> np.ndarray:
     """Polygons of one size (P, K) as triangles (P * (K - 2), 3), face by face as the core
     fans them: (0, 1, 2), (0, 2, 3), ..."""
     corners = polygons.shape[1]
+    if corners == 3:
+        return polygons
     fans = [polygons[:, [0, k - 1, k]] for k in range(2, corners)]
     return np.stack(fans, axis=1).reshape(-1, 3)
