@@ -84,7 +84,7 @@ def _scenes_import(args: argparse.Namespace) -> int:
     console.print(f"{report.output}\n  {report.triangles} triangles ({report.degenerate} degenerate), "
                   f"area {report.area:.6g}, bounds {list(report.bounds_min)} .. {list(report.bounds_max)}\n"
                   f"  checked against {report.reference}"
-                  + ("; the OBJ's tabs, indents and end-of-line comments were rewritten for trimesh"
+                  + ("; the OBJ's tabs, indents, line ends and end-of-line comments were rewritten for trimesh"
                      if report.whitespace_normalized else "")
                   + ("; its face corners were rewritten as absolute vertex indices for trimesh"
                      if report.face_corners_rewritten else ""))

@@ -83,6 +83,13 @@ def test_relative_indices_count_from_the_vertices_defined_so_far(tmp_path):
     assert report.bounds_min == (0, 0, 0) and report.bounds_max == (2, 2, 1)
 
 
+def test_an_obj_with_cr_line_ends_and_a_byte_order_mark_imports(tmp_path):
+    source = tmp_path / "mac.obj"
+    source.write_bytes(b"\xef\xbb\xbfv 0 0 0\rv 2 0 0\rv 0 2 0\rf 1 2 3\r")
+    report = import_mesh(source, tmp_path / "cache")
+    assert report.triangles == 1 and report.area == pytest.approx(2.0) and report.whitespace_normalized
+
+
 def test_the_check_stops_a_loader_that_counts_relative_indices_from_the_end(tmp_path, monkeypatch):
     monkeypatch.setattr(importer, "_plain_corners", lambda text: text)  # load it as trimesh would
     with pytest.raises(ImportCheckError, match="total area 12.9732 written, the source has 19.86"):
@@ -352,7 +359,8 @@ def test_two_views_of_one_name_are_refused(tmp_path):
 numbers = st.one_of(st.integers(-3, 3).map(str), st.floats(width=32).map(repr),
                     st.sampled_from(["nan", "-inf", "1e39", "x", "1e", "", "1_0", "+2", ".5", "1/2"]))
 indices = st.one_of(st.integers(-6, 6).map(str),
-                    st.sampled_from(["1/1", "2//1", "-1/-1/-1", "1/1/1", "/1", "1/x", "1/2/3/4", "a", "99999999999999999999"]))
+                    st.sampled_from(["1/1", "2//1", "-1/-1/-1", "1/1/1", "/1", "1/x", "1/2/3/4", "a",
+                                     "99999999999999999999"]))
 blanks = st.sampled_from([" ", "  ", "\t", " \t"])
 records = st.one_of(
     st.tuples(st.just("v"), st.lists(numbers, max_size=5)),
@@ -466,7 +474,8 @@ def damaged_plys(draw):
         elif action == "insert":
             data[position:position] = draw(st.binary(min_size=1, max_size=4))
         elif action == "digit":  # counts in the header grow or shrink
-            data[:] = data.replace(b" 1", b" 9", 1) if draw(st.booleans()) else data.replace(b"3\n", b"99999999999\n", 1)
+            grown = data.replace(b" 1", b" 9", 1)
+            data[:] = grown if draw(st.booleans()) else data.replace(b"3\n", b"99999999999\n", 1)
     return bytes(data)
 
 

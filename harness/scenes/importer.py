@@ -65,7 +65,7 @@ class ImportReport:
     bounds_min: tuple[float, float, float]
     bounds_max: tuple[float, float, float]
     reference: str  # how the source's own statistics were obtained
-    whitespace_normalized: bool  # OBJ tabs, leading blanks or end-of-line comments rewritten for trimesh
+    whitespace_normalized: bool  # OBJ tabs, indents, CR line ends, a BOM or end-of-line comments rewritten for trimesh
     face_corners_rewritten: bool  # OBJ face corners written as absolute vertex indices for trimesh
 
     @classmethod
@@ -170,9 +170,9 @@ def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStat
     where one is cheap, a description of that reading, and what was rewritten for trimesh."""
     suffix = source.suffix.lower()
     if suffix == ".obj":
-        text = _obj_text(source)
+        text, odd_line_ends = _obj_text(source)
         reference = obj_reference(text, source)
-        rewritten = _Rewritten(whitespace=_has_odd_whitespace(text) or _has_trailing_comments(text),
+        rewritten = _Rewritten(whitespace=odd_line_ends or _has_odd_whitespace(text) or _has_trailing_comments(text),
                                corners=_OBJ_FACE_CORNER_PARTS.search(text) is not None)
         if rewritten == _Rewritten():
             vertices, faces = _trimesh_load(source, source)
@@ -273,15 +273,17 @@ _ODD_WHITESPACE = {ord("\t"): " ", ord("\v"): " ", ord("\f"): " "}
 _TRAILING_COMMENT = re.compile(r"^([^#\n]*[^\s#])[^\S\n]*#[^\n]*", re.MULTILINE)
 
 
-def _obj_text(source: Path) -> str:
-    """The OBJ's text with plain line breaks (CRLF and CR as LF), strictly UTF-8."""
+def _obj_text(source: Path) -> tuple[str, bool]:
+    """The OBJ's text, strictly UTF-8, with plain line breaks (CRLF and CR as LF) and no
+    byte order mark; and whether it had what trimesh does not read (a mark, CR alone)."""
     data = source.read_bytes()
     try:
-        text = data.decode("utf-8")
+        raw = data.decode("utf-8").replace("\r\n", "\n")
     except UnicodeDecodeError as error:
         line = data.count(b"\n", 0, error.start) + 1
         raise SceneInputError(f"{source}: line {line}: not UTF-8 text (byte {data[error.start]:#04x})") from None
-    return text.removeprefix("\ufeff").replace("\r\n", "\n").replace("\r", "\n")
+    text = raw.removeprefix("\ufeff").replace("\r", "\n")
+    return text, text != raw
 
 
 def _has_odd_whitespace(text: str) -> bool:

@@ -164,7 +164,8 @@ def _read_fixed(path: Path, data: bytes, offset: int, element: _Element) -> tupl
     if element.count > available:
         raise SceneInputError(f"{path}: truncated: the file ends after {available} of {element.count} "
                               f"'{element.name}' elements")
-    table = np.frombuffer(data, dtype, element.count, offset) if dtype.itemsize else np.zeros(element.count, dtype)
+    # An element without properties takes no bytes (and is of no use: no vertex has no x).
+    table = np.frombuffer(data, dtype, element.count, offset) if dtype.itemsize else np.zeros(0, dtype)
     return table, offset + element.count * dtype.itemsize
 
 
@@ -238,7 +239,8 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
     for block in polygons:
         if block.min() < 0 or block.max() >= vertex_count:
             index = int(block[(block < 0) | (block >= vertex_count)][0])
-            raise SceneInputError(f"{path}: a face refers to vertex {index}, out of range (vertex count {vertex_count})")
+            raise SceneInputError(f"{path}: a face refers to vertex {index}, out of range "
+                                  f"(vertex count {vertex_count})")
     triangles = _fan(polygons[0]) if len(polygons) == 1 else np.concatenate([_fan(block) for block in polygons])
     return triangles.astype(np.int32, copy=False), offset
 
