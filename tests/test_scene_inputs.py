@@ -91,7 +91,8 @@ def test_an_obj_with_cr_line_ends_and_a_byte_order_mark_imports(tmp_path):
 
 
 def test_the_check_stops_a_loader_that_counts_relative_indices_from_the_end(tmp_path, monkeypatch):
-    monkeypatch.setattr(importer, "_plain_corners", lambda text: text)  # load it as trimesh would
+    plain_corners = importer._plain_corners  # relative indices left as they are: trimesh reads them
+    monkeypatch.setattr(importer, "_plain_corners", lambda text, relative_indices: plain_corners(text, False))
     with pytest.raises(ImportCheckError, match="total area 12.9732 written, the source has 19.86"):
         import_mesh(ARCHIVE_STYLE_OBJ, tmp_path / "cache")
 

@@ -162,7 +162,12 @@ class _Rewritten:
     """What of an OBJ was rewritten in the copy that trimesh loads."""
 
     whitespace: bool = False
-    corners: bool = False
+    relative_indices: bool = False
+    corner_parts: bool = False  # /vt/vn
+
+    @property
+    def corners(self) -> bool:
+        return self.relative_indices or self.corner_parts
 
 
 def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStats, str, _Rewritten]:
@@ -171,9 +176,10 @@ def _load_with_reference(source: Path) -> tuple[np.ndarray, np.ndarray, MeshStat
     suffix = source.suffix.lower()
     if suffix == ".obj":
         text, odd_line_ends = _obj_text(source)
-        reference = obj_reference(text, source)
+        face_records = "\n".join(_OBJ_FACE.findall(text))
+        reference = obj_reference(text, face_records, source)
         rewritten = _Rewritten(whitespace=odd_line_ends or _has_odd_whitespace(text) or _has_trailing_comments(text),
-                               corners=_OBJ_FACE_CORNER_PARTS.search(text) is not None)
+                               relative_indices="-" in face_records, corner_parts="/" in face_records)
         if rewritten == _Rewritten():
             vertices, faces = _trimesh_load(source, source)
         else:
@@ -264,11 +270,10 @@ _OBJ_ANY_VERTEX = re.compile(r"^[^\S\n]*v(?![^\s#])", re.MULTILINE)
 _OBJ_VERTEX = re.compile(r"^[^\S\n]*v[^\S\n]+([^\s#]+[^\S\n]+[^\s#]+[^\S\n]+[^\s#]+)", re.MULTILINE)
 _OBJ_FACE = re.compile(r"^[^\S\n]*f(?![^\s#])([^\n#]*)", re.MULTILINE)
 _OBJ_RELATIVE_FACE = re.compile(r"^([^\S\n]*f[^\S\n]+)([^\n#]*-[^\n#]*)", re.MULTILINE)
-# A face record with a negative index or a /vt/vn part.
-_OBJ_FACE_CORNER_PARTS = re.compile(r"^[^\S\n]*f[^\S\n][^\n#]*[-/]", re.MULTILINE)
 _NUMBER = re.compile(r"[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)", re.IGNORECASE)
 _CORNER = re.compile(r"([+-]?\d+)(?:/[+-]?\d*(?:/[+-]?\d*)?)?")  # v, v/vt, v//vn, v/vt/vn
-_CORNER_SUFFIX = re.compile(r"(?<=\d)/[+-]?\d*(?:/[+-]?\d*)?(?!\S)")  # the /vt/vn part, when well-formed
+_CORNER_SUFFIX = re.compile(r"/[+-]?\d*(?:/[+-]?\d*)?(?!\S)")  # the /vt/vn part, when well-formed
+_SLASH_PARTS = re.compile(r"/\S*")
 _ODD_WHITESPACE = {ord("\t"): " ", ord("\v"): " ", ord("\f"): " "}
 _TRAILING_COMMENT = re.compile(r"^([^#\n]*[^\s#])[^\S\n]*#[^\n]*", re.MULTILINE)
 
@@ -289,12 +294,21 @@ def _obj_text(source: Path) -> tuple[str, bool]:
 def _has_odd_whitespace(text: str) -> bool:
     """Whether a field may be separated by other whitespace than spaces, or a record
     indented (then trimesh would silently skip the record)."""
-    return any(character in text for character in "\t\v\f") or re.search(r"^ ", text, re.MULTILINE) is not None
+    return any(part in text for part in ("\t", "\v", "\f", "\n ")) or text.startswith(" ")
 
 
 def _has_trailing_comments(text: str) -> bool:
-    """Whether a record may end in a comment (then trimesh fails on, or skips, the record)."""
-    return re.search(r"[^\s#][^\S\n]*#", text) is not None
+    """Whether a record ends in a comment (then trimesh fails on, or skips, the record).
+    Comment by comment (they are few): a pattern tried at every position of a large file
+    takes seconds."""
+    comment = text.find("#")
+    while comment >= 0:
+        before = text[text.rfind("\n", 0, comment) + 1 : comment].strip()
+        if before and not before.startswith("#"):
+            return True
+        line_end = text.find("\n", comment)
+        comment = text.find("#", line_end) if line_end >= 0 else -1
+    return False
 
 
 def _rewrite_for_trimesh(text: str, rewritten: _Rewritten) -> str:
@@ -302,36 +316,37 @@ def _rewrite_for_trimesh(text: str, rewritten: _Rewritten) -> str:
         text = re.sub(r"^ +", "", text.translate(_ODD_WHITESPACE), flags=re.MULTILINE)
         text = _TRAILING_COMMENT.sub(r"\1", text)
     if rewritten.corners:
-        text = _plain_corners(text)
+        text = _plain_corners(text, rewritten.relative_indices)
     return text
 
 
-def _plain_corners(text: str) -> str:
+def _plain_corners(text: str, relative_indices: bool) -> str:
     """The text with every face corner as its absolute vertex index: a negative index is
     counted back from the last vertex defined before the face record, and /vt/vn parts
     are dropped (only geometry is imported, and trimesh misreads records whose corners
     take different forms but add up to as many numbers, "f 1/1/1 2/1/1 3/1/1 4/1/1" and
     "f 5/1 6/1 7/1 8/1 9/1 10/1"). The reference reading has checked every face record."""
-    vertex_starts = np.array([m.start() for m in _OBJ_ANY_VERTEX.finditer(text)], dtype=np.int64)
+    if relative_indices:
+        vertex_starts = np.array([m.start() for m in _OBJ_ANY_VERTEX.finditer(text)], dtype=np.int64)
 
-    def absolute(record: re.Match) -> str:
-        defined = int(np.searchsorted(vertex_starts, record.start()))
-        indices = (int(corner.split("/")[0]) for corner in record.group(2).split())
-        return record.group(1) + " ".join(str(defined + 1 + i if i < 0 else i) for i in indices)
+        def absolute(record: re.Match) -> str:
+            defined = int(np.searchsorted(vertex_starts, record.start()))
+            indices = (int(corner.split("/")[0]) for corner in record.group(2).split())
+            return record.group(1) + " ".join(str(defined + 1 + i if i < 0 else i) for i in indices)
 
-    # Records with a negative index one by one; the /vt/vn parts of the others in one pass
-    # (the substitution needs a digit before a slash and only digits after it, which no
-    # record but a face record has where it changes geometry).
-    return _CORNER_SUFFIX.sub("", _OBJ_RELATIVE_FACE.sub(absolute, text))
+        text = _OBJ_RELATIVE_FACE.sub(absolute, text)  # record by record
+    # The /vt/vn parts in one pass: no other record has a slash where it changes geometry
+    # (a comment, group or material name may lose a part of its name).
+    return _SLASH_PARTS.sub("", text)
 
 
-def obj_reference(text: str, source: Path) -> MeshStats:
+def obj_reference(text: str, face_records: str, source: Path) -> MeshStats:
     """Triangle count, area and bounds of an OBJ read straight from its records, tolerant of
     any whitespace and strict about everything else (an error names the line): polygons are
     fan-triangulated as trimesh does, indices may carry /vt/vn parts and may be negative
-    (relative to the vertices defined so far)."""
+    (relative to the vertices defined so far). face_records: what follows each "f", one a line."""
     vertices = _obj_vertices(text, source)
-    corners, sizes = _obj_faces(text, len(vertices), source)
+    corners, sizes = _obj_faces(text, face_records, len(vertices), source)
     return MeshStats.of(vertices, _fan_triangulate(corners, sizes))
 
 
@@ -372,22 +387,21 @@ def _obj_vertices(text: str, source: Path) -> np.ndarray:
     return vertices
 
 
-def _obj_faces(text: str, vertex_count: int, source: Path) -> tuple[np.ndarray, np.ndarray]:
+def _obj_faces(text: str, face_records: str, vertex_count: int, source: Path) -> tuple[np.ndarray, np.ndarray]:
     """Zero-based corners of all face records back to back, and each record's size."""
-    records = _OBJ_FACE.findall(text)
-    if not records:
+    if not face_records and not _OBJ_FACE.search(text):
         raise SceneInputError(f"{source}: no faces (the file has no 'f' records)")
-    body = "\n".join(records)
-    if "-" not in body:  # absolute indices only: all records at once
+    if "-" not in face_records:  # absolute indices only: all records at once
         try:
             # -1 (no index here) ends each record.
-            tokens = np.fromstring(_CORNER_SUFFIX.sub("", body).replace("\n", " -1 ") + " -1", dtype=np.int64, sep=" ")
+            tokens = np.fromstring(_CORNER_SUFFIX.sub("", face_records).replace("\n", " -1 ") + " -1",
+                                   dtype=np.int64, sep=" ")
         except ValueError:
             tokens = np.zeros(0, dtype=np.int64)
         ends = np.flatnonzero(tokens == -1)
         sizes = np.diff(np.concatenate([[-1], ends])) - 1
         corners = tokens[tokens != -1] - 1
-        if (len(ends) == len(records) and (sizes >= 3).all() and len(corners)
+        if (len(ends) == face_records.count("\n") + 1 and (sizes >= 3).all() and len(corners)
                 and corners.min() >= 0 and corners.max() < vertex_count):
             return corners, sizes
     return _obj_faces_record_by_record(text, vertex_count, source)
