@@ -293,6 +293,13 @@ def test_views_of_a_scene_without_room_for_a_view_are_refused(tmp_path, capsys, 
     assert not scene.with_suffix(".views.json").exists()
 
 
+def test_views_of_a_scene_without_open_space_are_refused(tmp_path, capsys):
+    rod = trimesh.creation.box(extents=[10, 0.05, 0.05])  # every voxel of the grid is solid
+    scene = tmp_path / "rod.ply"
+    write_ply(scene, np.asarray(rod.vertices, np.float32), np.asarray(rod.faces))
+    assert_one_line_error(*run(capsys, "scenes", "views", scene), str(scene), "no open space")
+
+
 @pytest.mark.parametrize("vertices", [
     [[0, 0, 0], [10, 0, 0], [10, 0, 10], [0, 0, 10]],  # a floor alone
     [[0, 0, 0], [10, 0, 0], [10, 5, 0], [0, 5, 0]],  # a wall alone

@@ -31,7 +31,7 @@ from harness.scenes import SceneInputError
 from harness.scenes.geometry import bounds
 from harness.scenes.ply import read_ply, write_ply
 
-IMPORTER_VERSION = 2  # 2: relative OBJ indices are resolved; new report fields
+IMPORTER_VERSION = 2  # 2: OBJ face corners reach trimesh absolute, without /vt/vn; new report fields
 AREA_RELATIVE_TOLERANCE = 1e-4  # float32 rounding of the written vertices
 BOUNDS_RELATIVE_TOLERANCE = 1e-6  # of the largest coordinate
 FLOAT32_MAX = float(np.finfo(np.float32).max)  # the PLY's coordinates are float32

@@ -55,9 +55,7 @@ def generate_views(vertices: np.ndarray, faces: np.ndarray, count: int, seed: in
         position = grid.center(voxel) + rng.uniform(-0.25, 0.25, 3) * grid.voxel
         view = {"name": f"view{index}", "position": _rounded(position),
                 "look_at": _rounded(grid.far_target(position, rng)), "up": list(UP), "fov_y_deg": fov_y_deg}
-        if view_problem(view):  # the target rounds onto the camera, or straight above or below it
-            view["look_at"] = _rounded(grid.horizontal_target(np.array(view["position"])))
-        problem = view_problem(view)
+        problem = view_problem(view)  # the target may round onto the camera in a tiny scene
         if problem:
             extent = " x ".join(f"{side:.3g}" for side in grid.high - grid.low)
             raise SceneInputError(f"cannot place a valid view {index}: {problem} (the scene spans {extent}; "
@@ -262,13 +260,6 @@ class _VoxelGrid:
         far = np.flatnonzero(reach >= np.quantile(reach[first >= 0], 0.75))
         pick = far[rng.integers(len(far))]
         return points[pick, first[pick]]
-
-    def horizontal_target(self, position: np.ndarray) -> np.ndarray:
-        """The corner of the bounds at the camera's height farthest from it: a level view
-        across the scene, for where far_target found no usable target."""
-        corners = np.array([[x, position[1], z] for x in (self.low[0], self.high[0])
-                            for z in (self.low[2], self.high[2])])
-        return corners[np.argmax(np.linalg.norm(corners - position, axis=1))]
 
 
 def _surface_samples(vertices: np.ndarray, faces: np.ndarray, spacing: float, rng: np.random.Generator,
