@@ -516,9 +516,14 @@ views = st.fixed_dictionaries(
      "position": points, "look_at": points, "up": st.one_of(st.just([0, 1, 0]), points),
      "fov_y_deg": st.one_of(st.floats(), st.integers(-10, 200))},
     optional={"extra": st.none()})
+
+
+def json_containers(inner):
+    return st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner, max_size=3)
+
+
 json_values = st.recursive(st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=4),
-                           lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=5), inner,
-                                                                                       max_size=3), max_leaves=12)
+                           json_containers, max_leaves=12)
 view_documents = st.one_of(st.fixed_dictionaries({"views": st.lists(views, max_size=3)}),
                            st.fixed_dictionaries({"views": st.lists(json_values, max_size=3)}), json_values)
 
