@@ -84,18 +84,26 @@ def _scenes_import(args: argparse.Namespace) -> int:
     console.print(f"{report.output}\n  {report.triangles} triangles ({report.degenerate} degenerate), "
                   f"area {report.area:.6g}, bounds {list(report.bounds_min)} .. {list(report.bounds_max)}\n"
                   f"  checked against {report.reference}"
-                  + ("; tabs in the OBJ were replaced by spaces" if report.whitespace_normalized else ""))
+                  + ("; the OBJ's tabs, indents, line ends and end-of-line comments were rewritten for trimesh"
+                     if report.whitespace_normalized else "")
+                  + ("; its face corners were rewritten as absolute vertex indices for trimesh"
+                     if report.face_corners_rewritten else ""))
     return EXIT_OK
 
 
 def _scenes_views(args: argparse.Namespace) -> int:
+    from harness.scenes import SceneInputError
     from harness.scenes.ply import read_ply
     from harness.scenes.views import DEFAULT_FOV_Y_DEG, generate_views, write_views
 
     vertices, faces = read_ply(args.scene)
     output = args.output or args.scene.with_suffix(".views.json")
     fov = DEFAULT_FOV_Y_DEG if args.fov_y_deg is None else args.fov_y_deg
-    write_views(output, generate_views(vertices, faces, args.count, args.seed, fov))
+    try:
+        views = generate_views(vertices, faces, args.count, args.seed, fov)
+    except SceneInputError as error:
+        raise SceneInputError(f"{args.scene}: {error}") from None
+    write_views(output, views)
     console.print(str(output))
     return EXIT_OK
 
@@ -205,6 +213,7 @@ COMMANDS = [add_scenes_command, add_sweep_command, add_report_command, add_regre
 
 def main(argv: list[str] | None = None) -> int:
     from harness.config import ConfigError
+    from harness.scenes import SceneInputError
 
     parser = argparse.ArgumentParser(prog="python -m harness", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
@@ -216,6 +225,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as error:
         error_console.print(str(error), markup=False)
         return EXIT_USAGE
+    except SceneInputError as error:
+        error_console.print(str(error), markup=False)
+        return EXIT_FAILURES
     except KeyboardInterrupt:
         error_console.print("interrupted: finished runs are stored; run the sweep again to go on")
         return EXIT_INTERRUPTED

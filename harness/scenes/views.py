@@ -14,12 +14,15 @@ as the inside of a building or a box are not.
 from __future__ import annotations
 
 import json
+import math
+import re
 from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
 from harness.atomic_files import atomic_write
+from harness.scenes import SceneInputError
 from harness.scenes.geometry import bounds
 
 VIEWS_VERSION = 1  # bump when generated views change, so cached view files are remade
@@ -28,36 +31,146 @@ UP = (0.0, 1.0, 0.0)
 GRID_CELLS = 128  # along the longest side of the bounds
 EYE_HEIGHT = 1.7  # metres, or a quarter of the scene's height when that is less
 DIRECTIONS_TRIED = 96
+DECIMALS = 5  # of the coordinates written
+VIEW_KEYS = ("name", "position", "look_at", "up", "fov_y_deg")
+PARALLEL_SINE = 1e-6  # up this close to the view direction counts as along it (as the core counts)
+_VIEW_NAME = re.compile(r"[A-Za-z0-9_-]+")  # as the core accepts
 
 
 def generate_views(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int,
                    fov_y_deg: float = DEFAULT_FOV_Y_DEG) -> list[dict]:
+    """count views placed in the scene; a SceneInputError where no valid view can be placed
+    (a scene without surface, or too small for the coordinates' decimals)."""
+    if count < 1:
+        raise SceneInputError(f"cannot place {count} views: the count must be at least 1")
+    _check_fov(fov_y_deg)
+    _check_surface(vertices, faces)
     rng = np.random.Generator(np.random.PCG64(seed))
     grid = _VoxelGrid(vertices, faces, rng)
-    cameras = grid.spread(grid.eye_height_candidates(), count, rng)
+    candidates = grid.eye_height_candidates()
+    if len(candidates) == 0:
+        raise SceneInputError("cannot place views: the scene has no open space to stand in")
     views = []
-    for index, voxel in enumerate(cameras):
+    for index, voxel in enumerate(grid.spread(candidates, count, rng)):
         position = grid.center(voxel) + rng.uniform(-0.25, 0.25, 3) * grid.voxel
-        views.append({
-            "name": f"view{index}",
-            "position": _rounded(position),
-            "look_at": _rounded(grid.far_target(position, rng)),
-            "up": list(UP),
-            "fov_y_deg": fov_y_deg,
-        })
+        view = {"name": f"view{index}", "position": _rounded(position),
+                "look_at": _rounded(grid.far_target(position, rng)), "up": list(UP), "fov_y_deg": fov_y_deg}
+        problem = view_problem(view)  # the target may round onto the camera in a tiny scene
+        if problem:
+            extent = " x ".join(f"{side:.3g}" for side in grid.high - grid.low)
+            raise SceneInputError(f"cannot place a valid view {index}: {problem} (the scene spans {extent}; "
+                                  f"coordinates have {DECIMALS} decimals)")
+        views.append(view)
     return views
 
 
 def write_views(path: Path, views: list[dict]) -> None:
+    """Writes the views after checking each (see view_problem)."""
+    _check_views(Path(path), views)
     atomic_write(Path(path), (json.dumps({"views": views}, indent=1) + "\n").encode())
 
 
 def read_views(path: Path) -> list[dict]:
-    return json.loads(Path(path).read_text())["views"]
+    """The views of a views JSON, each checked (see view_problem)."""
+    path = Path(path)
+    try:
+        document = json.loads(path.read_bytes())
+    except OSError as error:
+        raise SceneInputError(f"{path}: cannot read: {error.strerror or error}") from None
+    except json.JSONDecodeError as error:
+        raise SceneInputError(f"{path}: not JSON: {error.msg} (line {error.lineno}, column {error.colno})") from None
+    except (ValueError, RecursionError) as error:  # not UTF-8 text, or nested too deep
+        raise SceneInputError(f"{path}: not a JSON text the harness can read: {error}") from None
+    if not isinstance(document, dict) or set(document) != {"views"} or not isinstance(document["views"], list):
+        raise SceneInputError(f'{path}: expected {{"views": [...]}}')
+    _check_views(path, document["views"])
+    return document["views"]
+
+
+def view_problem(view) -> str | None:
+    """What makes a view one the core refuses, in words (None: nothing), checked as the core
+    checks it: the keys are VIEW_KEYS, the name is made of A-Z a-z 0-9 _ -, the points are
+    three finite float32 numbers, look_at is away from position, up is non-zero and not
+    along the view direction, the field of view is within (0, 180) degrees."""
+    if not isinstance(view, dict):
+        return "not an object"
+    if set(view) != set(VIEW_KEYS):
+        return f"has the keys {sorted(map(str, view))}, not {list(VIEW_KEYS)}"
+    if not isinstance(view["name"], str) or not _VIEW_NAME.fullmatch(view["name"]):
+        return f"the name {view['name']!r} is not a non-empty string of A-Z a-z 0-9 _ -"
+    points = {}
+    for key in ("position", "look_at", "up"):
+        points[key] = _point(view[key])
+        if points[key] is None:
+            return f"{key} is not three finite numbers (float32)"
+    if not _is_number(view["fov_y_deg"]) or not 0 < view["fov_y_deg"] < 180:
+        return "fov_y_deg is not a number between 0 and 180"
+    direction, up = points["look_at"] - points["position"], points["up"]
+    if not direction.any():
+        return "look_at is the position"
+    if not up.any():
+        return "up is zero"
+    # In units of the largest component, so that tiny or huge vectors do not under- or overflow.
+    direction, up = direction / np.abs(direction).max(), up / np.abs(up).max()
+    if np.linalg.norm(np.cross(direction, up)) <= PARALLEL_SINE * np.linalg.norm(direction) * np.linalg.norm(up):
+        return "up is along the view direction"
+    return None
+
+
+def _check_views(path: Path, views: list) -> None:
+    if not views:
+        raise SceneInputError(f"{path}: no views")
+    names = set()
+    for index, view in enumerate(views):
+        problem = view_problem(view)
+        if problem:
+            raise SceneInputError(f"{path}: view {index}: {problem}")
+        if view["name"] in names:
+            raise SceneInputError(f"{path}: view {index}: the name {view['name']!r} is taken by an earlier view")
+        names.add(view["name"])
+
+
+def _is_number(value) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an int beyond float range
+        return False
+
+
+def _point(value) -> np.ndarray | None:
+    """The point in float32 as the core reads it (as float64, for exact differences)."""
+    if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(_is_number(c) for c in value):
+        return None
+    point = np.array(value, dtype=np.float64)
+    if not (np.abs(point) <= np.finfo(np.float32).max).all():
+        return None
+    return point.astype(np.float32).astype(np.float64)
+
+
+def _check_fov(fov_y_deg: float) -> None:
+    if not _is_number(fov_y_deg) or not 0 < fov_y_deg < 180:
+        raise SceneInputError(f"cannot place views with a field of view of {fov_y_deg} degrees (0 to 180)")
+
+
+def _check_surface(vertices: np.ndarray, faces: np.ndarray) -> None:
+    """Views need something to look at: a surface with an extent."""
+    if len(faces) == 0:
+        raise SceneInputError("cannot place views: the scene has no triangles")
+    low, high = bounds(vertices, faces)
+    if not (high > low).any():
+        raise SceneInputError("cannot place views: all vertices of the scene are at one point")
+    chunk = 1 << 20  # mostly the first chunk has a triangle with area: bounded memory, early exit
+    for start in range(0, len(faces), chunk):
+        corners = np.asarray(vertices, dtype=np.float64)[faces[start : start + chunk]]
+        if np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]).any():
+            return
+    raise SceneInputError("cannot place views: every triangle of the scene has zero area (no surface to see)")
 
 
 def _rounded(point: np.ndarray) -> list[float]:
-    return [round(float(c), 5) for c in point]
+    return [round(float(c), DECIMALS) for c in point]
 
 
 class _VoxelGrid:
