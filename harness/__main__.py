@@ -131,23 +131,31 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--wbvh", type=Path, help="the core binary (default: $WBVH, build/wbvh, PATH)")
     parser.add_argument("--results-dir", type=Path, default=Path("results"))
     parser.add_argument("--cache-dir", type=Path, default=DEFAULT_CACHE_DIR)
+    parser.add_argument("--executor", choices=("local", "dask"), default="local",
+                        help="local: one run at a time here; dask: each run a task on a Dask worker, one per device")
+    parser.add_argument("--scheduler", help="with --executor dask: the scheduler, tcp://HOST:PORT "
+                                            "(default: start a LocalCluster of two workers here)")
     parser.set_defaults(handler=_sweep)
 
 
 def _sweep(args: argparse.Namespace) -> int:
     from harness.config import expand, load_config
     from harness.store import StoreLocked
-    from harness.sweep import SweepOptions, print_runs, run_sweep
+    from harness.sweep import ExecutorUnavailable, SweepOptions, print_runs, run_sweep
 
+    if args.scheduler and args.executor != "dask":
+        error_console.print("--scheduler is for --executor dask")
+        return EXIT_USAGE
     loaded = load_config(args.config)
     if args.dry_run:
         print_runs(expand(loaded), console)
         return EXIT_OK
     options = SweepOptions(wbvh=args.wbvh, results_dir=args.results_dir, cache_dir=args.cache_dir,
-                           fail_fast=args.fail_fast, rerun_failed=args.rerun_failed)
+                           fail_fast=args.fail_fast, rerun_failed=args.rerun_failed, executor=args.executor,
+                           scheduler=args.scheduler)
     try:
         summary = run_sweep(loaded, options, console)
-    except (StoreLocked, FileNotFoundError) as error:
+    except (StoreLocked, FileNotFoundError, ExecutorUnavailable) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES
     return EXIT_OK if summary.ok else EXIT_FAILURES

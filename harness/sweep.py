@@ -3,10 +3,13 @@ executor, every outcome stored as it arrives."""
 
 from __future__ import annotations
 
+import contextlib
+import json
+import subprocess
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, ContextManager, Iterator, Literal
 
 from rich.console import Console
 from rich.markup import escape
@@ -25,6 +28,10 @@ from harness.store import Provenance, ResultStore, flatten_run
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
 
+class ExecutorUnavailable(Exception):
+    """The executor cannot run anything (no scheduler, or no worker fit to run)."""
+
+
 @dataclass(frozen=True)
 class SweepOptions:
     wbvh: Path | None = None
@@ -32,7 +39,8 @@ class SweepOptions:
     cache_dir: Path = DEFAULT_CACHE_DIR
     fail_fast: bool = False
     rerun_failed: bool = False
-    make_executor: Callable[[Path], Executor] = LocalExecutor
+    executor: Literal["local", "dask"] = "local"
+    scheduler: str | None = None  # dask: tcp://HOST:PORT; None starts a LocalCluster here
 
 
 @dataclass
@@ -65,11 +73,11 @@ def print_runs(runs: list[Run], console: Console) -> None:
 
 def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> SweepSummary:
     config = loaded.config
-    runs = expand(loaded)
     wbvh = find_wbvh(options.wbvh)
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
-    with ResultStore(options.results_dir / config.name) as store:
+    with _open_executor(options, wbvh, console) as executor, ResultStore(options.results_dir / config.name) as store:
+        runs = expand_on_devices(loaded, getattr(executor, "device_names", lambda: local_device_names(wbvh)))
         attempted = store.attempted(provenance.binary_sha256)
         pending = [run for run in runs
                    if attempted.get(run.run_key) is None
@@ -83,12 +91,37 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
         try:
             if pending:
                 scenes = _prepare_scenes(pending, options.cache_dir, console)
-                _run_all(pending, scenes, wbvh, store, provenance, options, config.unstable_threshold, console,
+                _run_all(pending, scenes, executor, store, provenance, options, config.unstable_threshold, console,
                          summary)
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
     return summary
+
+
+def _open_executor(options: SweepOptions, wbvh: Path, console: Console) -> ContextManager[Executor]:
+    if options.executor == "dask":
+        from harness.dask_executor import DaskExecutor  # distributed loads slowly: only when asked for
+        return DaskExecutor(wbvh, options.scheduler, console, worker_cache=options.cache_dir / "by-sha256")
+    return contextlib.nullcontext(LocalExecutor(wbvh))
+
+
+def expand_on_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[Run]:
+    """The config's runs; with `devices:`, the whole study once per device, each run pinned
+    to its device by name (its run key, and the device_selector column, tell them apart)."""
+    devices = loaded.config.devices
+    if devices is None:
+        return expand(loaded)
+    names = device_names() if devices == "all" else devices
+    return [run for name in names
+            for run in expand(replace(loaded, config=loaded.config.model_copy(update={"device": name,
+                                                                                      "devices": None})))]
+
+
+def local_device_names(wbvh: Path) -> list[str]:
+    """The names of the devices this machine's wbvh sees."""
+    result = subprocess.run([str(wbvh), "--json", "info"], capture_output=True, text=True, timeout=120, check=True)
+    return [device["name"] for device in json.loads(result.stdout)["devices"]]
 
 
 def _scene_key(run: Run) -> tuple[str, str]:
@@ -106,7 +139,7 @@ def _prepare_scenes(runs: list[Run], cache_dir: Path, console: Console) -> dict[
     return prepared
 
 
-def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh: Path, store: ResultStore,
+def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], executor: Executor, store: ResultStore,
              provenance: Provenance, options: SweepOptions, unstable_threshold: float, console: Console,
              summary: SweepSummary) -> None:
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -120,7 +153,8 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh
                 progress.update(bar, description=describe(run))
                 yield Task(run, scenes[_scene_key(run)], store.directory / "images" / run.run_key)
 
-        for outcome in options.make_executor(wbvh).run(tasks()):
+        worker_bars: dict[str, int] = {}  # runs done per Dask worker
+        for outcome in executor.run(tasks()):
             rows = None
             if outcome.status == Status.DONE:
                 try:
@@ -130,6 +164,11 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh
             store.record(outcome, provenance, rows)
             summary.counts[str(outcome.status)] += 1
             progress.advance(bar)
+            worker = getattr(executor, "worker_of", {}).get(outcome.run.run_key)
+            if worker is not None:
+                if worker not in worker_bars:
+                    worker_bars[worker] = progress.add_task(f"  worker {escape(worker)}", total=None)
+                progress.advance(worker_bars[worker])
             if outcome.status != Status.DONE:
                 style = "yellow" if outcome.status == Status.UNSUPPORTED else "red"
                 progress.console.print(f"[{style}]{outcome.status}[/]: {escape(describe(outcome.run))}: "

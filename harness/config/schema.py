@@ -242,6 +242,9 @@ class Config(BaseModel):
     spp: _render_setting("spp") = 15  # type: ignore[valid-type]
     bounces: _render_setting("bounces") = 8  # type: ignore[valid-type]
     device: Annotated[int, Field(ge=0)] | str | None = None  # index or name substring; None: the core picks
+    # The devices to run the whole study on, each by a substring of its name (`wbvh info --json`; with
+    # --executor dask, each worker's device), or all: once on every device there is. None: on one device.
+    devices: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)] | Literal["all"] | None = None
     repetitions: _render_setting("repeat") = 5  # type: ignore[valid-type]
     timeout_s: Annotated[float, Field(gt=0)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
@@ -281,6 +284,11 @@ def semantic_problems(config: Config) -> list[Problem]:
     for constraint in CONSTRAINTS:
         if not constraint.holds(settings):
             problems.append(Problem(("spp",), f"the core requires {constraint.rule} ({constraint.message})"))
+    if config.device is not None and config.devices is not None:
+        problems.append(Problem(("devices",), "device and devices exclude each other: pin one device or list them"))
+    if isinstance(config.devices, list):
+        problems += [Problem(("devices", index), f"{name!r} is listed twice")
+                     for index, name in enumerate(config.devices) if name in config.devices[:index]]
     sweep = config.sweep.model_dump(exclude_none=True)
     zipped = config.zip.model_dump(exclude_none=True)
     for block, axes in (("sweep", sweep), ("zip", zipped)):

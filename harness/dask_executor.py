@@ -1,0 +1,291 @@
+"""Runs on Dask workers, one per device, on as many machines as there are: each run is a
+task that asks for the worker's one GPU resource, so no two runs share a device while
+timed. Outcomes come back to the driver as they finish; the driver alone writes the store.
+
+A worker runs its own `wbvh` ($WBVH, build/wbvh or PATH where it started) on its own
+device ($WBVH_DEVICE, an index or name substring, else the core's choice), and keeps the
+scene files the driver ships it by sha256 in $WBVH_WORKER_CACHE. Before the first run the
+driver checks every worker: one whose wbvh differs from the driver's, or reads another
+JSON schema, is refused and runs nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+from dataclasses import dataclass, replace
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import dask
+from distributed import Client, Future, KilledWorker, LocalCluster, as_completed, get_worker
+from rich.console import Console
+from rich.markup import escape
+
+from harness.core_output import IMAGES, SCENE, TRACE
+from harness.hashing import sha256_file
+from harness.runner import Outcome, Status, Task, execute, find_wbvh
+from harness.scenes import DEFAULT_CACHE_DIR
+from harness.sweep import ExecutorUnavailable
+
+GPU = "GPU"  # the resource each worker has one of, and each run asks for
+DEVICE_ENV, CACHE_ENV = "WBVH_DEVICE", "WBVH_WORKER_CACHE"
+DEFAULT_WORKER_CACHE = DEFAULT_CACHE_DIR / "by-sha256"
+# A run whose worker dies is run once more elsewhere; a second death marks it failed.
+ALLOWED_FAILURES = 1
+
+
+@dataclass(frozen=True)
+class WorkerInfo:
+    """What the driver checks of a worker and places runs by."""
+
+    address: str
+    name: str
+    wbvh: str
+    binary_sha256: str
+    schema_version: int
+    device_index: int
+    device_name: str
+
+
+def _core_json(wbvh: Path, *arguments: str) -> dict[str, Any]:
+    result = subprocess.run([str(wbvh), *arguments], capture_output=True, text=True, timeout=120)
+    if result.returncode != 0:
+        raise RuntimeError(f"{wbvh} {' '.join(arguments)}: exit {result.returncode}: {result.stderr.strip()}")
+    return json.loads(result.stdout)
+
+
+def core_identity(wbvh: Path) -> tuple[str, int]:
+    """The sha256 of a wbvh binary and the schema version of its JSON."""
+    return sha256_file(wbvh), _core_json(wbvh, "--json", "params")["schema_version"]
+
+
+def describe_worker() -> dict[str, Any]:
+    """Runs on a worker (client.run): its wbvh, that binary's identity, and its device."""
+    wbvh = find_wbvh(None)
+    binary_sha256, schema_version = core_identity(wbvh)
+    selector = os.environ.get(DEVICE_ENV)
+    info = _core_json(wbvh, *(["--device", selector] if selector else []), "--json", "info")
+    device = info["devices"][info["selected_device"]]
+    return {"wbvh": str(wbvh), "binary_sha256": binary_sha256, "schema_version": schema_version,
+            "device_index": device["index"], "device_name": device["name"]}
+
+
+@functools.cache
+def _device_index() -> int:
+    """This worker's device, found once per worker process."""
+    return describe_worker()["device_index"]
+
+
+def _worker_cache() -> Path:
+    return Path(os.environ.get(CACHE_ENV, str(DEFAULT_WORKER_CACHE)))
+
+
+def missing_files(digests: list[str]) -> list[str]:
+    """Runs on a worker: the scene files (by sha256) it does not have yet."""
+    return [digest for digest in digests if not (_worker_cache() / digest).is_file()]
+
+
+def store_file(digest: str, data: bytes) -> None:
+    """Runs on a worker: keeps a shipped file under its sha256 (written whole, then renamed)."""
+    cache = _worker_cache()
+    cache.mkdir(parents=True, exist_ok=True)
+    partial = cache / f".{digest}.{os.getpid()}.partial"
+    partial.write_bytes(data)
+    partial.replace(cache / digest)
+
+
+def stop_runs() -> int:
+    """Runs on a worker: kills the wbvh runs it has started (Dask cannot stop a running
+    task), so that nothing keeps timing after the driver stopped. Returns how many."""
+    wbvh = str(find_wbvh(None))
+    stopped = 0
+    for entry in Path("/proc").iterdir():
+        try:
+            parent = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+            program = (entry / "cmdline").read_bytes().split(b"\0")[0].decode()
+        except (OSError, ValueError, IndexError):
+            continue
+        if parent == os.getpid() and program == wbvh:
+            try:
+                os.killpg(int(entry.name), signal.SIGKILL)  # each run leads its own process group
+                stopped += 1
+            except ProcessLookupError:
+                pass
+    return stopped
+
+
+def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[str, Outcome]:
+    """Runs one task on this worker's device with its own wbvh and its copies of the scene
+    files; images come back as bytes. Returns the worker's name and the outcome, which
+    reads as if the run had run on the driver (its run, scene and image paths)."""
+    wbvh = find_wbvh(None)
+    device = _device_index()
+    cache = _worker_cache()
+    scene = replace(task.scene, ply=cache / ply_sha256, views=cache / views_sha256)
+    with tempfile.TemporaryDirectory(prefix="wbvh-images-") as images:
+        outcome = execute(wbvh, Task(replace(task.run, device=device), scene,
+                                     None if task.image_dir is None else Path(images)))
+        document = outcome.document
+        if document is not None:
+            document[SCENE]["path"] = str(task.scene.ply)
+            if document[TRACE].get(IMAGES):
+                document[TRACE][IMAGES] = [{"name": Path(path).name, "data": Path(path).read_bytes()}
+                                           for path in document[TRACE][IMAGES]]
+    return str(get_worker().name), replace(outcome, run=task.run)
+
+
+def _failure(task: Task, reason: str) -> Outcome:
+    return Outcome(task.run, Status.FAILED, None, reason, "", None, 0.0,
+                   datetime.now(timezone.utc).isoformat(timespec="seconds"))
+
+
+class DaskExecutor:
+    """Runs tasks on the workers of a Dask scheduler (tcp://HOST:PORT), or of a LocalCluster
+    it starts itself when given none (two processes here, each with one GPU resource)."""
+
+    def __init__(self, wbvh: Path, scheduler: str | None, console: Console, local_workers: int = 2,
+                 worker_cache: Path | None = None):
+        self.wbvh = wbvh
+        self.scheduler = scheduler
+        self.console = console
+        self.local_workers = local_workers
+        self.worker_cache = worker_cache
+        self.workers: list[WorkerInfo] = []  # the checked ones
+        self.worker_of: dict[str, str] = {}  # run_key -> name of the worker that ran it
+        self._cluster: LocalCluster | None = None
+        self._client: Client | None = None
+
+    def __enter__(self) -> "DaskExecutor":
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            if self.scheduler is None:
+                environment = {"WBVH": str(self.wbvh),
+                               **({CACHE_ENV: str(self.worker_cache)} if self.worker_cache else {})}
+                self._cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                                             resources={GPU: 1}, env=environment, dashboard_address=":0")
+                self._client = Client(self._cluster)
+            else:
+                try:
+                    self._client = Client(self.scheduler, timeout=30)
+                except OSError as error:
+                    raise ExecutorUnavailable(f"cannot reach the Dask scheduler {self.scheduler}: {error}") from None
+        try:
+            self._check_workers()
+        except BaseException:
+            self.__exit__()
+            raise
+        dashboard = self._client.scheduler_info().get("services", {}).get("dashboard")
+        if dashboard is not None:
+            self.console.print(f"Dask dashboard: {escape(self._client.dashboard_link)}")
+        return self
+
+    def __exit__(self, *exc_info) -> None:
+        if self._client is not None:
+            self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+        self._client = self._cluster = None
+
+    def _check_workers(self) -> None:
+        """Keeps the workers whose wbvh is the driver's (same sha256, same JSON schema);
+        says why each other is refused."""
+        binary_sha256, schema_version = core_identity(self.wbvh)
+        answers = self._client.run(describe_worker, on_error="return")
+        if not answers:
+            raise ExecutorUnavailable(f"the Dask scheduler {self._client.scheduler.address} has no workers; start them "
+                                 f'with: dask worker {self._client.scheduler.address} --resources "{GPU}=1" '
+                                 "--nworkers 1")
+        names = {address: str(worker["name"]) for address, worker in self._client.scheduler_info()["workers"].items()}
+        for address, answer in sorted(answers.items()):
+            name = names.get(address, address)
+            if isinstance(answer, BaseException):
+                self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): its wbvh cannot be "
+                                   f"described: {escape(str(answer))}", highlight=False)
+                continue
+            worker = WorkerInfo(address, name, **answer)
+            if worker.binary_sha256 != binary_sha256:
+                self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): its wbvh {worker.wbvh} has "
+                                   f"sha256 {worker.binary_sha256}, the driver's {self.wbvh} has {binary_sha256}",
+                                   highlight=False)
+            elif worker.schema_version != schema_version:
+                self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): its wbvh writes JSON schema "
+                                   f"version {worker.schema_version}, the driver's {schema_version}", highlight=False)
+            else:
+                self.workers.append(worker)
+        if not self.workers:
+            raise ExecutorUnavailable("no worker passed the check: every worker's wbvh must be the driver's build")
+        self.console.print(f"{len(self.workers)} Dask workers: " + ", ".join(
+            f"{w.name} ({w.device_name})" for w in self.workers), highlight=False)
+
+    def device_names(self) -> list[str]:
+        """The devices of the checked workers, each once."""
+        return list(dict.fromkeys(worker.device_name for worker in self.workers))
+
+    def _workers_for(self, device: int | str | None) -> list[str]:
+        """The addresses of the checked workers that may run a run pinned to device: those
+        with that device index, or whose device name contains it (the core's rule)."""
+        return [w.address for w in self.workers
+                if device is None or (w.device_index == device if isinstance(device, int) else device in w.device_name)]
+
+    def _ship_scenes(self, files: dict[str, Path]) -> None:
+        """Copies to each checked worker the scene files (sha256 -> driver path) it lacks."""
+        addresses = [worker.address for worker in self.workers]
+        lacking = self._client.run(missing_files, list(files), workers=addresses)
+        for address, digests in lacking.items():
+            for digest in digests:
+                self._client.run(store_file, digest, files[digest].read_bytes(), workers=[address])
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
+        tasks = list(tasks)
+        digests = {path: sha256_file(path) for task in tasks for path in (task.scene.ply, task.scene.views)}
+        self._ship_scenes({digest: path for path, digest in digests.items()})
+        futures: dict[Future, Task] = {}
+        for task in tasks:
+            workers = self._workers_for(task.run.device)
+            if not workers:
+                yield _failure(task, f"no checked Dask worker has the device {task.run.device!r}")
+                continue
+            future = self._client.submit(run_on_worker, task, digests[task.scene.ply], digests[task.scene.views],
+                                         key=f"wbvh-run-{task.run.run_key}", resources={GPU: 1}, workers=workers,
+                                         allow_other_workers=False, retries=1, pure=False)
+            futures[future] = task
+        try:
+            for future in as_completed(list(futures)):
+                task = futures.pop(future)
+                if future.status == "finished":
+                    worker, outcome = future.result()
+                    self.worker_of[task.run.run_key] = worker
+                    yield _with_images(outcome, task.image_dir)
+                elif isinstance(future.exception(), KilledWorker):
+                    yield _failure(task, f"its Dask worker died while running it, {ALLOWED_FAILURES + 1} times")
+                else:
+                    error = future.exception()
+                    yield _failure(task, f"on its Dask worker: {type(error).__name__}: {error}")
+        finally:
+            if futures:  # stopped early (fail-fast, Ctrl-C): nothing may keep running
+                self._client.cancel(list(futures), force=True)
+                self._client.run(stop_runs, on_error="return")
+
+
+def _with_images(outcome: Outcome, image_dir: Path | None) -> Outcome:
+    """Writes the images a worker sent back into the run's image folder here, and names
+    them there, as a run on the driver would."""
+    document = outcome.document
+    if document is None or image_dir is None or not document[TRACE].get(IMAGES):
+        return outcome
+    if image_dir.exists():
+        shutil.rmtree(image_dir)  # an attempt of the run that did not finish
+    image_dir.mkdir(parents=True)
+    paths = []
+    for image in document[TRACE][IMAGES]:
+        path = image_dir / image["name"]
+        path.write_bytes(image["data"])
+        paths.append(str(path))
+    document[TRACE][IMAGES] = paths
+    return outcome
