@@ -1,0 +1,153 @@
+"""Sweeps through Dask workers (harness.dask_executor) on lavapipe: the same rows as a local
+sweep, nothing lost or doubled when a worker dies mid-run, a worker with another wbvh
+refused by name, and `devices:` repeating the study per device."""
+
+import io
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import psutil
+import pytest
+import yaml
+from distributed import Client, LocalCluster
+from rich.console import Console
+
+from harness.config import ConfigError, expand, load_config
+from harness.dask_executor import GPU, DaskExecutor
+from harness.hashing import sha256_file
+from harness.results_query import load_results, scene_method_summary, sources
+from harness.sweep import SweepOptions, expand_on_devices, run_sweep
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG = REPO / "tests" / "fixtures" / "dask_sweep.yaml"  # configs/ci.yaml's methods, one small scene
+# What differs between two sweeps of the same runs: the timings, when they ran, where images went.
+TIMED = ("ms", "mrps", "spread", "unstable", "finished_at", "wall_s", "image_path")
+
+
+def _timed(column: str) -> bool:
+    return column.startswith((*TIMED, "build_times_ms_", "view_clock_ms_", "view_total_ms")) or "mrps" in column
+
+
+def _sorted(table: pd.DataFrame) -> pd.DataFrame:
+    return table.sort_values(["run_key", "view", "ray_kind"]).reset_index(drop=True)
+
+
+def _sweep(wbvh: Path, results: Path, cache: Path, executor: str) -> pd.DataFrame:
+    output = io.StringIO()
+    options = SweepOptions(wbvh=wbvh, results_dir=results, cache_dir=cache, executor=executor)
+    summary = run_sweep(load_config(CONFIG), options, Console(file=output, width=200))
+    assert summary.ok and summary.counts["done"] == 5, output.getvalue()
+    return pd.read_parquet(results / "dask-ci" / "results.parquet")
+
+
+def test_dask_sweep_gives_the_rows_of_a_local_sweep(wbvh, tmp_path):
+    local = _sorted(_sweep(wbvh, tmp_path / "local", tmp_path / "cache", "local"))
+    dask = _sorted(_sweep(wbvh, tmp_path / "dask", tmp_path / "cache", "dask"))
+
+    assert len(dask) == len(local) == 5 * 2 * 2  # runs x views x ray kinds
+    assert list(dask.columns) == list(local.columns)
+    compared = [column for column in local.columns if not _timed(column)]
+    assert {"arity", "build_stats_sah_cost", "counters_nodes_visited", "verify_passed", "device_name"} <= set(compared)
+    pd.testing.assert_frame_equal(dask[compared], local[compared])
+    assert dask["verify_passed"].all()
+    # The images the workers rendered came back into the results folder, as a local sweep's do.
+    for path in dask["image_path"]:
+        assert Path(path).is_file() and Path(path).is_relative_to(tmp_path / "dask" / "dask-ci" / "images")
+
+    # One results table holding two devices: the report compares them side by side, as two tables.
+    other = dask.assign(device_name="Another GPU", run_key=dask["run_key"] + "x")
+    merged = tmp_path / "merged" / "results.parquet"
+    merged.parent.mkdir()
+    pd.concat([dask, other]).to_parquet(merged)
+    frame = load_results([merged.parent])
+    device = dask["device_name"][0]
+    assert set(sources(frame)) == {device, "Another GPU"}
+    summary = scene_method_summary(frame)
+    assert summary.groupby("source")["method"].nunique().to_dict() == {device: 5, "Another GPU": 5}
+
+
+def _descendants_running_wbvh(process: psutil.Process, wbvh: Path) -> list[psutil.Process]:
+    found = []
+    for child in process.children(recursive=True):
+        try:
+            if child.cmdline()[:1] == [str(wbvh)]:
+                found.append(child)
+        except psutil.NoSuchProcess:
+            continue
+    return found
+
+
+def test_a_worker_killed_mid_run_loses_nothing_and_doubles_nothing(wbvh, tmp_path):
+    command = [sys.executable, "-m", "harness", "sweep", str(CONFIG), "--executor", "dask", "--wbvh", str(wbvh),
+               "--results-dir", str(tmp_path / "results"), "--cache-dir", str(tmp_path / "cache")]
+    driver = subprocess.Popen(command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    driver_process = psutil.Process(driver.pid)
+    deadline = time.monotonic() + 120
+    killed = None
+    while killed is None and time.monotonic() < deadline and driver.poll() is None:
+        runs = _descendants_running_wbvh(driver_process, wbvh)
+        if runs:
+            killed = runs[0].parent()  # the worker process running it
+            os.kill(killed.pid, signal.SIGKILL)
+        time.sleep(0.1)
+    output, _ = driver.communicate(timeout=300)
+    assert killed is not None, "no run was seen running: " + output[-3000:]
+    assert driver.returncode == 0, output[-3000:]
+
+    statuses = pd.read_parquet(tmp_path / "results" / "dask-ci" / "status.parquet")
+    assert len(statuses) == 5 and (statuses["status"] == "done").all(), statuses[["method", "status", "reason"]]
+    table = pd.read_parquet(tmp_path / "results" / "dask-ci" / "results.parquet")
+    assert len(table) == 5 * 2 * 2
+    assert not table.duplicated(["run_key", "view", "ray_kind"]).any()
+
+
+def test_a_worker_with_another_wbvh_is_refused_by_name(wbvh, tmp_path):
+    odd = tmp_path / "odd" / "wbvh"
+    odd.parent.mkdir()
+    shutil.copy2(wbvh, odd)
+    with odd.open("ab") as binary:
+        binary.write(b"\0")  # still runs; another sha256
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, resources={GPU: 1},
+                      env={"WBVH": str(wbvh)}, dashboard_address=None) as cluster:
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", cluster.scheduler_address,
+                                   "--name", "odd-one", "--resources", f"{GPU}=1", "--nworkers", "1",
+                                   "--nthreads", "1", "--no-dashboard"],
+                                  cwd=REPO, env={**os.environ, "WBVH": str(odd)},
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            with Client(cluster) as client:
+                client.wait_for_workers(2, timeout=120)
+            output = io.StringIO()
+            with DaskExecutor(wbvh, cluster.scheduler_address, Console(file=output, width=400)) as executor:
+                assert [w.name for w in executor.workers] == ["0"]
+            text = output.getvalue()
+            assert "refused worker odd-one" in text
+            assert sha256_file(odd) in text and sha256_file(wbvh) in text, text
+        finally:
+            worker.terminate()
+            worker.wait(timeout=60)
+
+
+def test_devices_repeat_the_study_on_each_device(tmp_path):
+    config = yaml.safe_load(CONFIG.read_text())
+    path = tmp_path / "devices.yaml"
+    path.write_text(yaml.safe_dump({**config, "devices": ["GPU A", "GPU B"]}))
+    study = expand(load_config(CONFIG))
+    pinned = expand_on_devices(load_config(path), device_names=lambda: pytest.fail("devices are listed"))
+    assert [run.device for run in pinned] == ["GPU A"] * len(study) + ["GPU B"] * len(study)
+    assert len({run.run_key for run in pinned}) == 2 * len(study)
+    assert [run.method for run in pinned] == [run.method for run in study] * 2
+
+    path.write_text(yaml.safe_dump({**config, "devices": "all"}))
+    every = expand_on_devices(load_config(path), device_names=lambda: ["GPU A", "GPU B", "GPU C"])
+    assert sorted({run.device for run in every}) == ["GPU A", "GPU B", "GPU C"]
+
+    path.write_text(yaml.safe_dump({**config, "devices": ["GPU A"], "device": 0}))
+    with pytest.raises(ConfigError, match="device and devices exclude each other"):
+        load_config(path)
