@@ -12,7 +12,9 @@ JSON schema, is refused and runs nothing.
 from __future__ import annotations
 
 import functools
+import importlib.util
 import json
+import logging
 import os
 import shutil
 import signal
@@ -24,7 +26,7 @@ from pathlib import Path
 from typing import Any, Iterable, Iterator
 
 import dask
-from distributed import Client, Future, KilledWorker, LocalCluster, as_completed, get_worker
+from distributed import Client, Future, KilledWorker, LocalCluster, get_worker, wait
 from rich.console import Console
 from rich.markup import escape
 
@@ -39,6 +41,7 @@ DEVICE_ENV, CACHE_ENV = "WBVH_DEVICE", "WBVH_WORKER_CACHE"
 DEFAULT_WORKER_CACHE = DEFAULT_CACHE_DIR / "by-sha256"
 # A run whose worker dies is run once more elsewhere; a second death marks it failed.
 ALLOWED_FAILURES = 1
+WATCH_S = 5.0  # how often the driver looks whether the workers a run waits for are still there
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,11 @@ def describe_worker() -> dict[str, Any]:
 def _device_index() -> int:
     """This worker's device, found once per worker process."""
     return describe_worker()["device_index"]
+
+
+def dashboard_runs(dask_scheduler: Any) -> bool:
+    """Runs on the scheduler: whether it serves its dashboard (which needs bokeh there)."""
+    return "dashboard" in dask_scheduler.services and importlib.util.find_spec("bokeh") is not None
 
 
 def _worker_cache() -> Path:
@@ -168,7 +176,8 @@ class DaskExecutor:
                 environment = {"WBVH": str(self.wbvh),
                                **({CACHE_ENV: str(self.worker_cache)} if self.worker_cache else {})}
                 self._cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
-                                             resources={GPU: 1}, env=environment, dashboard_address=":0")
+                                             resources={GPU: 1}, env=environment, dashboard_address=":0",
+                                             silence_logs=logging.ERROR)
                 self._client = Client(self._cluster)
             else:
                 try:
@@ -180,8 +189,7 @@ class DaskExecutor:
         except BaseException:
             self.__exit__()
             raise
-        dashboard = self._client.scheduler_info().get("services", {}).get("dashboard")
-        if dashboard is not None:
+        if self._client.run_on_scheduler(dashboard_runs):
             self.console.print(f"Dask dashboard: {escape(self._client.dashboard_link)}")
         return self
 
@@ -246,6 +254,7 @@ class DaskExecutor:
         digests = {path: sha256_file(path) for task in tasks for path in (task.scene.ply, task.scene.views)}
         self._ship_scenes({digest: path for path, digest in digests.items()})
         futures: dict[Future, Task] = {}
+        allowed: dict[Future, list[str]] = {}  # the checked workers that may run it
         for task in tasks:
             workers = self._workers_for(task.run.device)
             if not workers:
@@ -254,23 +263,33 @@ class DaskExecutor:
             future = self._client.submit(run_on_worker, task, digests[task.scene.ply], digests[task.scene.views],
                                          key=f"wbvh-run-{task.run.run_key}", resources={GPU: 1}, workers=workers,
                                          allow_other_workers=False, retries=1, pure=False)
-            futures[future] = task
+            futures[future], allowed[future] = task, workers
         try:
-            for future in as_completed(list(futures)):
-                task = futures.pop(future)
-                if future.status == "finished":
-                    worker, outcome = future.result()
-                    self.worker_of[task.run.run_key] = worker
-                    yield _with_images(outcome, task.image_dir)
-                elif isinstance(future.exception(), KilledWorker):
-                    yield _failure(task, f"its Dask worker died while running it, {ALLOWED_FAILURES + 1} times")
-                else:
-                    error = future.exception()
-                    yield _failure(task, f"on its Dask worker: {type(error).__name__}: {error}")
+            while futures:
+                try:
+                    finished, _ = wait(list(futures), timeout=WATCH_S, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    finished = set()
+                alive = set(self._client.scheduler_info()["workers"])
+                for future in [f for f in futures if f not in finished and not alive.intersection(allowed[f])]:
+                    future.cancel()  # would wait forever: a worker that joins later is not checked
+                    yield _failure(futures.pop(future), "every checked Dask worker that could run it has gone")
+                for future in finished:
+                    yield self._outcome(future, futures.pop(future))
         finally:
             if futures:  # stopped early (fail-fast, Ctrl-C): nothing may keep running
                 self._client.cancel(list(futures), force=True)
                 self._client.run(stop_runs, on_error="return")
+
+    def _outcome(self, future: Future, task: Task) -> Outcome:
+        if future.status == "finished":
+            worker, outcome = future.result()
+            self.worker_of[task.run.run_key] = worker
+            return _with_images(outcome, task.image_dir)
+        error = future.exception()
+        if isinstance(error, KilledWorker):
+            return _failure(task, f"its Dask worker died while running it, {ALLOWED_FAILURES + 1} times")
+        return _failure(task, f"on its Dask worker: {type(error).__name__}: {error}")
 
 
 def _with_images(outcome: Outcome, image_dir: Path | None) -> Outcome:

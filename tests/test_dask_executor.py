@@ -72,11 +72,14 @@ def test_dask_sweep_gives_the_rows_of_a_local_sweep(wbvh, tmp_path):
     assert summary.groupby("source")["method"].nunique().to_dict() == {device: 5, "Another GPU": 5}
 
 
-def _descendants_running_wbvh(process: psutil.Process, wbvh: Path) -> list[psutil.Process]:
+def _runs_on_workers(driver: psutil.Process, wbvh: Path) -> list[psutil.Process]:
+    """The wbvh runs under the driver's worker processes (not its own wbvh calls, nor the
+    workers' checks, which name no scene)."""
     found = []
-    for child in process.children(recursive=True):
+    for child in driver.children(recursive=True):
         try:
-            if child.cmdline()[:1] == [str(wbvh)]:
+            command = child.cmdline()
+            if command[:1] == [str(wbvh)] and "--scene" in command and child.ppid() != driver.pid:
                 found.append(child)
         except psutil.NoSuchProcess:
             continue
@@ -91,7 +94,7 @@ def test_a_worker_killed_mid_run_loses_nothing_and_doubles_nothing(wbvh, tmp_pat
     deadline = time.monotonic() + 120
     killed = None
     while killed is None and time.monotonic() < deadline and driver.poll() is None:
-        runs = _descendants_running_wbvh(driver_process, wbvh)
+        runs = _runs_on_workers(driver_process, wbvh)
         if runs:
             killed = runs[0].parent()  # the worker process running it
             os.kill(killed.pid, signal.SIGKILL)
