@@ -41,6 +41,7 @@ DEVICE_ENV, CACHE_ENV = "WBVH_DEVICE", "WBVH_WORKER_CACHE"
 DEFAULT_WORKER_CACHE = DEFAULT_CACHE_DIR / "by-sha256"
 # A run whose worker dies is run once more elsewhere; a second death marks it failed.
 ALLOWED_FAILURES = 1
+LOCAL_WORKERS = 2  # the LocalCluster started when no scheduler is given
 WATCH_S = 5.0  # how often the driver looks whether the workers a run waits for are still there
 
 
@@ -156,14 +157,13 @@ def _failure(task: Task, reason: str) -> Outcome:
 
 class DaskExecutor:
     """Runs tasks on the workers of a Dask scheduler (tcp://HOST:PORT), or of a LocalCluster
-    it starts itself when given none (two processes here, each with one GPU resource)."""
+    it starts itself when given none (LOCAL_WORKERS processes here, each with one GPU
+    resource; worker_cache is their scene cache)."""
 
-    def __init__(self, wbvh: Path, scheduler: str | None, console: Console, local_workers: int = 2,
-                 worker_cache: Path | None = None):
+    def __init__(self, wbvh: Path, scheduler: str | None, console: Console, worker_cache: Path | None = None):
         self.wbvh = wbvh
         self.scheduler = scheduler
         self.console = console
-        self.local_workers = local_workers
         self.worker_cache = worker_cache
         self.workers: list[WorkerInfo] = []  # the checked ones
         self.worker_of: dict[str, str] = {}  # run_key -> name of the worker that ran it
@@ -175,7 +175,7 @@ class DaskExecutor:
             if self.scheduler is None:
                 environment = {"WBVH": str(self.wbvh),
                                **({CACHE_ENV: str(self.worker_cache)} if self.worker_cache else {})}
-                self._cluster = LocalCluster(n_workers=self.local_workers, threads_per_worker=1, processes=True,
+                self._cluster = LocalCluster(n_workers=LOCAL_WORKERS, threads_per_worker=1, processes=True,
                                              resources={GPU: 1}, env=environment, dashboard_address=":0",
                                              silence_logs=logging.ERROR)
                 self._client = Client(self._cluster)
@@ -206,9 +206,9 @@ class DaskExecutor:
         binary_sha256, schema_version = core_identity(self.wbvh)
         answers = self._client.run(describe_worker, on_error="return")
         if not answers:
-            raise ExecutorUnavailable(f"the Dask scheduler {self._client.scheduler.address} has no workers; start them "
-                                 f'with: dask worker {self._client.scheduler.address} --resources "{GPU}=1" '
-                                 "--nworkers 1")
+            address = self._client.scheduler.address
+            raise ExecutorUnavailable(f"the Dask scheduler {address} has no workers; start them with: dask worker "
+                                      f'{address} --resources "{GPU}=1" --nworkers 1')
         names = {address: str(worker["name"]) for address, worker in self._client.scheduler_info()["workers"].items()}
         for address, answer in sorted(answers.items()):
             name = names.get(address, address)
@@ -251,20 +251,24 @@ class DaskExecutor:
 
     def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
         tasks = list(tasks)
-        digests = {path: sha256_file(path) for task in tasks for path in (task.scene.ply, task.scene.views)}
+        paths = dict.fromkeys(path for task in tasks for path in (task.scene.ply, task.scene.views))
+        digests = {path: sha256_file(path) for path in paths}
         self._ship_scenes({digest: path for path, digest in digests.items()})
         futures: dict[Future, Task] = {}
         allowed: dict[Future, list[str]] = {}  # the checked workers that may run it
+        unplaceable = []
         for task in tasks:
             workers = self._workers_for(task.run.device)
             if not workers:
-                yield _failure(task, f"no checked Dask worker has the device {task.run.device!r}")
+                unplaceable.append(task)
                 continue
             future = self._client.submit(run_on_worker, task, digests[task.scene.ply], digests[task.scene.views],
                                          key=f"wbvh-run-{task.run.run_key}", resources={GPU: 1}, workers=workers,
                                          allow_other_workers=False, retries=1, pure=False)
             futures[future], allowed[future] = task, workers
         try:
+            for task in unplaceable:
+                yield _failure(task, f"no checked Dask worker has the device {task.run.device!r}")
             while futures:
                 try:
                     finished, _ = wait(list(futures), timeout=WATCH_S, return_when="FIRST_COMPLETED")
