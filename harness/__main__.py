@@ -135,13 +135,13 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from harness.config import expand, load_config
+    from harness.config import load_config
     from harness.store import StoreLocked
-    from harness.sweep import SweepOptions, print_runs, run_sweep
+    from harness.sweep import SweepOptions, print_plan, run_sweep
 
     loaded = load_config(args.config)
     if args.dry_run:
-        print_runs(expand(loaded), console)
+        print_plan(loaded, console)
         return EXIT_OK
     options = SweepOptions(wbvh=args.wbvh, results_dir=args.results_dir, cache_dir=args.cache_dir,
                            fail_fast=args.fail_fast, rerun_failed=args.rerun_failed)

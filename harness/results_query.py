@@ -4,6 +4,8 @@ and MRays/s over the views of a run."""
 
 from __future__ import annotations
 
+import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Sequence
 
@@ -15,11 +17,15 @@ from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, 
                                  RAY_KINDS, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
 
 RESULTS_FILE = "results.parquet"
+STATUS_FILE = "status.parquet"
+STUDY_FILE = "study.json"  # harness.study writes it
+PICTURES_FILE = "pictures.json"  # Figure 4's renders (harness.sweep.render_pictures): scene -> image
 RENDER_SETTINGS = ("resolution", "spp", "bounces")
 CONFIGURATION = (*METHOD_PARAMETERS, *RENDER_SETTINGS)
 # One run of one source: the same configuration measured again is the same run.
 RUN_IDENTITY = ("source", "scene", "method", *CONFIGURATION)
 PAPER_REFERENCE_METHOD = "Binary"
+CPU_BACKEND = "embree"
 
 
 def results_file(path: Path) -> Path:
@@ -67,9 +73,16 @@ def sources(frame: pd.DataFrame) -> list[str]:
 
 def method_order(frame: pd.DataFrame) -> list[str]:
     """Methods by arity, then language, then node layout, then name: the paper's Binary,
-    Wide4, Wide4 Slang, Wide6, Wide8 (quantized layouts after the full one)."""
-    methods = frame.drop_duplicates("method")[["method", "arity", "language", "nodes"]]
-    return list(methods.sort_values(["arity", "language", "nodes", "method"])["method"])
+    Wide4, Wide4 Slang, Wide6, Wide8 (quantized layouts after the full one); the CPU
+    (Embree) reference last."""
+    methods = frame.drop_duplicates("method")[["method", "arity", "language", "nodes", "backend"]]
+    methods = methods.assign(cpu=methods["backend"] == CPU_BACKEND)
+    return list(methods.sort_values(["cpu", "arity", "language", "nodes", "method"])["method"])
+
+
+def is_cpu(frame: pd.DataFrame) -> pd.Series:
+    """Rows of the CPU reference (the Embree backend: no device BVH, kernel or workgroup)."""
+    return frame["backend"] == CPU_BACKEND
 
 
 def scene_order(frame: pd.DataFrame) -> list[str]:
@@ -81,21 +94,28 @@ def scene_order(frame: pd.DataFrame) -> list[str]:
 def reference_method(frame: pd.DataFrame) -> str | None:
     """The method the others are relative to: the paper's Binary, else the first binary
     (arity 2) GLSL method on full nodes; None when there is no binary method."""
-    binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl") & (frame["nodes"] == "full"),
-                              "method"].unique())
+    binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl") & (frame["nodes"] == "full")
+                              & ~is_cpu(frame), "method"].unique())
     if PAPER_REFERENCE_METHOD in binary:
         return PAPER_REFERENCE_METHOD
     return binary[0] if binary else None
 
 
-def reference_configuration(frame: pd.DataFrame) -> dict[tuple[str, str], dict[str, object]]:
+Settings = dict[tuple[str, str], dict[str, object]]  # (source, method) -> parameter -> value
+
+
+def reference_configuration(frame: pd.DataFrame, settings: Settings | None = None) -> Settings:
     """(source, method) -> the value of each configuration parameter a table holds fixed:
-    the harness's built-in default where that was measured, else the value measured most
-    (the smallest of equals)."""
+    the value settings give (a study's choice), else the harness's built-in default where
+    that was measured, else the value measured most (the smallest of equals)."""
     reference = {}
     for (source, method), rows in frame.groupby(["source", "method"], sort=False):
         values = {}
+        given = (settings or {}).get((source, method), {})
         for parameter in CONFIGURATION:
+            if parameter in given:
+                values[parameter] = given[parameter]
+                continue
             counts = rows[parameter].value_counts()
             default = BUILTIN_DEFAULTS.get(parameter)
             if default is not None and default in counts.index:
@@ -106,11 +126,11 @@ def reference_configuration(frame: pd.DataFrame) -> dict[tuple[str, str], dict[s
     return reference
 
 
-def configuration_slice(frame: pd.DataFrame, vary: Sequence[str] = ()) -> pd.DataFrame:
-    """The rows of each method at its reference configuration, the parameters in vary
-    left free."""
+def configuration_slice(frame: pd.DataFrame, vary: Sequence[str] = (), settings: Settings | None = None) -> pd.DataFrame:
+    """The rows of each method at its reference configuration (settings first), the
+    parameters in vary left free."""
     keep = pd.Series(False, index=frame.index)
-    for (source, method), values in reference_configuration(frame).items():
+    for (source, method), values in reference_configuration(frame, settings).items():
         selected = (frame["source"] == source) & (frame["method"] == method)
         for parameter, value in values.items():
             if parameter not in vary:
@@ -163,11 +183,16 @@ def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) ->
     return pd.DataFrame(throughput, columns=[*RUN_IDENTITY, "mrps"])
 
 
-def scene_method_summary(frame: pd.DataFrame) -> pd.DataFrame:
-    """Per source, scene and method at the reference configuration: triangles, build time,
-    tree shape, primary and secondary MRays/s, each also relative to the reference method
-    of the same source and scene (Table 5, Figure 5)."""
-    chosen = configuration_slice(frame)
+def scene_method_summary(frame: pd.DataFrame, settings: Settings | None = None) -> pd.DataFrame:
+    """Per source, scene and method at the reference configuration (settings first):
+    triangles, build time, tree shape, primary and secondary MRays/s, each also relative
+    to the reference method of the same source and scene (Table 5, Figure 5). The CPU
+    reference's build time is Embree's (no device BVH: no tree shape)."""
+    chosen = configuration_slice(frame, settings=settings)
+    for column in (BUILD_TOTAL_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, EMBREE_BUILD_MS):
+        if column not in chosen:
+            chosen = chosen.assign(**{column: np.nan})
+    chosen = chosen.assign(**{BUILD_TOTAL_MS: chosen[BUILD_TOTAL_MS].where(~is_cpu(chosen), chosen[EMBREE_BUILD_MS])})
     runs = chosen.drop_duplicates(list(RUN_IDENTITY))[[
         "source", "scene", "method", SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF]]
     summary = runs.rename(columns={SCENE_TRIANGLES: "triangles", BUILD_TOTAL_MS: "build_ms",
@@ -181,6 +206,69 @@ def scene_method_summary(frame: pd.DataFrame) -> pd.DataFrame:
         denominators = [base[column].get((s, c), np.nan) for s, c in zip(summary["source"], summary["scene"])]
         summary[f"{column}_rel"] = summary[column].to_numpy(dtype=float) / np.asarray(denominators, dtype=float)
     return summary.reset_index(drop=True)
+
+
+EMBREE_BUILD_MS = "trace_embree_build_ms"
+
+
+@dataclass(frozen=True)
+class Study:
+    """A results folder's staged study (study.json) as the report reads it."""
+
+    record: dict
+    source: str
+
+    def stage_varying(self, parameter: str) -> dict | None:
+        return next((stage for stage in self.record["stages"] if stage["parameter"] == parameter), None)
+
+    def settings(self, parameter: str | None = None) -> Settings:
+        """(source, method) -> the values the stage varying parameter held (None: each
+        method's reference, the study's best values)."""
+        if parameter is None:
+            return {(self.source, method): values for method, values in self.record["reference"].items()}
+        stage = self.stage_varying(parameter)
+        return {} if stage is None else {(self.source, method): values for method, values in stage["held"].items()}
+
+
+def _folder(path: Path) -> Path:
+    path = Path(path)
+    return path if path.is_dir() else path.parent
+
+
+def load_studies(paths: Iterable[Path]) -> list[Study]:
+    """The studies of the given results folders (those with a study.json), each labelled
+    with its results' device."""
+    studies = []
+    for path in paths:
+        record = _folder(path) / STUDY_FILE
+        if record.is_file():
+            device = pd.read_parquet(results_file(path), columns=[DEVICE_NAME])[DEVICE_NAME].iloc[0]
+            studies.append(Study(json.loads(record.read_text()), device))
+    return studies
+
+
+def study_settings(studies: Sequence[Study], parameter: str | None = None) -> Settings:
+    return {key: values for study in studies for key, values in study.settings(parameter).items()}
+
+
+def load_pictures(paths: Iterable[Path]) -> dict[str, Path]:
+    """scene -> its Figure 4 render (pictures.json of the sweep), where the image is there."""
+    pictures = {}
+    for path in paths:
+        index = _folder(path) / PICTURES_FILE
+        if index.is_file():
+            for scene, entry in json.loads(index.read_text()).items():
+                image = resolve(entry.get("image"))
+                if image is not None:
+                    pictures.setdefault(scene, image)
+    return pictures
+
+
+def load_statuses(paths: Iterable[Path]) -> pd.DataFrame:
+    """Every attempted run's status (status.parquet) of the given results folders."""
+    frames = [pd.read_parquet(_folder(path) / STATUS_FILE) for path in paths
+              if (_folder(path) / STATUS_FILE).is_file()]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["status", "reason"])
 
 
 def is_true(value: object) -> bool:

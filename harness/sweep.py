@@ -3,6 +3,8 @@ executor, every outcome stored as it arrives."""
 
 from __future__ import annotations
 
+import json
+import subprocess
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -14,13 +16,20 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
                            TimeRemainingColumn)
 from rich.table import Table
 
+import pandas as pd
+
+from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
+from harness.core_output import BUILD
 from harness.hashing import sha256_file
-from harness.runner import Executor, LocalExecutor, Status, Task, find_wbvh
+from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, run_throughput
+from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
+from harness.study import (STUDY_FILE, choose, is_cpu_backend, method_values, plan_stage, stage_count, study_record,
+                           study_reference, write_study)
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -38,6 +47,7 @@ class SweepOptions:
 @dataclass
 class SweepSummary:
     counts: Counter = field(default_factory=Counter)  # status (and "skipped") -> runs
+    stopped: bool = False  # by --fail-fast: later stages do not run
 
     @property
     def ok(self) -> bool:
@@ -63,32 +73,156 @@ def print_runs(runs: list[Run], console: Console) -> None:
     console.print(f"{len(runs)} runs")
 
 
-def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> SweepSummary:
+def print_plan(loaded: LoadedConfig, console: Console) -> None:
+    """--dry-run: the runs of a product; of a study, the first stage's runs and each
+    stage's count (a later stage's values are known after the stages it uses)."""
     config = loaded.config
-    runs = expand(loaded)
+    if not config.stages:
+        print_runs(expand(loaded), console)
+        return
+    first = config.stages[0]
+    print_runs(plan_stage(loaded, first, {}).runs, console)
+    total = 0
+    for stage in config.stages:
+        count = stage_count(config, stage)
+        total += count
+        after = f" (values after stage {', '.join(stage.using)})" if stage.using else ""
+        console.print(f"stage {stage.name}: {count} runs{after}")
+    console.print(f"study: at most {total} runs (a run that an earlier stage made already runs once)")
+
+
+def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> SweepSummary:
+    """The config's runs not done yet: one product (sweep:), or the stages of a study in
+    order (stages:); then Figure 4's pictures where the config asks for them."""
+    config = loaded.config
     wbvh = find_wbvh(options.wbvh)
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
     with ResultStore(options.results_dir / config.name) as store:
-        attempted = store.attempted(provenance.binary_sha256)
-        pending = [run for run in runs
-                   if attempted.get(run.run_key) is None
-                   or (options.rerun_failed and attempted[run.run_key] != Status.DONE)]
-        summary.counts["skipped"] = len(runs) - len(pending)
-        done = sum(attempted.get(run.run_key) == Status.DONE for run in runs)
-        failed = sum(attempted.get(run.run_key) not in (None, Status.DONE) for run in runs)
-        retry = "run again" if options.rerun_failed else "kept; --rerun-failed runs them again"
-        console.print(f"{config.name}: {len(runs)} runs; with this wbvh ({provenance.binary_sha256[:12]}) {done} done "
-                      f"before, {failed} failed before ({retry}); {len(pending)} to run")
+        batch = _Batch(store, wbvh, provenance, options, config.unstable_threshold, console, summary)
         try:
-            if pending:
-                scenes = _prepare_scenes(pending, options.cache_dir, console)
-                _run_all(pending, scenes, wbvh, store, provenance, options, config.unstable_threshold, console,
-                         summary)
+            if config.stages:
+                _run_study(loaded, batch)
+            else:
+                batch.run(config.name, expand(loaded))
+            if config.pictures is not None and not summary.stopped:
+                render_pictures(loaded, batch, _study_reference(store))
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
     return summary
+
+
+@dataclass(frozen=True)
+class _Batch:
+    """Runs lists of runs into one store, skipping those done before."""
+
+    store: ResultStore
+    wbvh: Path
+    provenance: Provenance
+    options: SweepOptions
+    unstable_threshold: float
+    console: Console
+    summary: SweepSummary
+
+    def run(self, label: str, runs: list[Run]) -> None:
+        attempted = self.store.attempted(self.provenance.binary_sha256)
+        pending = [run for run in runs
+                   if attempted.get(run.run_key) is None
+                   or (self.options.rerun_failed and attempted[run.run_key] != Status.DONE)]
+        self.summary.counts["skipped"] += len(runs) - len(pending)
+        done = sum(attempted.get(run.run_key) == Status.DONE for run in runs)
+        failed = sum(attempted.get(run.run_key) not in (None, Status.DONE) for run in runs)
+        retry = "run again" if self.options.rerun_failed else "kept; --rerun-failed runs them again"
+        self.console.print(f"{label}: {len(runs)} runs; with this wbvh ({self.provenance.binary_sha256[:12]}) {done} "
+                           f"done before, {failed} failed before ({retry}); {len(pending)} to run")
+        if pending:
+            scenes = _prepare_scenes(pending, self.options.cache_dir, self.console)
+            _run_all(pending, scenes, self.wbvh, self.store, self.provenance, self.options, self.unstable_threshold,
+                     self.console, self.summary)
+
+
+def _run_study(loaded: LoadedConfig, batch: _Batch) -> None:
+    """Each stage once the stages it uses have chosen; study.json after each (a study
+    killed between stages goes on from the stored runs)."""
+    chosen: dict[str, dict] = {}
+    plans = []
+    try:
+        for stage in loaded.config.stages:
+            plan = plan_stage(loaded, stage, chosen)
+            plans.append(plan)
+            for reason in plan.waiting.values():
+                batch.console.print(f"[yellow]stage {stage.name}[/]: {escape(reason)}")
+            batch.run(f"{loaded.config.name}, stage {stage.name} ({plan.parameter})", plan.runs)
+            if batch.summary.stopped:
+                break
+            batch.store.consolidate()
+            chosen[stage.name] = choose(plan, run_throughput(_stored_rows(batch, plan.runs)))
+            batch.console.print(f"stage {stage.name}: best {plan.parameter} " + ", ".join(
+                f"{method} {value}" for method, value in chosen[stage.name].items()))
+    finally:
+        write_study(batch.store.directory,
+                    study_record(loaded.config, plans, chosen, batch.store.attempted(batch.provenance.binary_sha256)))
+
+
+def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
+    """The stored rows of the given runs measured by this wbvh."""
+    try:
+        frame = load_results([batch.store.directory])
+    except (FileNotFoundError, ValueError):  # nothing done yet
+        return pd.DataFrame(columns=["run_key", "binary_sha256", *RUN_IDENTITY])
+    keys = {run.run_key for run in runs}
+    return frame[frame["run_key"].isin(keys) & (frame["binary_sha256"] == batch.provenance.binary_sha256)]
+
+
+def _study_reference(store: ResultStore) -> dict[str, dict] | None:
+    record = store.directory / STUDY_FILE
+    return study_reference(json.loads(record.read_text())) if record.is_file() else None
+
+
+def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, dict] | None) -> None:
+    """Figure 4: per scene one untimed `wbvh run` of the first view at the pictures' spp
+    (the config's resolution and bounces), at the method's study reference where there is
+    one; PICTURES_FILE lists them. A scene pictured before is not rendered again."""
+    config = loaded.config
+    settings = config.pictures
+    method = settings.method or next((name for name in config.methods
+                                      if method_values(config, name)["arity"] == 4
+                                      and not is_cpu_backend(method_values(config, name))), None)
+    if method is None or method not in config.methods:
+        batch.console.print(f"[red]pictures[/]: no method {settings.method or '(4-ary)'} to render with")
+        return
+    folder = batch.store.directory / "pictures"
+    index_path = batch.store.directory / PICTURES_FILE
+    index = json.loads(index_path.read_text()) if index_path.is_file() else {}
+    values = {**method_values(config, method), **((reference or {}).get(method) or {})}
+    runs = [run for run in expand(loaded) if run.method == method]
+    for run in {run.scene.label: run for run in runs}.values():
+        scene = run.scene.label
+        entry = {"method": method, "spp": settings.spp, "parameters": values}
+        if index.get(scene, {}).get("entry") == entry and resolve(index[scene].get("image")) is not None:
+            continue
+        prepared = _prepare_scenes([run], batch.options.cache_dir, batch.console)[_scene_key(run)]
+        first_view = folder / f"{scene}.views.json"
+        first_view.parent.mkdir(parents=True, exist_ok=True)
+        views = json.loads(prepared.views.read_text())
+        first_view.write_text(json.dumps({**views, "views": views["views"][:1]}))
+        task = Task(run, PreparedScene(scene, prepared.ply, first_view), folder / scene)
+        parameters = {**run.core_parameters(), **values, "spp": settings.spp, "repeat": 1, "counters": False}
+        command = core_command(batch.wbvh, task, "run", parameters, json_output=True) + ["--image-dir",
+                                                                                          str(task.image_dir)]
+        with batch.console.status(f"rendering {scene} for Figure 4 ({settings.spp} spp, {method})"):
+            try:
+                done = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s)
+            except subprocess.TimeoutExpired:
+                batch.console.print(f"[red]pictures[/]: {scene}: no image within {run.timeout_s:g} s")
+                continue
+        if done.returncode != 0:
+            batch.console.print(f"[red]pictures[/]: {scene}: exit {done.returncode}: "
+                                f"{escape(done.stderr.strip().splitlines()[-1] if done.stderr.strip() else '')}")
+            continue
+        index[scene] = {"entry": entry, "image": json.loads(done.stdout)["trace"]["images"][0]}
+        atomic_write(index_path, (json.dumps(index, indent=1, sort_keys=True) + "\n").encode())
 
 
 def _scene_key(run: Run) -> tuple[str, str]:
@@ -123,6 +257,9 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh
         for outcome in options.make_executor(wbvh).run(tasks()):
             rows = None
             if outcome.status == Status.DONE:
+                # The Embree backend builds no device BVH: its document has no build block,
+                # which the store's flattening reads.
+                outcome.document.setdefault(BUILD, {})
                 try:
                     rows = flatten_run(outcome, provenance, unstable_threshold)
                 except (KeyError, TypeError, ValueError) as error:
@@ -136,4 +273,5 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], wbvh
                                        f"{escape(outcome.reason)}", highlight=False)
             if options.fail_fast and outcome.status in FAILURES:
                 progress.console.print("stopping: --fail-fast")
+                summary.stopped = True
                 break

@@ -123,7 +123,11 @@ def test_results_that_vary_nothing_get_the_papers_rows_and_say_so():
     for table, lacking in ((table2_ct, "vary no $c_t$"), (table3_workgroups, "vary no workgroup size"),
                            (table4_kernel_modes, "have no method in both kernel modes")):
         made = table(plain)
-        assert lacking in made.caption and made.rows and all(row.paper for row in made.rows)
+        assert lacking in made.caption and any(row.paper for row in made.rows)
+        # Our methods keep their rows, saying why they have no numbers.
+        ours = [row for row in made.rows if not row.paper]
+        assert {row.cells[0].text for row in ours} == set(plain["method"])
+        assert all(row.cells[-1].text.startswith("not varied: ") for row in ours)
     assert len(table5_results(plain).rows) == 2 * 5 * 2  # scenes x methods x (ours, the paper's)
 
 

@@ -39,7 +39,7 @@ _STRICT = ConfigDict(extra="forbid", strict=True, frozen=True)
 # the results' columns. `arity` has no built-in default: every method states it (or the
 # defaults block does).
 METHOD_PARAMETERS = ("arity", "language", "nodes", "kernel", "workgroup", "ct", "ci", "stack_size", "builder",
-                     "ploc_radius", "max_leaf_size")
+                     "ploc_radius", "max_leaf_size", "backend")
 REQUIRED_PARAMETERS = ("arity",)
 BUILTIN_DEFAULTS = {name: CORE_PARAMETERS[name].default for name in METHOD_PARAMETERS
                     if name not in REQUIRED_PARAMETERS}
@@ -233,6 +233,27 @@ Resolution = Annotated[list[Annotated[int, Field(ge=1)]], Field(min_length=2, ma
                        AfterValidator(_pixels_within_limit)]
 
 
+class Stage(BaseModel):
+    """One stage of a staged study (harness.study): a sweep of one parameter, the others at
+    the methods' values, at this stage's per-method values, or at the best values that
+    earlier stages (`using`) chose."""
+
+    model_config = _STRICT
+    name: Name
+    vary: Axes  # type: ignore[valid-type]  # exactly one axis
+    best: Literal["average", "minimum"] = "average"  # Table 2's rule, or Table 3's
+    using: list[Name] = []
+    methods: dict[str, MethodOverrides] = {}  # type: ignore[valid-type]
+
+
+class Pictures(BaseModel):
+    """Figure 4's renders: one untimed run per scene, first view only, many samples."""
+
+    model_config = _STRICT
+    spp: _render_setting("spp") = 64  # type: ignore[valid-type]
+    method: str | None = None  # default: the first 4-ary method, as the paper's Figure 4
+
+
 class Config(BaseModel):
     model_config = _STRICT
     name: Name  # also the results folder's name
@@ -250,6 +271,8 @@ class Config(BaseModel):
     methods: Annotated[dict[str, MethodOverrides], Field(min_length=1)]  # type: ignore[valid-type]
     sweep: Axes = Axes()  # type: ignore[valid-type]
     zip: Axes = Axes()  # type: ignore[valid-type]
+    stages: list[Stage] = []  # a staged study instead of one product (harness.study)
+    pictures: Pictures | None = None
 
     def render_settings(self) -> dict[str, Any]:
         return render_settings(self.resolution, self.spp, self.bounces, self.repetitions)

@@ -14,12 +14,13 @@ from harness.core_output import SCENE_PATH
 from harness.report.bvhviz import CAPTION as BVH_CAPTION, bvh_picture
 from harness.report.figures import figure5_relative_mrps
 from harness.report.paper import PAPER_SOURCE
-from harness.report.render import scene_renders
-from harness.report.setup_section import scenes_table, setup_table, unstable_table
+from harness.report.render import render_caption, scene_renders
+from harness.report.setup_section import gaps_table, scenes_table, setup_table, unstable_table
 from harness.report.table_model import Cell, Table
 from harness.report.tables import (table1_resources, table2_ct, table3_workgroups, table4_kernel_modes,
                                    table5_results)
-from harness.results_query import load_results, resolve, scene_order, sources
+from harness.results_query import (load_pictures, load_results, load_statuses, load_studies, resolve, scene_order,
+                                   sources)
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "reports" / "templates" / "report.typ"
 PAPER = "Cezner, Wide Bounding Volume Hierarchies for Ray Tracing (CTU Prague, 2025)"
@@ -34,14 +35,16 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
     """Writes the Typst sources and figures of a report on the given results tables (one
     source per device, side by side) and compiles them to output (a PDF)."""
     frame = load_results(results)
+    studies = load_studies(results)
     folder = generated_dir(output)
     if folder.exists():
         shutil.rmtree(folder)  # generated only: no stale figure outlives its results
     folder.mkdir(parents=True)
     shutil.copyfile(TEMPLATE, folder / "template.typ")
 
-    figure5 = figure5_relative_mrps(frame, folder)
-    renders = scene_renders(frame, folder / "renders")
+    figure5 = figure5_relative_mrps(frame, folder, studies)
+    pictures_rendered = load_pictures(results)
+    renders = scene_renders(frame, folder / "renders", pictures_rendered)
     pictures = {}
     for scene in scene_order(frame):
         ply = resolve(frame.loc[frame["scene"] == scene, SCENE_PATH].iloc[0])
@@ -60,22 +63,22 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
         typst_figure(setup_table(frame)),
         typst_figure(scenes_table(frame)),
         typst_figure(unstable_table(frame)),
+        typst_figure(gaps_table(load_statuses(results), studies, frame)),
         "= Scenes and their BVHs",
-        typst_pictures(renders, "Figure 4", "One render per scene (a 4-ary BVH's where there is one), tone-mapped "
-                       "from the core's PFM image; the linear EXR is kept beside the PNG."),
+        typst_pictures(renders, "Figure 4", render_caption(bool(pictures_rendered))),
         typst_pictures(pictures, "BVH", f"The scenes with the boxes of one tree level ({BVH_CAPTION}; the core's "
                        "tree is PLOC++, collapsed and widened).", missing="scene file not found"),
         "= Results",
-        typst_figure(table5_results(frame)),
+        typst_figure(table5_results(frame, studies)),
         ("No binary method to compare with: Figure 5 needs one." if figure5 is None else
          f'#figure(image("{figure5.name}", width: 100%), numbering: none, caption: [*Figure 5.* The relative '
          "MRps (the ratio of MRps to the binary variant's) of primary and secondary rays for the wide BVH "
          "variants; black diamonds: the paper's for its scene of the same name.])"),
         "= Parameters",
-        typst_figure(table2_ct(frame)),
-        typst_figure(table3_workgroups(frame)),
-        typst_figure(table4_kernel_modes(frame)),
-        typst_figure(table1_resources(frame)),
+        typst_figure(table2_ct(frame, studies)),
+        typst_figure(table3_workgroups(frame, studies)),
+        typst_figure(table4_kernel_modes(frame, studies)),
+        typst_figure(table1_resources(frame, studies)),
     ]
     main = folder / "main.typ"
     main.write_text("\n\n".join(parts) + "\n")

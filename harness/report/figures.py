@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Sequence
 
 import matplotlib
 import numpy as np
@@ -11,20 +12,24 @@ from matplotlib.lines import Line2D
 
 from harness.core_output import RAY_KINDS
 from harness.report.paper import PAPER_SOURCE, paper_scene_methods
-from harness.results_query import method_order, reference_method, scene_method_summary, scene_order, sources
+from harness.results_query import (Study, is_cpu, method_order, reference_method, scene_method_summary, scene_order,
+                                   sources, study_settings)
 
 # Fixed ids and no date in the SVG: the same results give the same file.
 _REPRODUCIBLE = {"svg.hashsalt": "widebvh", "svg.fonttype": "path"}
 
 
-def figure5_relative_mrps(frame, out_dir: Path) -> Path | None:
+def figure5_relative_mrps(frame, out_dir: Path, studies: Sequence[Study] = ()) -> Path | None:
     """Grouped bars of primary and secondary MRays/s relative to Binary, per scene and
     method, a row of plots per source, with the paper's values as markers where it has the
-    scene. Writes figure5.svg and figure5.png; None when no method is binary."""
+    scene, at each method's best values of a study (else the reference configuration);
+    the CPU reference (Embree) hatched. Writes figure5.svg and figure5.png; None when no
+    method is binary."""
     reference = reference_method(frame)
     if reference is None:
         return None
-    summary = scene_method_summary(frame)
+    summary = scene_method_summary(frame, study_settings(studies))
+    cpu = set(frame.loc[is_cpu(frame), "method"])
     paper = paper_scene_methods().set_index(["scene", "method"])
     methods = [method for method in method_order(frame) if method != reference]
     scenes = scene_order(frame)
@@ -40,7 +45,8 @@ def figure5_relative_mrps(frame, out_dir: Path) -> Path | None:
                 for index, method in enumerate(methods):
                     x = np.arange(len(scenes)) + (index - (len(methods) - 1) / 2) * width
                     plot.bar(x, [ours[f"{kind}_rel"].get((scene, method), np.nan) for scene in scenes], width,
-                             color=colors[index % len(colors)], label=method)
+                             color=colors[index % len(colors)], label=f"{method} (CPU)" if method in cpu else method,
+                             hatch="//" if method in cpu else None, edgecolor="white" if method in cpu else None)
                     plot.plot(x, [paper[f"{kind}_rel"].get((scene, method), np.nan) for scene in scenes], "D",
                               color="black", markersize=3)
                 plot.axhline(1.0, color="black", linewidth=0.8)

@@ -1,5 +1,10 @@
-"""The paper's Figure 4: one render per scene, from the PFM images the core wrote
-(results column `image_path`), tone-mapped to PNG for the PDF with the linear EXR kept."""
+"""The paper's Figure 4: one render per scene, tone-mapped to PNG for the PDF with the
+linear EXR kept: the sweep's untimed many-sample render of the scene (pictures.json) where
+there is one, else the image of a timed run (results column `image_path`).
+
+Tone mapping: an exposure that puts the image's log-average luminance at middle grey
+(KEY), so that rooms lit through windows read as well as open scenes, then extended
+Reinhard with the white point at a high percentile, sRGB-encoded."""
 
 from __future__ import annotations
 
@@ -13,15 +18,33 @@ from harness.core_output import IMAGE_PATH
 from harness.results_query import resolve, scene_order
 
 WHITE_PERCENTILE = 99.5  # this radiance and above shows white; a few hot pixels do not darken the rest
+KEY = 0.18  # the log-average luminance's place after exposure (Reinhard et al. 2002)
+LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 
-def scene_renders(frame: pd.DataFrame, out_dir: Path) -> dict[str, Path | None]:
-    """scene -> its tone-mapped PNG, None where no run of the scene left an image. The
-    paper shows 4-ary renders: a 4-ary run's image is preferred, then the first view."""
-    if IMAGE_PATH not in frame:
-        return {scene: None for scene in scene_order(frame)}
+def render_caption(separate: bool) -> str:
+    where = ("the sweep's own render of the first view with many samples per pixel, untimed (pictures: in the "
+             "config; a 4-ary BVH's)" if separate else
+             "the image of a timed run (a 4-ary BVH's where there is one; few samples, so noisy)")
+    return (f"One render per scene: {where}. Tone-mapped from the core's linear PFM: exposure puts the log-average "
+            f"luminance at {KEY} (rooms lit through windows read as well as open scenes), extended Reinhard with "
+            f"white at the {WHITE_PERCENTILE}th percentile, sRGB; the linear EXR is kept beside the PNG.")
+
+
+def scene_renders(frame: pd.DataFrame, out_dir: Path, pictures: dict[str, Path] | None = None
+                  ) -> dict[str, Path | None]:
+    """scene -> its tone-mapped PNG, None where neither the sweep's pictures nor a run of
+    the scene left an image. The paper shows 4-ary renders: of the runs' images a 4-ary
+    run's is preferred, then the first view."""
+    pictures = pictures or {}
     renders = {}
     for scene in scene_order(frame):
+        if scene in pictures:
+            renders[scene] = tone_map(pictures[scene], out_dir / scene)
+            continue
+        if IMAGE_PATH not in frame:
+            renders[scene] = None
+            continue
         rows = frame[frame["scene"] == scene]
         rows = rows.assign(preference=rows["arity"] != 4).sort_values(["preference", "view"], kind="stable")
         found = next((path for path in map(resolve, rows[IMAGE_PATH]) if path is not None), None)
@@ -30,17 +53,19 @@ def scene_renders(frame: pd.DataFrame, out_dir: Path) -> dict[str, Path | None]:
 
 
 def tone_map(image: Path, out_stem: Path) -> Path:
-    """Writes OUT_STEM.exr (the linear image) and OUT_STEM.png (extended Reinhard with the
-    white point at a high percentile, sRGB-encoded); returns the PNG."""
+    """Writes OUT_STEM.exr (the linear image) and OUT_STEM.png (exposed to KEY, extended
+    Reinhard with the white point at a high percentile, sRGB-encoded); returns the PNG."""
     source = oiio.ImageBuf(str(image))
     if source.has_error:
         raise ValueError(f"{image}: {source.geterror()}")
     linear = source.get_pixels(oiio.FLOAT)[..., :3]
     out_stem.parent.mkdir(parents=True, exist_ok=True)
     _write(linear, out_stem.with_suffix(".exr"), oiio.HALF)
-    luminance = linear @ np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
-    white = max(float(np.percentile(luminance, WHITE_PERCENTILE)), 1e-6)
-    mapped = np.clip(linear * (1 + linear / white**2) / (1 + linear), 0, 1)  # white maps to 1
+    luminance = linear @ LUMINANCE
+    log_average = float(np.exp(np.mean(np.log(np.maximum(luminance, 0) + 1e-4))))
+    exposed = linear * (KEY / max(log_average, 1e-6))
+    white = max(float(np.percentile(exposed @ LUMINANCE, WHITE_PERCENTILE)), 1e-6)
+    mapped = np.clip(exposed * (1 + exposed / white**2) / (1 + exposed), 0, 1)  # white maps to 1
     encoded = np.where(mapped <= 0.0031308, 12.92 * mapped, 1.055 * mapped ** (1 / 2.4) - 0.055)
     png = out_stem.with_suffix(".png")
     _write(encoded.astype(np.float32), png, oiio.UINT8)

@@ -10,9 +10,11 @@ import pandas as pd
 from harness.core_output import (DEVICE_API_VERSION, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_NAME, DEVICE_TYPE,
                                  SCENE_PATH, SCENE_SHA256, SCENE_TRIANGLES, VIEW_NAME)
 from harness.report.table_model import Cell, Row, Table, cells, triangle_count
-from harness.results_query import RUN_IDENTITY, configuration_text, is_true, scene_order, sources, varied_parameters
+from harness.results_query import (RUN_IDENTITY, Study, configuration_text, is_true, scene_order, sources,
+                                   varied_parameters)
 
 UNSTABLE_LISTED = 40  # beyond this many, the table says how many more
+GAPS_LISTED = 40
 
 
 def setup_table(frame: pd.DataFrame) -> Table:
@@ -67,6 +69,34 @@ def unstable_table(frame: pd.DataFrame) -> Table:
                "the median." if rows else "No row is flagged unstable.")
     return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "View", "Ray kind",
                                             "Spread"), tuple(rows), labels=6)
+
+
+def gaps_table(statuses: pd.DataFrame, studies: list[Study], frame: pd.DataFrame) -> Table:
+    """The runs the tables lack: failed, timed out or unsupported (status.parquet, with
+    the reason), the study's runs not attempted yet, and the methods a stage waits on."""
+    failed = statuses[statuses["status"] != "done"]
+    # A run that failed with one binary and was done later counts as done.
+    if "run_key" in statuses:
+        failed = failed[~failed["run_key"].isin(statuses.loc[statuses["status"] == "done", "run_key"])]
+    varied = varied_parameters(frame)
+    listed = [cells(row["status"], row["scene"], row["method"], configuration_text(row, [p for p in varied if p in row]),
+                    str(row["reason"]) or "—") for _, row in failed.iterrows()]
+    for study in studies:
+        for stage in study.record["stages"]:
+            for run in stage["runs"]:
+                if run["status"] == "missing":
+                    listed.append(cells("missing", run["scene"], run["method"],
+                                        f"stage {stage['name']}: {stage['parameter']} {run[stage['parameter']]}",
+                                        "not run yet: run the sweep again"))
+            for method, reason in stage["waiting"].items():
+                listed.append(cells("missing", "every scene", method, f"stage {stage['name']}", reason))
+    rows = [Row(row) for row in listed[:GAPS_LISTED]]
+    if len(listed) > GAPS_LISTED:
+        rows.append(Row((Cell(f"… and {len(listed) - GAPS_LISTED} more (status.parquet, study.json)", colspan=5),)))
+    caption = ("Runs the tables lack, with the reason: failed, timed out or unsupported runs (status.parquet) and "
+               "a study's runs not made yet (study.json)." if rows else
+               "Every planned run is done: no run failed, timed out or is missing.")
+    return Table("Gaps", caption, ("Status", "Scene", "Method", "Configuration", "Reason"), tuple(rows), labels=5)
 
 
 def _values(rows: pd.DataFrame, column: str, length: int | None = None, transform=str) -> str:

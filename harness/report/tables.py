@@ -15,13 +15,14 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
-from harness.core_output import DEVICE_DRIVER, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
+from harness.core_output import DEVICE_DRIVER, DEVICE_NAME, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
 from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_modes, paper_resources,
                                   paper_scene_methods, paper_workgroups)
 from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
-from harness.results_query import (RUN_IDENTITY, configuration_slice, is_true, method_order, reference_configuration,
-                                   reference_method, run_throughput, scene_method_summary, scene_order, sources,
-                                   workgroup_order)
+from harness.results_query import (RUN_IDENTITY, Settings, Study, configuration_slice, is_cpu, is_true, method_order,
+                                   reference_configuration, reference_method, run_throughput, scene_method_summary,
+                                   scene_order, sources, study_settings, workgroup_order)
+from harness.study import best_value, pick_best, relative_to_scene_best
 
 ALARM_BELOW = 0.9  # Table 3: the paper's red values
 # Statistic names of VK_KHR_pipeline_executable_properties differ by driver (NVIDIA,
@@ -33,13 +34,19 @@ RESOURCE_STATISTICS = {
     "shared_bytes": re.compile(r"shared memory|\blds\b|workgroup memory", re.IGNORECASE),
 }
 NOT_REPORTED = "not reported by this driver"
+NO_EXTENSION = "not reported: the driver lacks VK_KHR_pipeline_executable_properties"
+CPU_REFERENCE = "CPU reference (Embree)"
+# What the tables name a parameter in their captions.
+SETTING_NAMES = {"ct": "$c_t$", "workgroup": "workgroup", "kernel": "kernel"}
 
 
-def table1_resources(frame: pd.DataFrame) -> Table:
+def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Registers, local and shared memory of the traversal shader per method and kernel
-    mode, where the driver reports them; other workgroup sizes only where they differ."""
-    chosen = configuration_slice(frame, vary=("kernel", "workgroup"))
-    reference = reference_configuration(frame)
+    mode, where the driver reports them; other workgroup sizes only where they differ.
+    Where a driver reports none, a row per method and kernel mode says why."""
+    settings = study_settings(studies)
+    chosen = configuration_slice(frame, vary=("kernel", "workgroup"), settings=settings)
+    reference = reference_configuration(frame, settings)
     measured = []
     for _, run in chosen.drop_duplicates(list(RUN_IDENTITY)).iterrows():
         resources = pipeline_resources(run)
@@ -61,29 +68,42 @@ def table1_resources(frame: pd.DataFrame) -> Table:
                       *(_integer(getattr(row, name)) for name in RESOURCE_STATISTICS)),
                 paper=row.source == PAPER_SOURCE) for row in data.itertuples()]
     for source in sources(frame):
-        if source not in set(ours["source"]):
-            driver = frame.loc[frame["source"] == source, DEVICE_DRIVER].iloc[0]
-            rows.append(Row((*cells("every method", "", "", source), Cell(f"{NOT_REPORTED} ({driver})", colspan=3))))
+        if source in set(ours["source"]):
+            continue
+        rows_of = frame[frame["source"] == source]
+        driver = rows_of[DEVICE_DRIVER].iloc[0]
+        extension = rows_of.get("device_pipeline_executable_properties")
+        why = (NO_EXTENSION.replace("the driver", driver) if extension is not None and not is_true(extension.iloc[0])
+               else f"{NOT_REPORTED} ({driver})")
+        ran = chosen[chosen["source"] == source].drop_duplicates(["method", "kernel", "workgroup"])
+        for row in _ordered(ran, frame, ["kernel"], key={"kernel": {"single": 0, "separated": 1}.get}).itertuples():
+            if row.backend == "embree":
+                rows.append(Row((*cells(row.method, "—", "—", source), Cell(f"{CPU_REFERENCE}: no shader", colspan=3))))
+            else:
+                rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
+                                 Cell(f"{why}; the traversal stack takes {4 * int(row.stack_size)} bytes by design",
+                                      colspan=3))))
     return Table(
         "Table 1",
         "Shader usage of registers, local and shared memory of the traversal shader, gathered via the "
         "Pipeline Executable Properties extension (`VK_KHR_pipeline_executable_properties`; the statistic names "
         "differ by driver, the largest value over a pipeline's executables is shown). At each method's reference "
-        "workgroup size, and at another size only where the numbers differ.",
+        "workgroup size, and at another size only where the numbers differ. "
+        + settings_caption(frame, studies, None),
         ("Method", "Kernel", "Workgroup", "Source", "Registers", "Local memory (bytes)", "Shared memory (bytes)"),
         tuple(rows), labels=4, merged=2)
 
 
-def table2_ct(frame: pd.DataFrame) -> Table:
+def table2_ct(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Average relative MRays/s over the scenes for each c_t (c_i fixed), per method
     relative to its best c_t."""
-    throughput = run_throughput(configuration_slice(frame, vary=("ct",)))
+    throughput = run_throughput(configuration_slice(frame, vary=("ct",), settings=study_settings(studies, "ct")))
     ours = []
     for (source, method), rows in throughput.groupby(["source", "method"], sort=False):
         per_scene = rows.pivot_table(index="scene", columns="ct", values="mrps").dropna(axis=1)
         if per_scene.shape[1] < 2:
             continue
-        relative = per_scene.div(per_scene.max(axis=1), axis=0).mean()
+        relative = relative_to_scene_best(per_scene).mean()
         relative /= relative.max()
         ours += [{"source": source, "method": method, "ci": rows["ci"].iloc[0], "ct": ct, "rel": value}
                  for ct, value in relative.items()]
@@ -97,37 +117,45 @@ def table2_ct(frame: pd.DataFrame) -> Table:
         rows.append(Row((*cells(method, source, f"{group['ci'].iloc[0]:g}"),
                          *(Cell(ratio(values.get(ct)), bold=values.get(ct) == best) for ct in cts)),
                         paper=source == PAPER_SOURCE))
+    rows = _with_lacking(rows, frame, ours, "ct", len(cts), labels=lambda method, source, ci: (method, source, ci))
     return Table(
         "Table 2",
         "Average relative MRps of the scenes using varying $c_t$ parameters for leaf node compaction ($c_i$ "
         "fixed). Per scene, MRps of primary and secondary rays together (total rays over total time, over all "
         "views) relative to the scene's best $c_t$, averaged over the scenes and rescaled so that the method's "
-        "best $c_t$ is 1.00 (bold)." + _only_paper(ours, "vary no $c_t$"),
+        "best $c_t$ is 1.00 (bold): the study's choice. " + settings_caption(frame, studies, "ct")
+        + _only_paper(ours, "vary no $c_t$"),
         ("Method", "Source", "c_i", *(f"c_t = {ct:g}" for ct in cts)), tuple(rows), labels=3, merged=1)
 
 
-def table3_workgroups(frame: pd.DataFrame) -> Table:
+def table3_workgroups(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """MRays/s per workgroup size relative to the method's reference size (the best
-    minimum over the scenes), min and avg over the scenes; values below 0.9 red."""
-    throughput = run_throughput(configuration_slice(frame, vary=("workgroup",)))
+    minimum over the scenes, harness.study's rule), min and avg over the scenes; values
+    below 0.9 red."""
+    throughput = run_throughput(configuration_slice(frame, vary=("workgroup",),
+                                                    settings=study_settings(studies, "workgroup")))
     ours = []
     for (source, method), rows in throughput.groupby(["source", "method"], sort=False):
         per_scene = rows.pivot_table(index="scene", columns="workgroup", values="mrps").dropna(axis=1)
         if per_scene.shape[1] < 2:
             continue
-        reference = per_scene.div(per_scene.max(axis=1), axis=0).min().idxmax()
+        per_scene = per_scene[workgroup_order(per_scene.columns)]
+        reference = best_value(per_scene, "minimum")
         relative = per_scene.div(per_scene[reference], axis=0)
         for stat, values in (("min", relative.min()), ("avg", relative.mean())):
-            ours += [{"source": source, "method": method, "stat": stat, "workgroup": workgroup, "rel": value}
-                     for workgroup, value in values.items()]
-    data = pd.concat([pd.DataFrame(ours, columns=["source", "method", "stat", "workgroup", "rel"]),
+            ours += [{"source": source, "method": method, "stat": stat, "workgroup": workgroup, "rel": value,
+                      "reference": workgroup == reference} for workgroup, value in values.items()]
+    data = pd.concat([pd.DataFrame(ours, columns=["source", "method", "stat", "workgroup", "rel", "reference"]),
                       _paper_rows(paper_workgroups(), frame)], ignore_index=True)
     workgroups = workgroup_order(data["workgroup"])
     rows = []
     for (method, source), group in _ordered(data, frame).groupby(["method", "source"], sort=False):
         table = group.pivot_table(index="stat", columns="workgroup", values="rel")
-        minimum = table.loc["min"].reindex(workgroups)
-        reference = minimum.idxmax()  # the first of equal minima
+        if source == PAPER_SOURCE:  # the study's rule on the paper's min and avg rows
+            measured = [w for w in workgroups if not missing(table.loc["min"].get(w))]
+            reference = pick_best(table.loc["avg"][measured], table.loc["min"][measured], "minimum")
+        else:
+            reference = group.loc[group["reference"].eq(True), "workgroup"].iloc[0]
         for stat in ("min", "avg"):
             values = table.loc[stat]
             rows.append(Row((*cells(method, source, stat),
@@ -135,19 +163,22 @@ def table3_workgroups(frame: pd.DataFrame) -> Table:
                                     alarm=not missing(values.get(w)) and values.get(w) < ALARM_BELOW)
                                for w in workgroups)),
                             paper=source == PAPER_SOURCE))
+    rows = _with_lacking(rows, frame, ours, "workgroup", len(workgroups),
+                         labels=lambda method, source, ci: (method, source, ""))
     return Table(
         "Table 3",
         "Relative MRps (primary and secondary rays together) with different workgroup sizes. The best workgroup "
         "size of each method, the one with the greatest minimum over the scenes (relative to each scene's best), "
         "is the reference and shown bold; sizes below 0.9 are shown red. The min and avg rows are the minimum "
-        "and the average of the relative MRps over the scenes." + _only_paper(ours, "vary no workgroup size"),
+        "and the average of the relative MRps over the scenes; of equal minima the greater average wins. "
+        + settings_caption(frame, studies, "workgroup") + _only_paper(ours, "vary no workgroup size"),
         ("Method", "Source", "", *workgroups), tuple(rows), labels=3, merged=2)
 
 
-def table4_kernel_modes(frame: pd.DataFrame) -> Table:
+def table4_kernel_modes(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Separated over single kernel MRays/s per method, primary and secondary rays,
     averaged over the scenes."""
-    chosen = configuration_slice(frame, vary=("kernel",))
+    chosen = configuration_slice(frame, vary=("kernel",), settings=study_settings(studies, "kernel"))
     per_kind = []
     for kind in RAY_KINDS:
         per_scene = run_throughput(chosen, (kind,)).pivot_table(index=["source", "method", "scene"],
@@ -159,23 +190,28 @@ def table4_kernel_modes(frame: pd.DataFrame) -> Table:
     data = pd.concat([ours, _paper_rows(paper_kernel_modes(), frame)], ignore_index=True)
     rows = [Row((*cells(row.method, row.source), *(Cell(ratio(getattr(row, kind, np.nan))) for kind in RAY_KINDS)),
                 paper=row.source == PAPER_SOURCE) for row in _ordered(data, frame).itertuples()]
+    rows = _with_lacking(rows, frame, ours, "kernel", len(RAY_KINDS), labels=lambda method, source, ci: (method, source))
     return Table(
         "Table 4",
         "The relative MRps (average over the scenes) of the separated kernel over the single kernel traversal "
         "with the same BVH arity (values > 1: the separated kernel is faster; rows are independent of each "
-        "other)." + _only_paper(ours, "have no method in both kernel modes"),
+        "other). " + settings_caption(frame, studies, "kernel") + _only_paper(ours, "have no method in both kernel modes"),
         ("Method", "Source", "Primary rays", "Secondary rays"), tuple(rows), labels=2, merged=1)
 
 
-def table5_results(frame: pd.DataFrame) -> Table:
+def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Per scene and method: build time, tree shape, primary and secondary MRays/s, with
-    values relative to Binary in parentheses; the best of each category bold."""
-    ours = scene_method_summary(frame)
+    values relative to Binary in parentheses; the best of each category bold. The CPU
+    reference (Embree) stands beside the device's methods, without tree statistics."""
+    ours = scene_method_summary(frame, study_settings(studies))
+    cpu = set(frame.loc[is_cpu(frame), "method"])
     paper = paper_scene_methods()
     paper = paper[paper["scene"].isin(ours["scene"])]
     data = pd.concat([ours, _paper_rows(paper, frame)], ignore_index=True)
     # Best of a category within one source and scene: the shortest build, the most MRps.
-    best = {column: data[column] == data.groupby(["source", "scene"])[column].transform(pick)
+    device = ~data["method"].isin(cpu)  # the CPU reference competes in no category
+    best = {column: device & (data[column] == data[device].groupby(["source", "scene"])[column].transform(pick)
+                              .reindex(data.index))
             for column, pick in (("build_ms", "min"), ("primary", "max"), ("secondary", "max"))}
     labels = {scene: f"{scene} ({triangle_count(int(ours.loc[ours['scene'] == scene, 'triangles'].iloc[0]))})"
               for scene in ours["scene"].unique()}
@@ -183,10 +219,14 @@ def table5_results(frame: pd.DataFrame) -> Table:
     for scene in scene_order(frame):
         block = _ordered(data[data["scene"] == scene], frame)
         for index, row in block.iterrows():
+            embree = row["method"] in cpu and row["source"] != PAPER_SOURCE
+            build = (f"{magnitude(row['build_ms'])} (Embree, host)" if embree
+                     else f"{magnitude(row['build_ms'])} ({ratio(row['build_ms_rel'])})")
+            shape = (Cell("— (Embree's own BVH: no statistics)", colspan=2),) if embree else (
+                Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"])))
             rows.append(Row((
                 *cells(labels[scene], row["method"], row["source"]),
-                Cell(f"{magnitude(row['build_ms'])} ({ratio(row['build_ms_rel'])})", bold=best["build_ms"][index]),
-                Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"])),
+                Cell(build, bold=best["build_ms"][index]), *shape,
                 Cell(f"{magnitude(row['primary'])} ({ratio(row['primary_rel'])})", bold=best["primary"][index]),
                 Cell(f"{magnitude(row['secondary'])} ({ratio(row['secondary_rel'])})",
                      bold=best["secondary"][index])), paper=row["source"] == PAPER_SOURCE))
@@ -197,7 +237,10 @@ def table5_results(frame: pd.DataFrame) -> Table:
         "paper's \"average taken from all path samples and views\": the total rays of all views over their total "
         "traversal time, per repetition, and the median over the repetitions. Build time is the device time of "
         "the whole build (median over its repetitions). The best result of each category (shortest build, most "
-        "MRps) within a source and scene is bold. Paper rows are the paper's scene of the same name.",
+        "MRps) within a source and scene is bold. Paper rows are the paper's scene of the same name. "
+        + (f"The {', '.join(sorted(cpu))} rows trace the same rays with the same path tracer on the host CPU "
+           "(`wbvh run --backend embree`): MRps by host wall time, build time Embree's own; they compete in no "
+           "category. " if cpu else "") + settings_caption(frame, studies, None),
         ("Scene", "Method", "Source", "Build time (ms)", "Avg. children per node", "Avg. primitives per leaf",
          "Primary rays (MRps)", "Secondary rays (MRps)"), tuple(rows), labels=3, merged=2)
 
@@ -217,6 +260,74 @@ def pipeline_resources(run: pd.Series) -> dict[str, float] | None:
                  if pattern.search(statistic) and isinstance(value, (int, float)) and not isinstance(value, bool)]
         resources[name] = max(found) if found else float("nan")
     return resources
+
+
+def settings_caption(frame: pd.DataFrame, studies: Sequence[Study], parameter: str | None) -> str:
+    """Which settings a table holds fixed and where they come from: per source, a study's
+    stage (the one varying parameter, or for None each method's best values) or the
+    harness defaults."""
+    studied = {study.source: study for study in studies}
+    parts = []
+    for source in sources(frame):
+        study = studied.get(source)
+        if study is None:
+            parts.append(f"{source}: the harness defaults where measured ($c_t$ 2, workgroup 32x2, separated "
+                         "kernel), else the value measured most")
+            continue
+        settings = study.settings(parameter)
+        if parameter is not None and not settings:
+            parts.append(f"{source}: its study has no stage varying {SETTING_NAMES.get(parameter, parameter)}")
+            continue
+        if parameter is None:
+            origin = study.record.get("reference_from", {})
+            where = sorted({stage for values in origin.values() for stage in values.values()})
+            intro = (f"{source}: each method's best values from the study (stage {', '.join(where)}; study.json)"
+                     if where else f"{source}: the methods' own values (no stage chosen yet)")
+        else:
+            stage = study.stage_varying(parameter)
+            intro = (f"{source}: the runs of the study's stage {stage['name']}"
+                     + (f" (at the best values of stage {', '.join(stage['using'])})" if stage["using"] else ""))
+        shown = [p for p in SETTING_NAMES if p != parameter]
+        methods = [f"{method} " + ", ".join(f"{SETTING_NAMES[p]} {_setting(values.get(p))}" for p in shown)
+                   for (_, method), values in settings.items() if values.get("backend") != "embree"]
+        parts.append(intro + ": " + "; ".join(methods))
+    return "Settings held: " + ". ".join(parts) + "."
+
+
+def _setting(value: object) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _with_lacking(rows: list[Row], frame: pd.DataFrame, ours: pd.DataFrame | list, parameter: str, width: int,
+                  labels) -> list[Row]:
+    """The table's rows, plus one per (source, method) of our results that it lacks,
+    saying why in a cell across the numbers: the CPU reference, a method that fixes the
+    parameter, or fewer than two values measured."""
+    have = {(row["source"], row["method"]) for row in (ours.to_dict("records") if isinstance(ours, pd.DataFrame)
+                                                       else ours)}
+    extra = []
+    for (source, method), group in frame.groupby(["source", "method"], sort=False):
+        if (source, method) in have:
+            continue
+        values = sorted(map(_setting, group[parameter].unique()))
+        name = SETTING_NAMES.get(parameter, parameter).replace("$", "")  # cells are plain text
+        if is_cpu(group).all():
+            why = f"{CPU_REFERENCE}: no {name}"
+        elif len(values) == 1:
+            why = f"not varied: {name} {values[0]} only (fixed by the method or config)"
+        else:
+            why = f"too few results: {name} {', '.join(values)} lack a scene each"
+        ci = f"{group['ci'].iloc[0]:g}"
+        extra.append((method, source, Row((*cells(*labels(method, source, ci)), Cell(why, colspan=width)))))
+    order = {m: i for i, m in enumerate(method_order(frame))}
+    if not extra:
+        return rows
+    # Our lacking rows go after the method's other rows.
+    result = list(rows)
+    for method, source, row in sorted(extra, key=lambda item: order.get(item[0], 0)):
+        positions = [i for i, r in enumerate(result) if r.cells[0].text == method]
+        result.insert(positions[-1] + 1 if positions else len(result), row)
+    return result
 
 
 def _integer(value: float) -> str:
