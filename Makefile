@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: setup build test test-core test-python test-regress demo report baseline clean
+.PHONY: setup build test test-core test-python test-regress demo readme-images report baseline clean
 
 setup:
 	bash tools/setup.sh
@@ -32,15 +32,18 @@ test-regress:
 	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
 	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet
 
-# The default sweep on the default device, its report, and the two pictures
-# the README shows (regenerated here, committed).
+# The demo study (configs/demo.yaml) on the default device and its report; writes only
+# ignored paths (results/, scenes/cache/, reports/demo.pdf, reports/generated/).
 demo: setup
 	$(PYTHON) -m harness sweep configs/demo.yaml --wbvh $(WBVH)
 	$(PYTHON) -m harness report results/demo -o reports/demo.pdf
+	@echo "report: $(CURDIR)/reports/demo.pdf"
+
+# The two pictures the README shows, from the demo's report (commit them on purpose).
+readme-images: demo
 	mkdir -p docs/images
 	cp reports/generated/demo/figure5.png docs/images/demo_figure5.png
 	cp "$$(ls reports/generated/demo/renders/*.png | head -n 1)" docs/images/demo_render.png
-	@echo "report: $(CURDIR)/reports/demo.pdf"
 
 # Regenerates a report from existing results only (RESULTS=results/<sweep>...).
 RESULTS ?= results/demo

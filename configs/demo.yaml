@@ -1,18 +1,19 @@
-# Demo sweep: the paper's five methods on the five procedural scene kinds, sized to finish
-# in about 5 to 10 minutes on 2 CPU cores with lavapipe (a run: build, warm-up, 5 timed renders of 6 views).
+# Demo: the paper's staged study in small, on 2 CPU cores with lavapipe in about 5 to 8
+# minutes: three scenes (both rooms), c_t at the reference workgroup, then workgroups at the
+# best c_t, then both kernel modes at the best of both, so that every table and figure of
+# the report has our row beside the paper's; Embree on the host as the CPU reference; one
+# 64-spp picture per scene for Figure 4.
 name: demo
 scenes:
-  - {kind: interior, triangles: 50000, seed: 1}
-  - {kind: street, triangles: 50000, seed: 1}
-  - {kind: dense_room, triangles: 50000, seed: 1}
-  - {kind: courtyard, triangles: 50000, seed: 1}
-  - {kind: forest, triangles: 50000, seed: 1}
-views: {count: 6, seed: 0}
-resolution: [192, 192]
-spp: 2
-bounces: 4
-repetitions: 5
-timeout_s: 300
+  - {kind: interior, triangles: 20000, seed: 1}
+  - {kind: dense_room, triangles: 20000, seed: 1}
+  - {kind: forest, triangles: 20000, seed: 1}
+views: {count: 2, seed: 0}
+resolution: [128, 128]
+spp: 1
+bounces: 3
+repetitions: 3
+timeout_s: 120
 defaults:
   kernel: separated
   workgroup: 32x2
@@ -25,3 +26,9 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Embree: {arity: 2, backend: embree}  # same rays and path tracer on the host CPU
+stages:
+  - {name: ct, vary: {ct: [2, 4]}, best: average}
+  - {name: workgroup, vary: {workgroup: [32x2, 32x4]}, best: minimum, using: [ct]}
+  - {name: kernel, vary: {kernel: [separated, single]}, using: [ct, workgroup]}
+pictures: {spp: 64}

@@ -1,7 +1,10 @@
-# The paper's full measurement grid, for a real GPU: five scenes at the paper's triangle
-# counts (procedural stand-ins for bistro_int, bistro_ext, lynxsdesign, san_miguel and
-# red_autumn_forest), 8 views, 15 spp, 8 bounces, 1920x1080; c_t 1..6, workgroups
-# 32x2..32x32 and both kernel modes for every method (c_i = 2 as in the paper).
+# The paper's study design, for a real GPU: five scenes at the paper's triangle counts
+# (procedural stand-ins for bistro_int, bistro_ext, lynxsdesign, san_miguel and
+# red_autumn_forest), 8 views, 15 spp, 8 bounces, 1920x1080, c_i = 2, in three stages:
+# c_t 1..6 at each method's reference workgroup (32x2, 32x32 for Wide6), then the nine
+# workgroup sizes at each method's best c_t (Table 2's rule), then both kernel modes at the
+# best c_t and workgroup (Table 3's rule): about 340 runs instead of the full product's
+# 2,700 (put the three lists under sweep: instead of stages: for that).
 name: paper
 scenes:
   - {kind: interior, triangles: 1040000, seed: 1, name: bistro_int}
@@ -17,6 +20,8 @@ repetitions: 5
 timeout_s: 900
 defaults:
   language: glsl
+  kernel: separated
+  workgroup: 32x2
   ci: 2
   stack_size: 64
   builder: ploc
@@ -26,7 +31,16 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
-sweep:
-  ct: [1, 2, 3, 4, 5, 6]
-  workgroup: [32x2, 32x4, 32x8, 32x12, 32x16, 32x20, 32x24, 32x28, 32x32]
-  kernel: [separated, single]
+stages:
+  - name: ct
+    vary: {ct: [1, 2, 3, 4, 5, 6]}
+    best: average
+    methods: {Wide6: {workgroup: 32x32}}  # the paper's reference workgroup of the 6-ary BVH
+  - name: workgroup
+    vary: {workgroup: [32x2, 32x4, 32x8, 32x12, 32x16, 32x20, 32x24, 32x28, 32x32]}
+    best: minimum
+    using: [ct]
+  - name: kernel
+    vary: {kernel: [separated, single]}
+    using: [ct, workgroup]
+pictures: {spp: 256}
