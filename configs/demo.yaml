@@ -2,12 +2,12 @@
 # minutes: three scenes (both rooms), c_t at the reference workgroup, then workgroups at the
 # best c_t, then both kernel modes at the best of both, so that every table and figure of
 # the report has our row beside the paper's; Embree on the host as the CPU reference; one
-# 64-spp picture per scene for Figure 4.
+# 64-spp picture per scene for Figure 4 (denoised by the report).
 name: demo
-scenes:
-  - {kind: interior, triangles: 20000, seed: 1}
-  - {kind: dense_room, triangles: 20000, seed: 1}
-  - {kind: forest, triangles: 20000, seed: 1}
+scenes:  # named after the paper's scenes they stand in for (Table 5 puts its rows beside ours)
+  - {kind: interior, triangles: 20000, seed: 1, name: bistro_int}
+  - {kind: dense_room, triangles: 20000, seed: 1, name: lynxsdesign}
+  - {kind: forest, triangles: 20000, seed: 1, name: red_autumn_forest}
 views: {count: 2, seed: 0}
 resolution: [128, 128]
 spp: 1
@@ -31,4 +31,4 @@ stages:
   - {name: ct, vary: {ct: [2, 4]}, best: average}
   - {name: workgroup, vary: {workgroup: [32x2, 32x4]}, best: minimum, using: [ct]}
   - {name: kernel, vary: {kernel: [separated, single]}, using: [ct, workgroup]}
-pictures: {spp: 64}
+pictures: {spp: 64, resolution: [192, 192]}  # denoised in the report

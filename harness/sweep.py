@@ -182,7 +182,7 @@ def _study_reference(store: ResultStore) -> dict[str, dict] | None:
 
 def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, dict] | None) -> None:
     """Figure 4: per scene one untimed `wbvh run` of the first view at the pictures' spp
-    (the config's resolution and bounces), at the method's study reference where there is
+    and resolution (the config's bounces), at the method's study reference where there is
     one; PICTURES_FILE lists them. A scene pictured before is not rendered again."""
     config = loaded.config
     settings = config.pictures
@@ -199,7 +199,9 @@ def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, di
     runs = [run for run in expand(loaded) if run.method == method]
     for run in {run.scene.label: run for run in runs}.values():
         scene = run.scene.label
-        entry = {"method": method, "spp": settings.spp, "parameters": values}
+        resolution = settings.resolution or config.resolution
+        entry = {"method": method, "spp": settings.spp, "resolution": f"{resolution[0]}x{resolution[1]}",
+                 "parameters": values}
         if index.get(scene, {}).get("entry") == entry and resolve(index[scene].get("image")) is not None:
             continue
         prepared = _prepare_scenes([run], batch.options.cache_dir, batch.console)[_scene_key(run)]
@@ -208,7 +210,8 @@ def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, di
         views = json.loads(prepared.views.read_text())
         first_view.write_text(json.dumps({**views, "views": views["views"][:1]}))
         task = Task(run, PreparedScene(scene, prepared.ply, first_view), folder / scene)
-        parameters = {**run.core_parameters(), **values, "spp": settings.spp, "repeat": 1, "counters": False}
+        parameters = {**run.core_parameters(), **values, "spp": settings.spp, "resolution": entry["resolution"],
+                      "repeat": 1, "counters": False}
         command = core_command(batch.wbvh, task, "run", parameters, json_output=True) + ["--image-dir",
                                                                                           str(task.image_dir)]
         with batch.console.status(f"rendering {scene} for Figure 4 ({settings.spp} spp, {method})"):

@@ -251,6 +251,7 @@ class Pictures(BaseModel):
 
     model_config = _STRICT
     spp: _render_setting("spp") = 64  # type: ignore[valid-type]
+    resolution: Resolution | None = None  # default: the config's
     method: str | None = None  # default: the first 4-ary method, as the paper's Figure 4
 
 

@@ -2,7 +2,8 @@
 linear EXR kept: the sweep's untimed many-sample render of the scene (pictures.json) where
 there is one, else the image of a timed run (results column `image_path`).
 
-Tone mapping: an exposure that puts the image's log-average luminance at middle grey
+The sweep's renders are denoised with Intel Open Image Denoise (pyoidn), the noisy image
+tone-mapped beside the denoised one (SCENE.noisy.png). Tone mapping: an exposure that puts the image's log-average luminance at middle grey
 (KEY), so that rooms lit through windows read as well as open scenes, then extended
 Reinhard with the white point at a high percentile, sRGB-encoded."""
 
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 import pandas as pd
+import pyoidn
 
 from harness.core_output import IMAGE_PATH
 from harness.results_query import resolve, scene_order
@@ -24,7 +26,8 @@ LUMINANCE = np.array([0.2126, 0.7152, 0.0722], dtype=np.float32)
 
 def render_caption(separate: bool) -> str:
     where = ("the sweep's own render of the first view with many samples per pixel, untimed (pictures: in the "
-             "config; a 4-ary BVH's)" if separate else
+             "config; a 4-ary BVH's), denoised with Intel Open Image Denoise (the noisy render is kept beside it as "
+             "SCENE.noisy.png)" if separate else
              "the image of a timed run (a 4-ary BVH's where there is one; few samples, so noisy)")
     return (f"One render per scene: {where}. Tone-mapped from the core's linear PFM: exposure puts the log-average "
             f"luminance at {KEY} (rooms lit through windows read as well as open scenes), extended Reinhard with "
@@ -40,7 +43,7 @@ def scene_renders(frame: pd.DataFrame, out_dir: Path, pictures: dict[str, Path] 
     renders = {}
     for scene in scene_order(frame):
         if scene in pictures:
-            renders[scene] = tone_map(pictures[scene], out_dir / scene)
+            renders[scene] = tone_map(pictures[scene], out_dir / scene, denoise=True)
             continue
         if IMAGE_PATH not in frame:
             renders[scene] = None
@@ -52,22 +55,30 @@ def scene_renders(frame: pd.DataFrame, out_dir: Path, pictures: dict[str, Path] 
     return renders
 
 
-def tone_map(image: Path, out_stem: Path) -> Path:
-    """Writes OUT_STEM.exr (the linear image) and OUT_STEM.png (exposed to KEY, extended
-    Reinhard with the white point at a high percentile, sRGB-encoded); returns the PNG."""
+def tone_map(image: Path, out_stem: Path, denoise: bool = False) -> Path:
+    """Writes OUT_STEM.exr (the linear image, denoised where asked) and OUT_STEM.png
+    (exposed to KEY, extended Reinhard with the white point at a high percentile,
+    sRGB-encoded), and for a denoised image OUT_STEM.noisy.png; returns the PNG."""
     source = oiio.ImageBuf(str(image))
     if source.has_error:
         raise ValueError(f"{image}: {source.geterror()}")
-    linear = source.get_pixels(oiio.FLOAT)[..., :3]
+    linear = np.ascontiguousarray(source.get_pixels(oiio.FLOAT)[..., :3], dtype=np.float32)
     out_stem.parent.mkdir(parents=True, exist_ok=True)
+    if denoise:
+        _write_png(linear, out_stem.with_name(f"{out_stem.name}.noisy.png"))
+        linear = pyoidn.denoise(linear, hdr=True)
     _write(linear, out_stem.with_suffix(".exr"), oiio.HALF)
+    return _write_png(linear, out_stem.with_suffix(".png"))
+
+
+def _write_png(linear: np.ndarray, png: Path) -> Path:
+    """The linear image exposed, tone-mapped and sRGB-encoded as an 8-bit PNG."""
     luminance = linear @ LUMINANCE
     log_average = float(np.exp(np.mean(np.log(np.maximum(luminance, 0) + 1e-4))))
     exposed = linear * (KEY / max(log_average, 1e-6))
     white = max(float(np.percentile(exposed @ LUMINANCE, WHITE_PERCENTILE)), 1e-6)
     mapped = np.clip(exposed * (1 + exposed / white**2) / (1 + exposed), 0, 1)  # white maps to 1
     encoded = np.where(mapped <= 0.0031308, 12.92 * mapped, 1.055 * mapped ** (1 / 2.4) - 0.055)
-    png = out_stem.with_suffix(".png")
     _write(encoded.astype(np.float32), png, oiio.UINT8)
     return png
 

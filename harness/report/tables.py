@@ -76,12 +76,13 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
         why = (NO_EXTENSION.replace("the driver", driver) if extension is not None and not is_true(extension.iloc[0])
                else f"{NOT_REPORTED} ({driver})")
         ran = chosen[chosen["source"] == source].drop_duplicates(["method", "kernel", "workgroup"])
+        ran = ran[[row.workgroup == reference[(source, row.method)]["workgroup"] for row in ran.itertuples()]]
         for row in _ordered(ran, frame, ["kernel"], key={"kernel": {"single": 0, "separated": 1}.get}).itertuples():
             if row.backend == "embree":
                 rows.append(Row((*cells(row.method, "—", "—", source), Cell(f"{CPU_REFERENCE}: no shader", colspan=3))))
             else:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
-                                 Cell(f"{why}; the traversal stack takes {4 * int(row.stack_size)} bytes by design",
+                                 Cell(f"{why} (the traversal stack: {4 * int(row.stack_size)} bytes by design)",
                                       colspan=3))))
     return Table(
         "Table 1",
