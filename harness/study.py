@@ -32,10 +32,9 @@ from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand
 from harness.config.schema import BUILTIN_DEFAULTS, Config, LoadedConfig, Stage
 from harness.config.source import Problem
+from harness.results_query import CPU_BACKEND, STUDY_FILE
 
-STUDY_FILE = "study.json"
 TIE_TOLERANCE = 1e-9
-CPU_BACKEND = "embree"
 
 
 def stage_problems(config: Config) -> list[Problem]:

@@ -12,7 +12,6 @@ from harness.config.runs import expand
 from harness.config.schema import Config, LoadedConfig, semantic_problems
 from harness.config.source import ConfigError, located, pydantic_problems, read_source
 from harness.hashing import sha256_file
-from harness.study import stage_problems
 
 __all__ = ["ConfigError", "LoadedConfig", "expand", "load_config"]
 
@@ -36,6 +35,8 @@ def load_config(path: Path) -> LoadedConfig:
         problems += pydantic_problems(error, data, source, Config)
         config = None
     if config is not None:
+        from harness.study import stage_problems  # the study reads results: it imports this package
+
         problems += semantic_problems(config) + stage_problems(config)
     if problems:
         raise ConfigError(located(path, problems, source))

@@ -231,6 +231,12 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
                 Cell(f"{magnitude(row['primary'])} ({ratio(row['primary_rel'])})", bold=best["primary"][index]),
                 Cell(f"{magnitude(row['secondary'])} ({ratio(row['secondary_rel'])})",
                      bold=best["secondary"][index])), paper=row["source"] == PAPER_SOURCE))
+        measured = set(zip(ours.loc[ours["scene"] == scene, "source"], ours.loc[ours["scene"] == scene, "method"]))
+        for source, method in frame[["source", "method"]].drop_duplicates().itertuples(index=False):
+            if (source, method) not in measured:
+                label = labels.get(scene, scene)
+                rows.append(Row((*cells(label, method, source),
+                                 Cell("no result at the reference settings (see Gaps)", colspan=5))))
     return Table(
         "Table 5",
         f"Results and statistics per scene and method. The numbers in parentheses are relative to the "
