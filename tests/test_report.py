@@ -14,8 +14,9 @@ import pytest
 
 from harness.report.document import build_report, generated_dir, typst_pictures
 from harness.report.render import scene_renders
+from harness.report.setup_section import gaps_table
 from harness.report.tables import table2_ct, table3_workgroups, table4_kernel_modes, table5_results
-from harness.results_query import load_results
+from harness.results_query import Study, load_results
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"
@@ -155,3 +156,31 @@ def test_rows_from_before_a_parameter_count_with_its_default(tmp_path):
     assert set(frame["nodes"]) == {"full"}
     assert set(frame["binary_sha256"]) == {"f" * 64}
     assert len(frame) == len(old)
+
+
+def test_the_gaps_table_lists_failed_and_missing_runs_with_their_reason():
+    frame = load_results([FIXTURE])
+    statuses = pd.DataFrame([
+        {"run_key": "a", "status": "failed", "scene": "bistro_ext", "method": "Wide8", "ct": 2.0,
+         "reason": "exit 11 (device lost)"},
+        {"run_key": "b", "status": "timeout", "scene": "san_miguel", "method": "Wide4", "ct": 2.0,
+         "reason": "no result within 900 s: killed"},
+        {"run_key": "b", "status": "done", "scene": "san_miguel", "method": "Wide4", "ct": 2.0, "reason": ""},
+    ])
+    study = Study({"stages": [{"name": "ct", "parameter": "ct", "waiting": {"Wide6": "waiting for stage ct"},
+                               "runs": [{"run_key": "c", "method": "Binary", "scene": "san_miguel", "ct": 3.0,
+                                         "status": "missing"}]}], "reference": {}}, LLVMPIPE)
+    rows = [[cell.text for cell in row.cells] for row in gaps_table(statuses, [study], frame).rows]
+    assert rows[0][:3] == ["failed", "bistro_ext", "Wide8"] and rows[0][-1] == "exit 11 (device lost)"
+    assert not any(row[0] == "timeout" for row in rows)  # done later with another binary
+    assert ["missing", "san_miguel", "Binary", "stage ct: ct 3.0", "not run yet: run the sweep again"] in rows
+    assert ["missing", "every scene", "Wide6", "stage ct", "waiting for stage ct"] in rows
+
+
+def test_a_method_without_a_result_keeps_its_row_and_says_why():
+    frame = load_results([FIXTURE])
+    lacking = frame[~((frame["method"] == "Wide8") & (frame["scene"] == "san_miguel"))]
+    rows = [[cell.text for cell in row.cells] for row in table5_results(lacking).rows if not row.paper]
+    wide8 = [row for row in rows if row[1] == "Wide8" and row[0].startswith("san_miguel")]
+    assert [row[2:] for row in wide8] == [["Fixture GPU (synthetic numbers)",
+                                           "no result at the reference settings (see Gaps)"]]
