@@ -34,7 +34,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     parser = argparse.ArgumentParser()
     for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
                  "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
-                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir"):
+                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--backend"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--counters", action="store_true")

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from harness.config import ConfigError, expand, load_config
+from harness.study import stage_count
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -167,5 +168,9 @@ def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
 
 
 def test_the_shipped_configs_load(tmp_path):
-    counts = {name: len(expand(load_config(REPO / "configs" / f"{name}.yaml"))) for name in ("ci", "demo", "paper")}
-    assert counts == {"ci": 5 * 2, "demo": 25, "paper": 5 * 5 * 6 * 9 * 2}
+    loaded = {name: load_config(REPO / "configs" / f"{name}.yaml").config for name in ("demo", "paper")}
+    assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 5 * 2
+    # Staged studies: per stage scenes x methods x values (Embree, the demo's CPU reference, once).
+    assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (5 * 2 + 1)] * 3
+    assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * 5 * 6, 5 * 5 * 9,
+                                                                                         5 * 5 * 2]

@@ -142,7 +142,8 @@ def test_the_harness_copy_of_the_parameter_table_is_the_cores(wbvh):
 def test_the_method_parameters_are_build_and_trace_parameters_of_the_core():
     for name in METHOD_PARAMETERS:
         assert CORE_PARAMETERS[name].stage in ("build", "trace")
-        assert {"run", "verify"} <= set(CORE_PARAMETERS[name].commands)
+        # verify checks the device's traversal against Embree: it takes no backend.
+        assert ({"run"} if name == "backend" else {"run", "verify"}) <= set(CORE_PARAMETERS[name].commands)
 
 
 def schema_node(schemas: dict[str, dict], node: dict, key: str) -> list[dict]:

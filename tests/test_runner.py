@@ -79,7 +79,8 @@ def test_run_and_verify_take_the_same_variant_and_reals_exactly(tmp_path):
                           json_output=False)
     run_flags, verify_flags = dict(zip(run[5::2], run[6::2])), dict(zip(verify[4::2], verify[5::2]))
     assert run_flags["--ct"] == "0.30000000000000004" and run_flags["--ci"] == "1e-07"
-    shared = {flag: value for flag, value in run_flags.items() if flag not in ("--repeat", "--spp", "--image-dir")}
+    shared = {flag: value for flag, value in run_flags.items()
+              if flag not in ("--repeat", "--spp", "--image-dir", "--backend")}  # verify runs the device only
     assert {flag: verify_flags.get(flag) for flag in shared} == shared
     assert verify_flags["--spp"] == "1" and "--repeat" not in verify and "--counters" not in verify
 
