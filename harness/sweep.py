@@ -158,7 +158,7 @@ def _run_study(loaded: LoadedConfig, batch: _Batch) -> None:
             batch.store.consolidate()
             chosen[stage.name] = choose(plan, run_throughput(_stored_rows(batch, plan.runs)))
             batch.console.print(f"stage {stage.name}: best {plan.parameter} " + ", ".join(
-                f"{method} {value}" for method, value in chosen[stage.name].items()))
+                f"{method} {value}" for method, value in chosen[stage.name].items() if method in plan.varied))
     finally:
         write_study(batch.store.directory,
                     study_record(loaded.config, plans, chosen, batch.store.attempted(batch.provenance.binary_sha256)))
