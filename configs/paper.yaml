@@ -3,7 +3,7 @@
 # red_autumn_forest), 8 views, 15 spp, 8 bounces, 1920x1080, c_i = 2, in three stages:
 # c_t 1..6 at each method's reference workgroup (32x2, 32x32 for Wide6), then the nine
 # workgroup sizes at each method's best c_t (Table 2's rule), then both kernel modes at the
-# best c_t and workgroup (Table 3's rule): about 340 runs instead of the full product's
+# best c_t and workgroup (Table 3's rule): 375 runs instead of the full product's
 # 2,700 (put the three lists under sweep: instead of stages: for that).
 name: paper
 scenes:
