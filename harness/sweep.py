@@ -55,6 +55,8 @@ class SweepSummary:
 
 def describe(run: Run) -> str:
     p = run.parameters
+    if is_cpu_backend(p.model_dump()):
+        return f"{run.scene.label} / {run.method}: Embree on the host CPU"
     return (f"{run.scene.label} / {run.method}: arity {p.arity}, {p.language}, {p.nodes} nodes, {p.kernel}, "
             f"wg {p.workgroup}, ct {p.ct:g}, ci {p.ci:g}")
 
