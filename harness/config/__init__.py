@@ -35,7 +35,9 @@ def load_config(path: Path) -> LoadedConfig:
         problems += pydantic_problems(error, data, source, Config)
         config = None
     if config is not None:
-        problems += semantic_problems(config)
+        from harness.study import stage_problems  # the study reads results: it imports this package
+
+        problems += semantic_problems(config) + stage_problems(config)
     if problems:
         raise ConfigError(located(path, problems, source))
     return LoadedConfig(config, path, sha256_file(path))
