@@ -92,7 +92,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **device,
         "mesa_version": mesa_version(device.get(DEVICE_DRIVER_INFO)),
         **_flat(SCENE, document[SCENE]),
-        **_flat(BUILD, document[BUILD]),
+        **_flat(BUILD, document.get(BUILD) or {}),  # Embree runs build no device BVH
         **_flat(TRACE, trace),
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)

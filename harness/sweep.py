@@ -21,7 +21,6 @@ from rich.table import Table
 from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
-from harness.core_output import BUILD
 from harness.hashing import sha256_file
 from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, run_throughput
 from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
@@ -295,9 +294,6 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], exec
         for outcome in executor.run(tasks()):
             rows = None
             if outcome.status == Status.DONE:
-                # The Embree backend builds no device BVH: its document has no build block,
-                # which the store's flattening reads.
-                outcome.document.setdefault(BUILD, {})
                 try:
                     rows = flatten_run(outcome, provenance, unstable_threshold)
                 except (KeyError, TypeError, ValueError) as error:
