@@ -31,7 +31,8 @@ TIMED = ("ms", "mrps", "spread", "unstable", "finished_at", "wall_s", "image_pat
 
 
 def _timed(column: str) -> bool:
-    return column.startswith((*TIMED, "build_times_ms_", "view_clock_ms_", "view_total_ms")) or "mrps" in column
+    return column.startswith((*TIMED, "build_times_ms_", "build_samples_ms_", "build_host_ms", "build_cold_host_ms",
+                              "view_timestamps_ms_", "view_total_ms", "view_renders_per_sample")) or "mrps" in column
 
 
 def _sorted(table: pd.DataFrame) -> pd.DataFrame:

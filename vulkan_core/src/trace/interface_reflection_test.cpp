@@ -113,6 +113,7 @@ const std::map<std::string, std::uint32_t> kSpecByName = {
     {"ARITY", gpu::kSpecArity},         {"STACK_SIZE", gpu::kSpecStackSize},
     {"COUNTERS", gpu::kSpecCounters},   {"FETCH_THRESHOLD", gpu::kSpecFetchThreshold},
     {"QUANTIZED", gpu::kSpecQuantized},
+    {"STACK_ENTRY", gpu::kSpecStackEntry},
 };
 
 std::string lowercase(std::string s) {
