@@ -66,14 +66,21 @@ class Outcome:
 
 
 def find_wbvh(explicit: Path | None) -> Path:
-    """--wbvh, else $WBVH, else build/wbvh, else wbvh on PATH."""
-    candidates = [explicit, os.environ.get("WBVH"), "build/wbvh", shutil.which("wbvh")]
-    for candidate in candidates:
-        if candidate and Path(candidate).is_file() and os.access(candidate, os.X_OK):
+    """--wbvh, else $WBVH, else build/wbvh, else wbvh on PATH. A path given (flag or
+    variable) must be an executable: a mistyped one is an error, not a fallback."""
+    for given, origin in ((explicit, "--wbvh"), (os.environ.get("WBVH") or None, "$WBVH")):
+        if given is not None:
+            if not _executable(Path(given)):
+                raise FileNotFoundError(f"{origin} {given}: no executable file there")
+            return Path(given).resolve()
+    for candidate in ("build/wbvh", shutil.which("wbvh")):
+        if candidate and _executable(Path(candidate)):
             return Path(candidate).resolve()
-    if explicit:
-        raise FileNotFoundError(f"--wbvh {explicit}: no executable there")
     raise FileNotFoundError("no wbvh binary: build the core (make build), or pass --wbvh PATH or set WBVH")
+
+
+def _executable(path: Path) -> bool:
+    return path.is_file() and os.access(path, os.X_OK)
 
 
 def core_command(wbvh: Path, task: Task, command: str, values: dict[str, Any], json_output: bool) -> list[str]:
@@ -101,32 +108,22 @@ def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
     run = task.run
     command = core_command(wbvh, task, "verify", {**run.core_parameters(), "spp": 1}, json_output=False)
     try:
-        result = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s,
-                                preexec_fn=_die_with_parent)
+        code, stdout, stderr = _run_in_own_group(command, run.timeout_s)
     except subprocess.TimeoutExpired:
-        return {"passed": False, "detail": f"verify: no result within {run.timeout_s:g} s"}
-    lines = [line for line in (result.stdout + result.stderr).strip().splitlines() if line.strip()]
-    return {"passed": result.returncode == 0, "detail": lines[-1] if lines else f"exit {result.returncode}"}
+        return {"passed": False, "detail": f"no result within {run.timeout_s:g} s: killed"}
+    lines = [line for line in (stdout + stderr).strip().splitlines() if line.strip()]
+    return {"passed": code == 0, "detail": lines[-1] if lines else f"exit {code}"}
 
 
 def execute(wbvh: Path, task: Task) -> Outcome:
-    """Runs one task to its end, its time limit, or an interrupt (which kills it and re-raises)."""
+    """Runs one task to its end, its time limit, or an interrupt (which kills it and
+    re-raises). A run whose Embree check (verify: true) does not pass is a failed run."""
     started = time.monotonic()
-    process = subprocess.Popen(wbvh_command(wbvh, task), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                               start_new_session=True,  # its own process group, to kill everything it started
-                               preexec_fn=_die_with_parent)
     try:
-        stdout, stderr = process.communicate(timeout=task.run.timeout_s)
-    except subprocess.TimeoutExpired:
-        _kill_group(process)
-        stdout, stderr = process.communicate()
-        return _outcome(task, Status.TIMEOUT, None, f"no result within {task.run.timeout_s:g} s: killed", stderr,
-                        None, started)
-    except BaseException:
-        _kill_group(process)
-        process.communicate()
-        raise
-    code = process.returncode
+        code, stdout, stderr = _run_in_own_group(wbvh_command(wbvh, task), task.run.timeout_s)
+    except subprocess.TimeoutExpired as timeout:
+        return _outcome(task, Status.TIMEOUT, None, f"no result within {task.run.timeout_s:g} s: killed",
+                        timeout.stderr, None, started)
     if code == 0:
         try:
             document = json.loads(stdout)
@@ -135,6 +132,9 @@ def execute(wbvh: Path, task: Task) -> Outcome:
                             started)
         if task.run.verify:
             document["verify"] = verify_agreement(wbvh, task)
+            if not document["verify"]["passed"]:
+                return _outcome(task, Status.FAILED, code, f"verify: {document['verify']['detail']}", stderr, None,
+                                started)
         return _outcome(task, Status.DONE, code, "", stderr, document, started)
     status = Status.UNSUPPORTED if code == EXIT_UNSUPPORTED else Status.FAILED
     name = EXIT_CODE_NAMES.get(code, "signal" if code < 0 else "unknown")
@@ -143,6 +143,25 @@ def execute(wbvh: Path, task: Task) -> Outcome:
                       if line.strip() and not line.startswith("Run with --help")), "")
     reason = f"exit {code} ({name})" + (f": {last_line}" if last_line else "")
     return _outcome(task, status, code, reason, stderr, None, started)
+
+
+def _run_in_own_group(command: list[str], timeout_s: float) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of a command in its own process group, the group killed
+    at the time limit (TimeoutExpired, its stderr so far attached) or on an interrupt
+    (re-raised): nothing it started outlives it."""
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True, preexec_fn=_die_with_parent)
+    try:
+        stdout, stderr = process.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired as timeout:
+        _kill_group(process)
+        _, timeout.stderr = process.communicate()
+        raise
+    except BaseException:
+        _kill_group(process)
+        process.communicate()
+        raise
+    return process.returncode, stdout, stderr
 
 
 def _die_with_parent() -> None:

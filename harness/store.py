@@ -2,10 +2,15 @@
 
   runs/<run_key>-<binary>.parquet    the rows of one finished run (one per view x ray kind)
   status/<run_key>-<binary>.parquet  one row per attempted run: done, failed, timeout, unsupported
-  results.parquet, status.parquet    all parts in one table each, rebuilt at the end of a sweep
+  results.parquet                    the rows of every done run key: one row per (run_key, view,
+                                     ray kind), from the latest done run of that key (the binary
+                                     that measured it in binary_sha256); older binaries' rows stay
+                                     in runs/ only
+  status.parquet                     every status part in one table (one row per run key and binary)
 
 Each part is written atomically, the status last: a sweep killed at any moment loses only
-the run in flight, and a run counts as done only when its rows are complete. Runs are
+the run in flight, and a run counts as done only when its rows are complete and readable
+(a done run whose run part is gone or unreadable is run again, with a warning). Runs are
 keyed by (run_key, sha256 of the wbvh binary): a new core build measures again. One sweep
 at a time writes a directory: it holds an exclusive lock file.
 """
@@ -21,12 +26,13 @@ import subprocess
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import filelock
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+from rich.markup import escape
 
 from harness.atomic_files import atomic_write
 from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, IMAGE_PATH, IMAGES,
@@ -86,8 +92,11 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
     counters = trace.pop(COUNTERS, {}) or {}
     images = trace.pop(IMAGES, None) or [None] * len(views)  # in view order
     device = _flat(DEVICE, document[DEVICE])
+    build = document[BUILD]
     common = {
         **outcome.run.columns(),
+        # The c_t and c_i the core computed with (float32), not the config's text of them.
+        "ct": float(build["ct"]), "ci": float(build["ci"]),
         **device,
         "mesa_version": mesa_version(device.get(DEVICE_DRIVER_INFO)),
         **_flat(SCENE, document[SCENE]),
@@ -146,6 +155,16 @@ def _flat(prefix: str, value: Any) -> dict[str, Any]:
     return {prefix: value}
 
 
+def _ignore(message: str) -> None:
+    pass
+
+
+def _warner(console: Any) -> Callable[[str], None]:
+    if console is None:
+        return _ignore
+    return lambda message: console.print(f"[yellow]warning[/]: {escape(message)}", highlight=False)
+
+
 class ResultStore:
     """The results directory of one sweep, held under its lock."""
 
@@ -183,12 +202,20 @@ class ResultStore:
     def _part(self, directory: Path, run_key: str, binary_sha256: str) -> Path:
         return directory / f"{run_key}-{binary_sha256[:16]}.parquet"
 
-    def statuses(self) -> pd.DataFrame:
-        return _read_parts(sorted(self.status_dir.glob("*.parquet")))
+    def statuses(self, warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
+        """Every readable status part; the done runs among them only where their run part
+        is readable too (the others count as never run)."""
+        table = _read_parts(sorted(self.status_dir.glob("*.parquet")), warn)
+        if table.empty:
+            return table
+        readable = [status != str(Status.DONE) or _readable(self._part(self.runs_dir, key, binary), warn)
+                    for key, binary, status in zip(table["run_key"], table["binary_sha256"], table["status"])]
+        return table[readable].reset_index(drop=True)
 
-    def attempted(self, binary_sha256: str) -> dict[str, str]:
-        """run_key -> status of the runs attempted with this binary."""
-        table = self.statuses()
+    def attempted(self, binary_sha256: str, console: Any = None) -> dict[str, str]:
+        """run_key -> status of the runs attempted with this binary (warnings about
+        unreadable parts printed on console)."""
+        table = self.statuses(_warner(console))
         if table.empty:
             return {}
         mine = table[table["binary_sha256"] == binary_sha256]
@@ -206,9 +233,11 @@ class ResultStore:
         statuses = self.statuses()
         if statuses.empty:
             return
-        done = statuses[statuses["status"] == str(Status.DONE)]
-        parts = [self._part(self.runs_dir, key, binary) for key, binary in zip(done["run_key"], done["binary_sha256"])]
-        _write_table(self.directory / "results.parquet", _read_parts([p for p in parts if p.exists()]))
+        done = statuses[statuses["status"] == str(Status.DONE)].sort_values("finished_at", kind="stable")
+        latest = done.drop_duplicates("run_key", keep="last")
+        parts = [self._part(self.runs_dir, key, binary)
+                 for key, binary in zip(latest["run_key"], latest["binary_sha256"])]
+        _write_table(self.directory / "results.parquet", _read_parts(parts))
         _write_table(self.directory / "status.parquet", statuses)
 
 
@@ -224,7 +253,21 @@ def _write_table(path: Path, table: pd.DataFrame) -> None:
     atomic_write(path, buffer.getvalue())
 
 
-def _read_parts(paths: list[Path]) -> pd.DataFrame:
-    if not paths:
+def _readable(path: Path, warn: Callable[[str], None]) -> bool:
+    """Whether a part can be read (a killed copy, a truncated or deleted file cannot)."""
+    if not path.is_file():
+        warn(f"{path}: the run file of a done run is missing; the run counts as not run")
+        return False
+    try:
+        pq.read_metadata(path)  # a truncated file has lost its footer
+    except (OSError, pa.ArrowException) as error:
+        warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
+        return False
+    return True
+
+
+def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
+    frames = [pd.read_parquet(path) for path in paths if _readable(path, warn)]
+    if not frames:
         return pd.DataFrame()
-    return pd.concat([pd.read_parquet(path) for path in paths], ignore_index=True)
+    return pd.concat(frames, ignore_index=True)

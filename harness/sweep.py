@@ -14,7 +14,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
                            TimeRemainingColumn)
 from rich.table import Table
 
-from harness.config.runs import Run, expand
+from harness.config.runs import Run, expand, keyed
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
 from harness.hashing import sha256_file
 from harness.runner import Executor, LocalExecutor, Status, Task, find_wbvh
@@ -38,10 +38,11 @@ class SweepOptions:
 @dataclass
 class SweepSummary:
     counts: Counter = field(default_factory=Counter)  # status (and "skipped") -> runs
+    not_done: int = 0  # runs of the config that failed or timed out with this binary, now or before
 
     @property
     def ok(self) -> bool:
-        return not any(self.counts[status] for status in FAILURES)
+        return not self.not_done and not any(self.counts[status] for status in FAILURES)
 
 
 def describe(run: Run) -> str:
@@ -65,12 +66,15 @@ def print_runs(runs: list[Run], console: Console) -> None:
 
 def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> SweepSummary:
     config = loaded.config
-    runs = expand(loaded)
     wbvh = find_wbvh(options.wbvh)
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
     with ResultStore(options.results_dir / config.name) as store:
-        attempted = store.attempted(provenance.binary_sha256)
+        # A run's key covers its scene's content: every scene is prepared (or found in the
+        # cache) before the store can tell which runs are done.
+        scenes = _prepare_scenes(expand(loaded), options.cache_dir, console)
+        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in expand(loaded)]
+        attempted = store.attempted(provenance.binary_sha256, console)
         pending = [run for run in runs
                    if attempted.get(run.run_key) is None
                    or (options.rerun_failed and attempted[run.run_key] != Status.DONE)]
@@ -82,12 +86,16 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
                       f"before, {failed} failed before ({retry}); {len(pending)} to run")
         try:
             if pending:
-                scenes = _prepare_scenes(pending, options.cache_dir, console)
-                _run_all(pending, scenes, wbvh, store, provenance, options, config.unstable_threshold, console,
-                         summary)
+                _run_all(pending, {key: scene for key, (scene, *_) in scenes.items()}, wbvh, store, provenance,
+                         options, config.unstable_threshold, console, summary)
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
+        final = store.attempted(provenance.binary_sha256, console)
+        summary.not_done = sum(final.get(run.run_key) in FAILURES for run in runs)
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
+    if summary.not_done:
+        console.print(f"{summary.not_done} of {len(runs)} runs failed or timed out (now or before); "
+                      "--rerun-failed runs them again")
     return summary
 
 
@@ -95,14 +103,17 @@ def _scene_key(run: Run) -> tuple[str, str]:
     return run.scene.label, repr(run.views)
 
 
-def _prepare_scenes(runs: list[Run], cache_dir: Path, console: Console) -> dict[tuple[str, str], PreparedScene]:
-    """Each scene (with its views) made once, before the first run."""
-    prepared: dict[tuple[str, str], PreparedScene] = {}
+def _prepare_scenes(runs: list[Run], cache_dir: Path,
+                    console: Console) -> dict[tuple[str, str], tuple[PreparedScene, str, str]]:
+    """Each scene (with its views) made once, before the first run, with the sha256 of its
+    PLY and views file."""
+    prepared: dict[tuple[str, str], tuple[PreparedScene, str, str]] = {}
     for run in runs:
         key = _scene_key(run)
         if key not in prepared:
             with console.status(f"preparing scene {run.scene.label}"):
-                prepared[key] = prepare(run.scene, run.views, cache_dir)
+                scene = prepare(run.scene, run.views, cache_dir)
+                prepared[key] = (scene, sha256_file(scene.ply), sha256_file(scene.views))
     return prepared
 
 

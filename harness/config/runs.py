@@ -1,8 +1,16 @@
-"""A config's expansion into runs: scenes x methods x sweep product x zip rows, each with
-its run key (what identifies its results across sweeps, for resuming and baselines)."""
+"""A config's expansion into runs: scenes x methods x sweep product x zip rows; and each
+run's key (what identifies its results across sweeps, for resuming and baselines).
+
+A run's key covers everything that changes its result: the content (sha256) of the
+prepared scene PLY the core reads and of its views file, the method's name, the device
+selector and every core parameter's value (method parameters and render settings), where
+a parameter at the core's default (core_parameters.json) is left out, so that keys stay
+the same when the core gains a parameter. The key is known once the scene is prepared
+(keyed); expand's runs have none yet."""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -12,6 +20,7 @@ from typing import Any
 
 from harness.config.schema import (BUILTIN_DEFAULTS, ExplicitView, GeneratedViews, ImportedScene, LoadedConfig,
                                    MethodParameters, ProceduralScene, RegistryScene, render_settings)
+from harness.core_parameters import CORE_PARAMETERS
 from harness.hashing import sha256_file
 from harness.scenes.importer import IMPORTER_VERSION
 from harness.scenes.kinds import kinds
@@ -35,7 +44,7 @@ class Run:
     device: int | str | None
     timeout_s: float
     verify: bool
-    run_key: str
+    run_key: str | None = None  # set by keyed, from the prepared scene's content
 
     def columns(self) -> dict[str, Any]:
         """The run's identity as flat table columns."""
@@ -65,7 +74,6 @@ def expand(loaded: LoadedConfig) -> list[Run]:
     for scene in config.scenes:
         views = scene.views if scene.views is not None else config.views
         views = tuple(views) if isinstance(views, list) else views
-        scene_key = scene_identity(scene)
         for method, overrides in config.methods.items():
             for product in products:
                 for row in rows:
@@ -75,8 +83,19 @@ def expand(loaded: LoadedConfig) -> list[Run]:
                                resolution=tuple(config.resolution), spp=config.spp, bounces=config.bounces,
                                repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s,
                                verify=config.verify)
-                    runs.append(Run(**run, run_key=_run_key(run, scene_key)))
+                    runs.append(Run(**run))
     return runs
+
+
+def keyed(run: Run, scene_sha256: str, views_sha256: str) -> Run:
+    """The run with its key, given the content of its prepared scene PLY and views file."""
+    defaults = {name: parameter.default for name, parameter in CORE_PARAMETERS.items()}
+    parameters = {name: value for name, value in run.core_parameters().items()
+                  if name != "counters" and value != defaults[name]}
+    identity = {"scene": {"name": run.scene.label, "ply_sha256": scene_sha256}, "views_sha256": views_sha256,
+                "method": run.method, "parameters": parameters, "device": run.device}
+    key = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
+    return dataclasses.replace(run, run_key=key)
 
 
 def scene_identity(scene: ProceduralScene | ImportedScene | RegistryScene) -> dict[str, Any]:
@@ -96,11 +115,3 @@ def views_identity(views: GeneratedViews | tuple[ExplicitView, ...]) -> Any:
         return {**views.model_dump(), "views_version": VIEWS_VERSION}
     return [view.model_dump() for view in views]
 
-
-def _run_key(run: dict[str, Any], scene_key: dict[str, Any]) -> str:
-    identity = {
-        "scene": scene_key, "views": views_identity(run["views"]), "method": run["method"],
-        "parameters": run["parameters"].model_dump(),
-        **{key: run[key] for key in ("resolution", "spp", "bounces", "repetitions", "device")},
-    }
-    return hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]

@@ -9,11 +9,13 @@ the methods' own. The method parameters and the render settings' limits are the 
 
 from __future__ import annotations
 
+import math
 import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal, Sequence, Union
 
+import numpy as np
 from pydantic import (
     AfterValidator,
     BeforeValidator,
@@ -25,6 +27,7 @@ from pydantic import (
     ValidationInfo,
     create_model,
     field_validator,
+    model_validator,
 )
 
 from harness.config.source import Problem, did_you_mean
@@ -34,12 +37,14 @@ from harness.scenes.registry_meshes import REGISTRY_MESHES
 from harness.scenes.views import DEFAULT_FOV_Y_DEG
 
 _STRICT = ConfigDict(extra="forbid", strict=True, frozen=True)
+CORE_MAX_TIMEOUT_S = 1e6  # the largest --timeout-s the core takes
 
-# The core's build and trace parameters a method sets (and sweeps vary), in the order of
-# the results' columns. `arity` has no built-in default: every method states it (or the
-# defaults block does).
-METHOD_PARAMETERS = ("arity", "language", "nodes", "kernel", "workgroup", "ct", "ci", "stack_size", "builder",
-                     "ploc_radius", "max_leaf_size")
+# The core's build and trace parameters that `wbvh run` takes: what a method sets (and
+# sweeps vary), in the table's order (that of the results' columns); a parameter the core
+# gains appears here by itself. `arity` has no built-in default: every method states it
+# (or the defaults block does).
+METHOD_PARAMETERS = tuple(name for name, parameter in CORE_PARAMETERS.items()
+                          if parameter.stage in ("build", "trace") and "run" in parameter.commands)
 REQUIRED_PARAMETERS = ("arity",)
 BUILTIN_DEFAULTS = {name: CORE_PARAMETERS[name].default for name in METHOD_PARAMETERS
                     if name not in REQUIRED_PARAMETERS}
@@ -69,6 +74,12 @@ def _extent(parameter: Parameter):
     return check
 
 
+def as_float32(value: float) -> float:
+    """A real as the core holds it (float32), written as the shortest decimal that reads
+    back as that float32: what the core prints, so that config, key and results agree."""
+    return float(str(np.float32(value)))
+
+
 def value_type(parameter: Parameter) -> Any:
     """The pydantic type of a core parameter's values, with its limits."""
     if parameter.type == "choice":
@@ -76,7 +87,8 @@ def value_type(parameter: Parameter) -> Any:
     if parameter.type == "integer":
         return Annotated[int, Field(ge=parameter.minimum, le=parameter.maximum)]
     if parameter.type == "real":
-        return Annotated[float, Field(gt=parameter.exclusive_minimum, ge=parameter.minimum, le=parameter.maximum)]
+        return Annotated[float, Field(gt=parameter.exclusive_minimum, ge=parameter.minimum, le=parameter.maximum,
+                                      allow_inf_nan=False), AfterValidator(as_float32)]
     if parameter.type == "extent":
         return Annotated[str, BeforeValidator(_extent_text(parameter)), AfterValidator(_extent(parameter))]
     if parameter.type == "flag":
@@ -96,7 +108,7 @@ Axes = create_model("Axes", __config__=_STRICT, **{
     name: (typing.Optional[Annotated[list[kind], Field(min_length=1)]], None) for name, kind in _METHOD_TYPES.items()
 })
 
-Point = Annotated[list[float], Field(min_length=3, max_length=3)]
+Point = Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=3, max_length=3)]
 Name = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]  # names end up in file names
 FieldOfView = Annotated[float, Field(gt=0, lt=180)]
 
@@ -117,6 +129,20 @@ class ExplicitView(BaseModel):
     look_at: Point
     up: Point = [0.0, 1.0, 0.0]
     fov_y_deg: FieldOfView = DEFAULT_FOV_Y_DEG
+
+    @model_validator(mode="after")
+    def _a_direction(self) -> "ExplicitView":
+        direction = [b - a for a, b in zip(self.position, self.look_at)]
+        if not any(direction):
+            raise ValueError("look_at equals position: the view has no direction")
+        if not any(self.up) or _parallel(direction, self.up):
+            raise ValueError("up must not be zero nor parallel to the view direction (look_at - position)")
+        return self
+
+
+def _parallel(a: list[float], b: list[float]) -> bool:
+    cross = (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    return math.hypot(*cross) <= 1e-9 * math.hypot(*a) * math.hypot(*b)
 
 
 # Union tags name the form a value takes; they appear in pydantic's error locations, so
@@ -243,7 +269,7 @@ class Config(BaseModel):
     bounces: _render_setting("bounces") = 8  # type: ignore[valid-type]
     device: Annotated[int, Field(ge=0)] | str | None = None  # index or name substring; None: the core picks
     repetitions: _render_setting("repeat") = 5  # type: ignore[valid-type]
-    timeout_s: Annotated[float, Field(gt=0)] = 600.0
+    timeout_s: Annotated[float, Field(gt=0, le=CORE_MAX_TIMEOUT_S)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
     verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
     defaults: MethodOverrides = MethodOverrides()  # type: ignore[valid-type]

@@ -4,6 +4,7 @@ at their paths in the data, and every problem as `FILE:LINE: key.path: message`.
 from __future__ import annotations
 
 import difflib
+import re
 import types
 import typing
 from dataclasses import dataclass
@@ -106,8 +107,21 @@ def pydantic_problems(error: ValidationError, data: Any, source: Source, root: t
     for path, messages in merged.items():
         written = source.texts.get(path)
         got = f" (got {written})" if written is not None and quote_value[path] else ""
-        problems.append(Problem(path, " or ".join(messages) + got))
+        problems.append(Problem(path, " or ".join(messages) + got + _yaml_1_1_hint(written)))
     return problems
+
+
+# A number in exponent form that YAML 1.1 (PyYAML) reads as text: 1e-9, 2E5, 1.5e3.
+_TEXT_FLOAT = re.compile(r"([-+]?)(\d+)(\.\d*)?[eE]([-+]?)(\d+)")
+
+
+def _yaml_1_1_hint(written: str | None) -> str:
+    match = _TEXT_FLOAT.fullmatch(written or "")
+    if match is None:
+        return ""
+    sign, whole, fraction, exponent_sign, exponent = match.groups()
+    number = f"{sign}{whole}{fraction or '.0'}e{exponent_sign or '+'}{exponent}"
+    return f"; YAML 1.1 reads {written} as text: write {number}" if number != written else ""
 
 
 def _data_path(location: tuple[Any, ...], data: Any) -> KeyPath:
