@@ -147,7 +147,7 @@ def _sweep(args: argparse.Namespace) -> int:
                            fail_fast=args.fail_fast, rerun_failed=args.rerun_failed)
     try:
         summary = run_sweep(loaded, options, console)
-    except (StoreLocked, FileNotFoundError) as error:
+    except (StoreLocked, FileNotFoundError, NotADirectoryError) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES
     return EXIT_OK if summary.ok else EXIT_FAILURES

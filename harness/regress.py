@@ -73,7 +73,28 @@ def check(results: Path, baseline: Path) -> Regression:
     return compare(load_results([results]), load_results([baseline]))
 
 
+# What a config sets for all of its runs: results of a config that differs in any of these
+# are not a measurement of the baseline's runs.
+CONFIG_KEYS = ("sweep", "resolution", "spp", "bounces", "repetitions")
+
+
+def config_differences(results: pd.DataFrame, baseline: pd.DataFrame) -> list[str]:
+    """'KEY: baseline VALUES, results VALUES' for each config key whose values differ."""
+    differences = []
+    for key in CONFIG_KEYS:
+        if key in results and key in baseline:
+            old, new = (sorted(map(str, frame[key].dropna().unique())) for frame in (baseline, results))
+            if old != new:
+                differences.append(f"{key}: baseline {', '.join(old)}, results {', '.join(new)}")
+    return differences
+
+
 def compare(results: pd.DataFrame, baseline: pd.DataFrame) -> Regression:
+    """Raises ValueError where the results come from another config than the baseline's."""
+    differences = config_differences(results, baseline)
+    if differences:
+        raise ValueError("the results and the baseline come from different configs (" + "; ".join(differences)
+                         + "): regress a sweep of the baseline's config")
     regression = Regression()
     where = _describer(baseline)
     _missing_rows(results, baseline, where, regression)

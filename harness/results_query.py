@@ -9,12 +9,16 @@ from typing import Iterable, Sequence
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
-                                 RAY_KINDS, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
+                                 RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS)
 
 RESULTS_FILE = "results.parquet"
+# What makes a table a results table (status.parquet, say, has no device or view columns).
+RESULTS_COLUMNS = ("run_key", "binary_sha256", "finished_at", "scene", "method", DEVICE_NAME, SCENE_SHA256, "view",
+                   "ray_kind", VIEW_MS, VIEW_RAYS)
 RENDER_SETTINGS = ("resolution", "spp", "bounces")
 CONFIGURATION = (*METHOD_PARAMETERS, *RENDER_SETTINGS)
 # One run of one source: the same configuration measured again is the same run.
@@ -30,25 +34,46 @@ def results_file(path: Path) -> Path:
 
 def load_results(paths: Iterable[Path]) -> pd.DataFrame:
     """The rows of every results table, labelled with their device as `source` (tables of
-    one device pool into one source), each configuration at its latest run."""
+    one device pool into one source), each configuration at its latest run. A scene label
+    that names meshes of different content (a config's scene edited under the same name)
+    is refused: its rows would mix both meshes."""
     frames = []
     for path in paths:
         file = results_file(path)
         if not file.is_file():
             raise FileNotFoundError(f"{path}: no results table ({RESULTS_FILE}) there")
-        frame = pd.read_parquet(file)
+        try:
+            frame = pd.read_parquet(file)
+        except (OSError, ValueError, pa.ArrowException) as error:
+            raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
+        missing = [column for column in RESULTS_COLUMNS if column not in frame.columns]
+        if missing:
+            raise ValueError(f"{file}: not a results table (no column {', '.join(missing)}); give a sweep's "
+                             f"{RESULTS_FILE} or its results/<sweep> folder")
         if frame.empty:
             raise ValueError(f"{file}: the results table has no rows")
         frames.append(frame)
     if not frames:
         raise ValueError("no results tables given")
     frame = pd.concat(frames, ignore_index=True)
+    _refuse_mixed_scenes(frame)
     # Rows written before a parameter existed (a missing column, or empty cells where a
     # sweep added new rows to an old table) ran with its default.
     for parameter, default in BUILTIN_DEFAULTS.items():
         frame[parameter] = frame[parameter].fillna(default) if parameter in frame.columns else default
     frame["source"] = frame[DEVICE_NAME]
     return latest_runs(frame)
+
+
+def _refuse_mixed_scenes(frame: pd.DataFrame) -> None:
+    contents = frame.groupby("scene")[SCENE_SHA256].unique()
+    mixed = {scene: hashes for scene, hashes in contents.items() if len(hashes) > 1}
+    if mixed:
+        scene, hashes = next(iter(mixed.items()))
+        raise ValueError(f"scene {scene!r} names {len(hashes)} different meshes (scene_sha256 "
+                         f"{', '.join(sorted(h[:12] for h in hashes))}), its scene was edited under the same name: "
+                         "sweep the edited config into a new results folder, or give the edited scene its own name"
+                         + (f" (also {', '.join(map(repr, list(mixed)[1:]))})" if len(mixed) > 1 else ""))
 
 
 def latest_runs(frame: pd.DataFrame) -> pd.DataFrame:

@@ -176,7 +176,10 @@ class ResultStore:
         self._owner = self.directory / ".lock.owner"
 
     def __enter__(self) -> "ResultStore":
-        self.directory.mkdir(parents=True, exist_ok=True)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise NotADirectoryError(f"{self.directory}: cannot be a results folder, a file is in its way") from None
         try:
             self._lock.acquire()
         except filelock.Timeout:

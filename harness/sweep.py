@@ -53,13 +53,13 @@ def describe(run: Run) -> str:
 
 def print_runs(runs: list[Run], console: Console) -> None:
     table = Table(title=f"{len(runs)} runs")
-    for column in ("#", "scene", "method", *METHOD_PARAMETERS, "run_key"):
+    # No run keys: they cover the prepared scenes' content, which a dry run does not make.
+    for column in ("#", "scene", "method", *METHOD_PARAMETERS):
         table.add_column(column, overflow="fold")
     for index, run in enumerate(runs, 1):
         values = run.parameters.model_dump()
         table.add_row(str(index), run.scene.label, run.method, *(f"{values[name]:g}" if isinstance(values[name], float)
-                                                                  else str(values[name]) for name in METHOD_PARAMETERS),
-                      run.run_key)
+                                                                  else str(values[name]) for name in METHOD_PARAMETERS))
     console.print(table)
     console.print(f"{len(runs)} runs")
 

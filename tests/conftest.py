@@ -34,7 +34,8 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     parser = argparse.ArgumentParser()
     for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
                  "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
-                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir"):
+                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--fetch-threshold",
+                 "--persistent-workgroups", "--backend"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--counters", action="store_true")
@@ -45,6 +46,15 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
         log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(args)}) + "\\n")
     if plan.get("hang_on_call") == call or plan.get("hang"):
         time.sleep(3600)
+    if args.command == "verify" and "verify" in plan:
+        verify = plan["verify"]  # {"exit": N} or {"hang_with_child": true}
+        if verify.get("hang_with_child"):
+            import subprocess
+            child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3600)"])
+            (here / "verify_child.pid").write_text(str(child.pid))
+            time.sleep(3600)
+        print(f"verify: {verify['exit']} rays disagree with Embree", file=sys.stderr)
+        sys.exit(verify["exit"])
     code = plan.get("exit_by_arity", {}).get(args.arity)
     if code is not None:
         print(f"wbvh: error: arity {args.arity} refused by the plan", file=sys.stderr)
@@ -92,7 +102,8 @@ class FakeWbvh:
     path: Path
 
     def plan(self, **plan) -> None:
-        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True; {} behaves."""
+        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True,
+        verify={"exit": 4} or {"hang_with_child": True}; {} behaves."""
         (self.path.parent / "plan.json").write_text(json.dumps(plan))
 
     def calls(self) -> list[dict]:

@@ -6,6 +6,7 @@ from pathlib import Path
 import pytest
 
 from harness.config import ConfigError, expand, load_config
+from harness.config.runs import keyed
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -151,7 +152,7 @@ def test_expansion_is_scenes_times_methods_times_sweep_product_times_zip_rows(tm
     runs = expansion(tmp_path, sweep + zipped, scenes=2)
     assert len(runs) == 2 * 3 * (3 * 2) * 4
     assert {(r.parameters.ci, r.parameters.max_leaf_size) for r in runs} == {(1, 4), (2, 8), (3, 12), (4, 15)}
-    assert len({r.run_key for r in runs}) == len(runs)
+    assert len({keyed(r, "5c" * 32, "7e" * 32).run_key for r in runs}) == len(runs)
 
 
 def test_values_override_in_order_builtin_defaults_method_sweep(tmp_path):
@@ -161,9 +162,12 @@ def test_values_override_in_order_builtin_defaults_method_sweep(tmp_path):
 
 
 def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
-    first = [r.run_key for r in expansion(tmp_path, "")]
-    assert first == [r.run_key for r in expansion(tmp_path, "")]
-    assert not set(first) & {r.run_key for r in expansion(tmp_path, "spp: 3\n")}
+    def keys(extra: str) -> list[str]:
+        return [keyed(r, "5c" * 32, "7e" * 32).run_key for r in expansion(tmp_path, extra)]
+
+    first = keys("")
+    assert first == keys("")
+    assert not set(first) & set(keys("spp: 3\n"))
 
 
 def test_the_shipped_configs_load(tmp_path):

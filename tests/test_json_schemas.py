@@ -139,10 +139,10 @@ def test_the_harness_copy_of_the_parameter_table_is_the_cores(wbvh):
     assert core == json.loads(TABLE_FILE.read_text())
 
 
-def test_the_method_parameters_are_build_and_trace_parameters_of_the_core():
-    for name in METHOD_PARAMETERS:
-        assert CORE_PARAMETERS[name].stage in ("build", "trace")
-        assert {"run", "verify"} <= set(CORE_PARAMETERS[name].commands)
+def test_the_method_parameters_are_the_build_and_trace_parameters_of_wbvh_run():
+    assert set(METHOD_PARAMETERS) == {name for name, parameter in CORE_PARAMETERS.items()
+                                      if parameter.stage in ("build", "trace") and "run" in parameter.commands}
+    assert {"arity", "ct", "workgroup", "fetch_threshold"} <= set(METHOD_PARAMETERS)
 
 
 def schema_node(schemas: dict[str, dict], node: dict, key: str) -> list[dict]:

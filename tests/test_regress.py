@@ -40,7 +40,7 @@ def test_a_changed_counter_fails_naming_it(baseline):
     regression = compare(results, baseline)
     assert not regression.passed
     [failure] = regression.failures  # the counter is a total over views: named once, not per view
-    assert failure.startswith("bistro_ext / Wide6 (kernel separated, workgroup 32x2, ct 2) / primary: "
+    assert failure.startswith("bistro_ext / Wide6 (ct 2, kernel separated, workgroup 32x2) / primary: "
                               "counters_nodes_visited ")
     before = int(baseline.loc[changed, "counters_nodes_visited"].iloc[0])
     assert f"{before} → {before + 1}" in failure
@@ -61,7 +61,7 @@ def test_a_failed_embree_agreement_and_a_missing_run_fail(baseline):
     results = results[~one_run(results, scene="san_miguel", method="Binary", ct=6.0)]
     failures = compare(results, baseline).failures
     assert any("bistro_ext / Wide8" in f and "Embree agreement (wbvh verify) failed" in f for f in failures)
-    assert any(f.startswith("san_miguel / Binary (kernel separated, workgroup 32x2, ct 6): in the baseline, "
+    assert any(f.startswith("san_miguel / Binary (ct 6, kernel separated, workgroup 32x2): in the baseline, "
                             "missing from the results") for f in failures)
 
 
@@ -103,7 +103,7 @@ def test_the_command_writes_a_baseline_and_exits_non_zero_on_a_change(tmp_path, 
     changed.to_parquet(tmp_path / "changed.parquet", index=False)
     failed = run_harness("regress", tmp_path / "changed.parquet", "--baseline", tmp_path / "ci.parquet")
     assert failed.returncode == 1
-    assert ("FAIL bistro_ext / Wide6 (kernel separated, workgroup 32x2, ct 2): build_stats_internal_nodes"
+    assert ("FAIL bistro_ext / Wide6 (ct 2, kernel separated, workgroup 32x2): build_stats_internal_nodes"
             in failed.stdout)
     missing = run_harness("regress", FIXTURE, "--baseline", tmp_path / "none.parquet")
     assert missing.returncode == 1 and "no baseline at" in missing.stderr

@@ -78,7 +78,8 @@ def test_run_and_verify_take_the_same_variant_and_reals_exactly(tmp_path):
     verify = core_command(Path("/bin/wbvh"), task, "verify", {**task.run.core_parameters(), "spp": 1},
                           json_output=False)
     run_flags, verify_flags = dict(zip(run[5::2], run[6::2])), dict(zip(verify[4::2], verify[5::2]))
-    assert run_flags["--ct"] == "0.30000000000000004" and run_flags["--ci"] == "1e-07"
+    # The float32 the core computes with, as its shortest text (0.30000000000000004 is 0.3 there).
+    assert run_flags["--ct"] == "0.3" and run_flags["--ci"] == "1e-07"
     shared = {flag: value for flag, value in run_flags.items() if flag not in ("--repeat", "--spp", "--image-dir")}
     assert {flag: verify_flags.get(flag) for flag in shared} == shared
     assert verify_flags["--spp"] == "1" and "--repeat" not in verify and "--counters" not in verify

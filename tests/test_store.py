@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from harness.config import expand, load_config
+from harness.config.runs import keyed
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 from harness.store import Provenance, ResultStore, StoreLocked, flatten_run, mesa_version
@@ -30,9 +31,10 @@ PROVENANCE = Provenance("f" * 64, "0123abc", False, "c" * 64, "testhost")
 
 
 def runs(tmp_path: Path):
+    """The config's runs, keyed (on stand-in scene content: the store reads only the key)."""
     path = tmp_path / "store.yaml"
     path.write_text(CONFIG)
-    return expand(load_config(path))
+    return [keyed(run, "5c" * 32, "7e" * 32) for run in expand(load_config(path))]
 
 
 def document(views=("view0", "view1"), ms=(2.0, 2.1, 2.2)) -> dict:
@@ -44,7 +46,7 @@ def document(views=("view0", "view1"), ms=(2.0, 2.1, 2.2)) -> dict:
                    "subgroup_size": 8, "heaps": [{"size_bytes": 1, "device_local": True}]},
         "scene": {"path": "s.ply", "sha256": "ab" * 32, "triangles": 2000, "degenerate": 0,
                   "bounds": {"min": [0, 0, 0], "max": [1, 2, 3]}},
-        "build": {"builder": "ploc", "arity": 4, "times_ms": {"morton": 0.1, "total": 1.5}, "ploc_iterations": 9,
+        "build": {"builder": "ploc", "arity": 4, "ct": 2.0, "ci": 2.0, "times_ms": {"morton": 0.1, "total": 1.5}, "ploc_iterations": 9,
                   "stats": {"internal_nodes": 10, "avg_children_per_node": 3.1, "leaf_size_histogram": [0, 4, 2]}},
         "trace": {"language": "glsl", "kernel": "separated", "workgroup": [32, 2],
                   "views": [{"view": v, "primary": measured, "secondary": measured, "total_ms": [5.0, 5.1, 5.2]}

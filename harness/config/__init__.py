@@ -54,7 +54,7 @@ def load_config(path: Path) -> LoadedConfig:
         problems += pydantic_problems(error, data, source, Config)
         config = None
     if config is not None:
-        problems += semantic_problems(config)
+        problems += semantic_problems(config, data)
     if problems:
         raise ConfigError(located(path, problems, source))
     return LoadedConfig(config, path, sha256_file(path))

@@ -293,9 +293,9 @@ class LoadedConfig:
     sha256: str
 
 
-def semantic_problems(config: Config) -> list[Problem]:
+def semantic_problems(config: Config, data: dict[str, Any] | None = None) -> list[Problem]:
     """What the models cannot see: missing arities, the core's rules over several render
-    settings, mismatched zip axes, duplicates."""
+    settings, mismatched zip axes, duplicates (data: the values as the file wrote them)."""
     problems: list[Problem] = []
     *others, last = CORE_PARAMETERS["arity"].choices
     arities = f"{', '.join(map(str, others))} or {last}"
@@ -311,9 +311,14 @@ def semantic_problems(config: Config) -> list[Problem]:
     zipped = config.zip.model_dump(exclude_none=True)
     for block, axes in (("sweep", sweep), ("zip", zipped)):
         for axis, values in axes.items():
+            written = ((data or {}).get(block) or {}).get(axis) or values
             for index, value in enumerate(values):
                 if value in values[:index]:
-                    problems.append(Problem((block, axis, index), f"{value!r} is listed twice"))
+                    first = values.index(value)
+                    # Reals are float32 in the core: 1.00000001 and 1.00000002 are one value.
+                    same = (f" (as {written[first]!r} and {written[index]!r} are the same float32 value)"
+                            if written[first] != written[index] else "")
+                    problems.append(Problem((block, axis, index), f"{value!r} is listed twice{same}"))
     for axis in zipped:
         if axis in sweep:
             problems.append(Problem(("zip", axis), f"{axis} is also a sweep axis; vary it in one of them"))
