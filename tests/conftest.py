@@ -28,7 +28,7 @@ def wbvh() -> Path:
 
 
 FAKE_WBVH_SOURCE = textwrap.dedent('''
-    import argparse, json, os, pathlib, sys, time
+    import argparse, hashlib, json, os, pathlib, sys, time
     here = pathlib.Path(__file__).parent
     plan = json.loads((here / "plan.json").read_text()) if (here / "plan.json").exists() else {}
     parser = argparse.ArgumentParser()
@@ -73,7 +73,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
         "device": {"name": "llvmpipe (LLVM 15.0.6, 256 bits)", "driver": "llvmpipe",
                    "driver_info": "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)", "api_version": "1.4.305",
                    "type": "cpu", "subgroup_size": 8},
-        "scene": {"path": args.scene, "sha256": "ab" * 32, "triangles": 10000, "degenerate": 0,
+        "scene": {"path": args.scene, "sha256": hashlib.sha256(pathlib.Path(args.scene).read_bytes()).hexdigest(), "triangles": 10000, "degenerate": 0,
                   "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}},
         "build": {"builder": args.builder, "arity": arity, "ct": float(args.ct), "ci": float(args.ci),
                   "ploc_radius": int(args.ploc_radius), "max_leaf_size": int(args.max_leaf_size),
