@@ -42,7 +42,7 @@ class SweepSummary:
 
     @property
     def ok(self) -> bool:
-        return not self.not_done and not any(self.counts[status] for status in FAILURES)
+        return not self.not_done
 
 
 def describe(run: Run) -> str:
@@ -72,8 +72,9 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     with ResultStore(options.results_dir / config.name) as store:
         # A run's key covers its scene's content: every scene is prepared (or found in the
         # cache) before the store can tell which runs are done.
-        scenes = _prepare_scenes(expand(loaded), options.cache_dir, console)
-        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in expand(loaded)]
+        runs = expand(loaded)
+        scenes = _prepare_scenes(runs, options.cache_dir, console)
+        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in runs]
         attempted = store.attempted(provenance.binary_sha256, console)
         pending = [run for run in runs
                    if attempted.get(run.run_key) is None
@@ -90,7 +91,7 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
                          options, config.unstable_threshold, console, summary)
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
-        final = store.attempted(provenance.binary_sha256, console)
+        final = store.attempted(provenance.binary_sha256)
         summary.not_done = sum(final.get(run.run_key) in FAILURES for run in runs)
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
     if summary.not_done:

@@ -46,14 +46,15 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
         log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(args)}) + "\\n")
     if plan.get("hang_on_call") == call or plan.get("hang"):
         time.sleep(3600)
-    if args.command == "verify" and "verify" in plan:
-        verify = plan["verify"]  # {"exit": N} or {"hang_with_child": true}
+    if args.command == "verify":
+        verify = plan.get("verify", {"exit": 0})  # {"exit": N} or {"hang_with_child": true}
         if verify.get("hang_with_child"):
             import subprocess
             child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3600)"])
             (here / "verify_child.pid").write_text(str(child.pid))
             time.sleep(3600)
-        print(f"verify: {verify['exit']} rays disagree with Embree", file=sys.stderr)
+        print(f"verify: {verify['exit']} rays disagree with Embree" if verify["exit"] else "verify: every ray agrees",
+              file=sys.stderr)
         sys.exit(verify["exit"])
     code = plan.get("exit_by_arity", {}).get(args.arity)
     if code is not None:
