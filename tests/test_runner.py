@@ -15,6 +15,7 @@ import pytest
 from rich.console import Console
 
 from harness.config import expand, load_config
+from harness.core_parameters import CORE_PARAMETERS
 from harness.runner import Status, Task, core_command, execute, wbvh_command
 from harness.scenes.scene_cache import prepare
 from harness.sweep import SweepOptions, run_sweep
@@ -80,7 +81,8 @@ def test_run_and_verify_take_the_same_variant_and_reals_exactly(tmp_path):
     run_flags, verify_flags = dict(zip(run[5::2], run[6::2])), dict(zip(verify[4::2], verify[5::2]))
     # The float32 the core computes with, as its shortest text (0.30000000000000004 is 0.3 there).
     assert run_flags["--ct"] == "0.3" and run_flags["--ci"] == "1e-07"
-    shared = {flag: value for flag, value in run_flags.items() if flag not in ("--repeat", "--spp", "--image-dir")}
+    run_only = {p.flag for p in CORE_PARAMETERS.values() if "verify" not in p.commands}  # --repeat, --backend
+    shared = {flag: value for flag, value in run_flags.items() if flag not in (*run_only, "--spp", "--image-dir")}
     assert {flag: verify_flags.get(flag) for flag in shared} == shared
     assert verify_flags["--spp"] == "1" and "--repeat" not in verify and "--counters" not in verify
 
