@@ -60,15 +60,15 @@ def sweep(tmp_path: Path, wbvh: Path, config: Path | None = None, **options) -> 
     return summary, output.getvalue()
 
 
-def harness(*arguments, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "harness", *map(str, arguments)], cwd=cwd, capture_output=True,
-                          text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(REPO)})
+def harness(*arguments) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "harness", *map(str, arguments)], cwd=REPO, capture_output=True,
+                          text=True, timeout=300)
 
 
 def one_line_error(result: subprocess.CompletedProcess) -> str:
     """The error a command printed: one line, no traceback."""
     assert result.returncode != 0
-    assert "Traceback" not in result.stderr, result.stderr
+    assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
     return result.stderr.strip()
 
 
