@@ -163,7 +163,7 @@ def _sweep(args: argparse.Namespace) -> int:
                            scheduler=args.scheduler)
     try:
         summary = run_sweep(loaded, options, console)
-    except (StoreLocked, FileNotFoundError, ExecutorUnavailable) as error:
+    except (StoreLocked, FileNotFoundError, ExecutorUnavailable, NotADirectoryError) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES
     return EXIT_OK if summary.ok else EXIT_FAILURES

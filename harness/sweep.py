@@ -4,6 +4,7 @@ executor, every outcome stored as it arrives."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import subprocess
 from collections import Counter
@@ -19,7 +20,7 @@ from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, 
 from rich.table import Table
 
 from harness.atomic_files import atomic_write
-from harness.config.runs import Run, expand
+from harness.config.runs import Run, expand, keyed
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
 from harness.hashing import sha256_file
 from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, run_throughput
@@ -52,10 +53,11 @@ class SweepOptions:
 class SweepSummary:
     counts: Counter = field(default_factory=Counter)  # status (and "skipped") -> runs
     stopped: bool = False  # by --fail-fast: later stages do not run
+    not_done: set[str] = field(default_factory=set)  # run keys that failed or timed out with this binary, now or before
 
     @property
     def ok(self) -> bool:
-        return not any(self.counts[status] for status in FAILURES)
+        return not self.not_done
 
 
 def describe(run: Run) -> str:
@@ -68,13 +70,13 @@ def describe(run: Run) -> str:
 
 def print_runs(runs: list[Run], console: Console) -> None:
     table = Table(title=f"{len(runs)} runs")
-    for column in ("#", "scene", "method", *METHOD_PARAMETERS, "run_key"):
+    # No run keys: they cover the prepared scenes' content, which a dry run does not make.
+    for column in ("#", "scene", "method", *METHOD_PARAMETERS):
         table.add_column(column, overflow="fold")
     for index, run in enumerate(runs, 1):
         values = run.parameters.model_dump()
         table.add_row(str(index), run.scene.label, run.method, *(f"{values[name]:g}" if isinstance(values[name], float)
-                                                                  else str(values[name]) for name in METHOD_PARAMETERS),
-                      run.run_key)
+                                                                  else str(values[name]) for name in METHOD_PARAMETERS))
     console.print(table)
     console.print(f"{len(runs)} runs")
 
@@ -117,6 +119,9 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
+    if summary.not_done:
+        console.print(f"{len(summary.not_done)} runs failed or timed out (now or before); "
+                      "--rerun-failed runs them again")
     return summary
 
 
@@ -158,8 +163,13 @@ class _Batch:
     console: Console
     summary: SweepSummary
 
-    def run(self, label: str, runs: list[Run]) -> None:
-        attempted = self.store.attempted(self.provenance.binary_sha256)
+    def run(self, label: str, runs: list[Run]) -> list[Run]:
+        """Runs those not done before; returns the runs keyed by their prepared scenes."""
+        # A run's key covers its scene's content: every scene is prepared (or found in the
+        # cache) before the store can tell which runs are done.
+        scenes = _prepare_scenes(runs, self.options.cache_dir, self.console)
+        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in runs]
+        attempted = self.store.attempted(self.provenance.binary_sha256, self.console)
         pending = [run for run in runs
                    if attempted.get(run.run_key) is None
                    or (self.options.rerun_failed and attempted[run.run_key] != Status.DONE)]
@@ -169,10 +179,15 @@ class _Batch:
         retry = "run again" if self.options.rerun_failed else "kept; --rerun-failed runs them again"
         self.console.print(f"{label}: {len(runs)} runs; with this wbvh ({self.provenance.binary_sha256[:12]}) {done} "
                            f"done before, {failed} failed before ({retry}); {len(pending)} to run")
-        if pending:
-            scenes = _prepare_scenes(pending, self.options.cache_dir, self.console)
-            _run_all(pending, scenes, self.executor, self.store, self.provenance, self.options,
-                     self.unstable_threshold, self.console, self.summary)
+        try:
+            if pending:
+                _run_all(pending, {key: scene for key, (scene, *_) in scenes.items()}, self.executor, self.store,
+                         self.provenance, self.options, self.unstable_threshold, self.console, self.summary)
+        finally:
+            self.store.consolidate()  # also after a sweep that was killed before it could
+        final = self.store.attempted(self.provenance.binary_sha256)
+        self.summary.not_done.update(run.run_key for run in runs if final.get(run.run_key) in FAILURES)
+        return runs
 
 
 def _run_study(loaded: LoadedConfig, batch: _Batch) -> None:
@@ -186,11 +201,11 @@ def _run_study(loaded: LoadedConfig, batch: _Batch) -> None:
             plans.append(plan)
             for reason in plan.waiting.values():
                 batch.console.print(f"[yellow]stage {stage.name}[/]: {escape(reason)}")
-            batch.run(f"{loaded.config.name}, stage {stage.name} ({plan.parameter})", plan.runs)
+            runs = batch.run(f"{loaded.config.name}, stage {stage.name} ({plan.parameter})", plan.runs)
+            plans[-1] = plan = dataclasses.replace(plan, runs=runs)  # keyed: study.json names them
             if batch.summary.stopped:
                 break
-            batch.store.consolidate()
-            chosen[stage.name] = choose(plan, run_throughput(_stored_rows(batch, plan.runs)))
+            chosen[stage.name] = choose(plan, run_throughput(_stored_rows(batch, runs)))
             batch.console.print(f"stage {stage.name}: best {plan.parameter} " + ", ".join(
                 f"{method} {value}" for method, value in chosen[stage.name].items() if method in plan.varied))
     finally:
@@ -237,7 +252,7 @@ def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, di
                  "parameters": values}
         if index.get(scene, {}).get("entry") == entry and resolve(index[scene].get("image")) is not None:
             continue
-        prepared = _prepare_scenes([run], batch.options.cache_dir, batch.console)[_scene_key(run)]
+        prepared, *_ = _prepare_scenes([run], batch.options.cache_dir, batch.console)[_scene_key(run)]
         first_view = folder / f"{scene}.views.json"
         first_view.parent.mkdir(parents=True, exist_ok=True)
         views = json.loads(prepared.views.read_text())
@@ -265,14 +280,17 @@ def _scene_key(run: Run) -> tuple[str, str]:
     return run.scene.label, repr(run.views)
 
 
-def _prepare_scenes(runs: list[Run], cache_dir: Path, console: Console) -> dict[tuple[str, str], PreparedScene]:
-    """Each scene (with its views) made once, before the first run."""
-    prepared: dict[tuple[str, str], PreparedScene] = {}
+def _prepare_scenes(runs: list[Run], cache_dir: Path,
+                    console: Console) -> dict[tuple[str, str], tuple[PreparedScene, str, str]]:
+    """Each scene (with its views) made once, before the first run, with the sha256 of its
+    PLY and views file."""
+    prepared: dict[tuple[str, str], tuple[PreparedScene, str, str]] = {}
     for run in runs:
         key = _scene_key(run)
         if key not in prepared:
             with console.status(f"preparing scene {run.scene.label}"):
-                prepared[key] = prepare(run.scene, run.views, cache_dir)
+                scene = prepare(run.scene, run.views, cache_dir)
+                prepared[key] = (scene, sha256_file(scene.ply), sha256_file(scene.views))
     return prepared
 
 

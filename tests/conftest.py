@@ -28,13 +28,15 @@ def wbvh() -> Path:
 
 
 FAKE_WBVH_SOURCE = textwrap.dedent('''
-    import argparse, json, os, pathlib, sys, time
+    import argparse, hashlib, json, os, pathlib, sys, time
     here = pathlib.Path(__file__).parent
     plan = json.loads((here / "plan.json").read_text()) if (here / "plan.json").exists() else {}
     parser = argparse.ArgumentParser()
     for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
                  "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
-                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--backend"):
+                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--fetch-threshold",
+                 "--persistent-workgroups", "--backend", "--stack-entry", "--build-repeat",
+                 "--min-sample-ms"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--counters", action="store_true")
@@ -45,6 +47,16 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
         log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(args)}) + "\\n")
     if plan.get("hang_on_call") == call or plan.get("hang"):
         time.sleep(3600)
+    if args.command == "verify":
+        verify = plan.get("verify", {"exit": 0})  # {"exit": N} or {"hang_with_child": true}
+        if verify.get("hang_with_child"):
+            import subprocess
+            child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(3600)"])
+            (here / "verify_child.pid").write_text(str(child.pid))
+            time.sleep(3600)
+        print(f"verify: {verify['exit']} rays disagree with Embree" if verify["exit"] else "verify: every ray agrees",
+              file=sys.stderr)
+        sys.exit(verify["exit"])
     code = plan.get("exit_by_arity", {}).get(args.arity)
     if code is not None:
         print(f"wbvh: error: arity {args.arity} refused by the plan", file=sys.stderr)
@@ -63,7 +75,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
         "device": {"name": "llvmpipe (LLVM 15.0.6, 256 bits)", "driver": "llvmpipe",
                    "driver_info": "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)", "api_version": "1.4.305",
                    "type": "cpu", "subgroup_size": 8},
-        "scene": {"path": args.scene, "sha256": "ab" * 32, "triangles": 10000, "degenerate": 0,
+        "scene": {"path": args.scene, "sha256": hashlib.sha256(pathlib.Path(args.scene).read_bytes()).hexdigest(), "triangles": 10000, "degenerate": 0,
                   "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}},
         "build": {"builder": args.builder, "arity": arity, "ct": float(args.ct), "ci": float(args.ci),
                   "ploc_radius": int(args.ploc_radius), "max_leaf_size": int(args.max_leaf_size),
@@ -92,7 +104,8 @@ class FakeWbvh:
     path: Path
 
     def plan(self, **plan) -> None:
-        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True; {} behaves."""
+        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True,
+        verify={"exit": 4} or {"hang_with_child": True}; {} behaves."""
         (self.path.parent / "plan.json").write_text(json.dumps(plan))
 
     def calls(self) -> list[dict]:
