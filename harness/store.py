@@ -93,15 +93,15 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
     counters = trace.pop(COUNTERS, {}) or {}
     images = trace.pop(IMAGES, None) or [None] * len(views)  # in view order
     device = _flat(DEVICE, document[DEVICE])
-    build = document[BUILD]
+    build = document.get(BUILD) or {}  # Embree runs build no device BVH
     common = {
         **outcome.run.columns(),
         # The c_t and c_i the core computed with (float32), not the config's text of them.
-        "ct": float(build["ct"]), "ci": float(build["ci"]),
+        **({"ct": float(build["ct"]), "ci": float(build["ci"])} if build else {}),
         **device,
         "mesa_version": mesa_version(device.get(DEVICE_DRIVER_INFO)),
         **_flat(SCENE, document[SCENE]),
-        **_flat(BUILD, document.get(BUILD) or {}),  # Embree runs build no device BVH
+        **_flat(BUILD, build),
         **_flat(TRACE, trace),
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)

@@ -53,6 +53,7 @@ class SweepOptions:
 class SweepSummary:
     counts: Counter = field(default_factory=Counter)  # status (and "skipped") -> runs
     stopped: bool = False  # by --fail-fast: later stages do not run
+    run_keys: set[str] = field(default_factory=set)  # every run of the config
     not_done: set[str] = field(default_factory=set)  # run keys that failed or timed out with this binary, now or before
 
     @property
@@ -120,7 +121,7 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
             store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
     if summary.not_done:
-        console.print(f"{len(summary.not_done)} runs failed or timed out (now or before); "
+        console.print(f"{len(summary.not_done)} of {len(summary.run_keys)} runs failed or timed out (now or before); "
                       "--rerun-failed runs them again")
     return summary
 
@@ -186,6 +187,7 @@ class _Batch:
         finally:
             self.store.consolidate()  # also after a sweep that was killed before it could
         final = self.store.attempted(self.provenance.binary_sha256)
+        self.summary.run_keys.update(run.run_key for run in runs)
         self.summary.not_done.update(run.run_key for run in runs if final.get(run.run_key) in FAILURES)
         return runs
 

@@ -22,6 +22,7 @@ from harness.config import ConfigError, expand, load_config
 from harness.dask_executor import GPU, DaskExecutor
 from harness.hashing import sha256_file
 from harness.results_query import load_results, scene_method_summary, sources
+from harness.config.runs import keyed
 from harness.sweep import SweepOptions, expand_on_devices, run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
@@ -32,7 +33,9 @@ TIMED = ("ms", "mrps", "spread", "unstable", "finished_at", "wall_s", "image_pat
 
 def _timed(column: str) -> bool:
     return column.startswith((*TIMED, "build_times_ms_", "build_samples_ms_", "build_host_ms", "build_cold_host_ms",
-                              "view_timestamps_ms_", "view_total_ms", "view_renders_per_sample")) or "mrps" in column
+                              "view_timestamps_ms_", "view_total_ms", "view_renders_per_sample",
+                              # a sample's rays: as many renders as min_sample_ms takes
+                              "trace_primary_rays", "trace_secondary_rays", "trace_rays_")) or "mrps" in column
 
 
 def _sorted(table: pd.DataFrame) -> pd.DataFrame:
@@ -145,7 +148,8 @@ def test_devices_repeat_the_study_on_each_device(tmp_path):
     study = expand(load_config(CONFIG))
     pinned = expand_on_devices(load_config(path), device_names=lambda: pytest.fail("devices are listed"))
     assert [run.device for run in pinned] == ["GPU A"] * len(study) + ["GPU B"] * len(study)
-    assert len({run.run_key for run in pinned}) == 2 * len(study)
+    # The device is part of a run's key (keyed once its scene is prepared).
+    assert len({keyed(run, "0" * 64, "1" * 64).run_key for run in pinned}) == 2 * len(study)
     assert [run.method for run in pinned] == [run.method for run in study] * 2
 
     path.write_text(yaml.safe_dump({**config, "devices": "all"}))

@@ -96,8 +96,9 @@ def test_every_variant_agrees_with_embree(wbvh, scene, request):
     doc = json.loads(result.stdout)["verify"]
     assert doc["passed"] and doc["tolerance"] == 1e-4
     variants = doc["variants"]
-    assert len(variants) == 4 * 2 * 2 * 2
+    assert len(variants) == 4 * 2 * 2 * 2 * 2
     assert {v["nodes"] for v in variants} == {"full", "quantized"}
+    assert {v["stack_entry"] for v in variants} == {"node", "node_distance"}
     for v in variants:
         assert v["passed"], v
         assert v["primary"]["rays"] == 40 * 30 * (3 if scene == "clutter" else 2)
