@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: setup build test test-core test-python test-regress demo report baseline clean
+.PHONY: setup build test test-core test-python test-regress test-sanitize fuzz demo report baseline clean
 
 setup:
 	bash tools/setup.sh
@@ -17,7 +17,7 @@ build:
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
 test: setup
-	$(MAKE) --no-print-directory test-core test-python test-regress
+	$(MAKE) --no-print-directory test-core test-python test-regress test-sanitize
 
 test-core:
 	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS)
@@ -31,6 +31,24 @@ test-regress:
 	rm -rf $(BUILD_DIR)/ci-results
 	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
 	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet
+
+# The core's tests again under AddressSanitizer + UndefinedBehaviorSanitizer,
+# from a build folder of their own. Leaks are reported for project code; the
+# ones of the Vulkan driver and loader are suppressed (vulkan_core/tests/lsan.supp).
+SANITIZE_BUILD_DIR ?= build-asan
+test-sanitize:
+	cmake -S vulkan_core -B $(SANITIZE_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWBVH_SANITIZE=ON >/dev/null
+	cmake --build $(SANITIZE_BUILD_DIR) -j $(JOBS) --target wbvh_tests
+	ASAN_OPTIONS=abort_on_error=0:detect_stack_use_after_return=1 \
+	LSAN_OPTIONS=suppressions=$(CURDIR)/vulkan_core/tests/lsan.supp:print_suppressions=0 \
+	UBSAN_OPTIONS=print_stacktrace=1 \
+	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1
+
+# libFuzzer on the core's PLY and views readers, FUZZ_SECONDS (60) each; not
+# part of `make test` (installs clang's fuzzer runtime when missing).
+FUZZ_SECONDS ?= 60
+fuzz:
+	FUZZ_SECONDS=$(FUZZ_SECONDS) JOBS=$(JOBS) bash vulkan_core/fuzz/run.sh
 
 # The default sweep on the default device, its report, and the two pictures
 # the README shows (regenerated here, committed).

@@ -112,6 +112,15 @@ target_include_directories(wbvh_core PUBLIC src shaders)
 target_link_libraries(wbvh_core PUBLIC Vulkan::Vulkan nlohmann_json::nlohmann_json embree Threads::Threads OpenSSL::Crypto)
 # Same float results on host and device: no fused multiply-add contraction.
 target_compile_options(wbvh_core PUBLIC -ffp-contract=off -Wall -Wextra)
+# `make test-sanitize`: the core, wbvh and the tests (PUBLIC: everything that
+# links the core) under AddressSanitizer and UndefinedBehaviorSanitizer, in a
+# build folder of their own; any undefined behaviour ends the process.
+option(WBVH_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(WBVH_SANITIZE)
+  set(SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_compile_options(wbvh_core PUBLIC ${SANITIZE_FLAGS})
+  target_link_options(wbvh_core PUBLIC ${SANITIZE_FLAGS})
+endif()
 
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 list(FILTER CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")

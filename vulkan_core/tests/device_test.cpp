@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <vector>
 
+#include "common/error.h"
 #include "device/commands.h"
 #include "device/context.h"
 #include "device/pipeline.h"
@@ -27,6 +29,25 @@ TEST(Device, DispatchWritesExpectedValuesWithoutValidationMessages) {
   const auto ticks = timestamps.read();
   EXPECT_GE(timestamps.elapsed_ms(ticks, 0, 1), 0.0);
   EXPECT_EQ(validation_message_count(), 0u);
+}
+
+TEST(Device, FenceTimeoutSaturatesInsteadOfWrapping) {
+  EXPECT_EQ(fence_timeout_ns(2.5), 2'500'000'000u);
+  EXPECT_EQ(fence_timeout_ns(kMaxTimeoutS), 1'000'000'000'000'000u);
+  constexpr auto kForever = std::numeric_limits<std::uint64_t>::max();
+  EXPECT_EQ(fence_timeout_ns(2e10), kForever);  // 2e19 ns overflow uint64_t: the plain cast gave 0 s
+  EXPECT_EQ(fence_timeout_ns(std::numeric_limits<double>::infinity()), kForever);
+}
+
+TEST(Device, ContextRefusesTimeoutsOutsideTheRange) {
+  for (const double seconds : {0.0, -1.0, kMaxTimeoutS * 2, std::numeric_limits<double>::quiet_NaN()}) {
+    try {
+      Context context({false, "", seconds});
+      ADD_FAILURE() << "no error for timeout " << seconds;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("must be in (0, 1e+06] seconds"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Device, PipelinesAreCachedPerDescription) {

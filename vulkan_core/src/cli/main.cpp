@@ -23,8 +23,7 @@ int main(int argc, char** argv) {
   cli::GlobalOptions global;
   app.add_option("--device", global.device, "Device index or name substring (default: best present)");
   app.add_flag("--validate", global.validate, "Enable the Khronos validation layer; any message fails the run");
-  app.add_option("--timeout-s", global.timeout_s, "Seconds to wait for any dispatch before giving up")
-      ->check(CLI::PositiveNumber);
+  app.add_option("--timeout-s", global.timeout_s, "Seconds to wait for any dispatch before giving up, in (0, 1e6]");
   app.add_flag("--json", global.json, "Print one JSON document on stdout");
 
   cli::CommandAction action;

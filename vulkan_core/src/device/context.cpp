@@ -4,6 +4,8 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <limits>
+#include <sstream>
 
 #include "common/error.h"
 #include "device/vk_check.h"
@@ -123,6 +125,11 @@ bool has_device_extension(VkPhysicalDevice device, const char* name) {
 }
 
 Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
+  if (!(timeout_s_ > 0 && timeout_s_ <= kMaxTimeoutS)) {  // also refuses NaN
+    std::ostringstream message;
+    message << "fence timeout (--timeout-s) " << timeout_s_ << " s: must be in (0, " << kMaxTimeoutS << "] seconds";
+    throw Error(message.str());
+  }
   instance_ = create_instance(config.validate, &messenger_);
   const auto devices = enumerate_devices(instance_);
   device_index_ = select_device(devices, config.device);
@@ -268,10 +275,16 @@ std::uint32_t Context::find_memory_type(std::uint32_t type_bits, VkMemoryPropert
   return static_cast<std::uint32_t>(fallback);
 }
 
+std::uint64_t fence_timeout_ns(double seconds) {
+  constexpr auto kForever = std::numeric_limits<std::uint64_t>::max();
+  const double ns = seconds * 1e9;
+  if (!(ns < 0x1p64)) return kForever;  // also NaN
+  return ns > 0 ? static_cast<std::uint64_t>(ns) : 0;
+}
+
 void Context::wait(VkFence fence, const std::string& label) const {
   const auto start = std::chrono::steady_clock::now();
-  const auto timeout_ns = static_cast<std::uint64_t>(timeout_s_ * 1e9);
-  const VkResult result = vkWaitForFences(device_, 1, &fence, VK_TRUE, timeout_ns);
+  const VkResult result = vkWaitForFences(device_, 1, &fence, VK_TRUE, fence_timeout_ns(timeout_s_));
   if (result == VK_TIMEOUT) {
     const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     exit_hung_dispatch(label, waited);

@@ -8,11 +8,15 @@
 
 namespace wbvh {
 
+// The longest fence wait accepted (about 11.6 days): far beyond any real
+// dispatch, and far inside the uint64_t nanoseconds vkWaitForFences takes.
+inline constexpr double kMaxTimeoutS = 1e6;
+
 // What the instance is created with and how a physical device is chosen.
 struct ContextConfig {
   bool validate = false;      // Khronos validation layer; messages are counted
   std::string device;         // index or name substring; empty = best present
-  double timeout_s = 120.0;   // every fence wait
+  double timeout_s = 120.0;   // every fence wait, in (0, kMaxTimeoutS]
 };
 
 // Optional capabilities found on the chosen device (and enabled when present).
@@ -81,6 +85,10 @@ std::vector<VkPhysicalDevice> enumerate_devices(VkInstance instance);
 // best one present when it is empty: discrete, then integrated, virtual, CPU.
 std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector);
 bool has_device_extension(VkPhysicalDevice device, const char* name);
+
+// `seconds` as vkWaitForFences' nanoseconds, saturating at UINT64_MAX (wait
+// forever) where the product would not fit: a cast would wrap it to ~0 s.
+std::uint64_t fence_timeout_ns(double seconds);
 
 // Validation-layer messages (warnings and errors) seen so far in this process.
 std::uint32_t validation_message_count();

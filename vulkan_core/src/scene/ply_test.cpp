@@ -272,6 +272,28 @@ TEST_F(PlyTest, MissingFileIsAnError) {
   }
 }
 
+TEST_F(PlyTest, DirectoryIsAnError) {
+  try {
+    load_ply(dir_);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), dir_.string() + ": not a regular file");
+  }
+}
+
+TEST_F(PlyTest, CommentsMayStandAnywhereInTheHeader) {
+  PlyBytes ply;
+  ply.text("ply\ncomment first\nformat binary_little_endian 1.0\nobj_info between\nelement vertex 3\n")
+      .text("comment inside an element\n")
+      .text(kXyz)
+      .text("obj_info\nelement face 1\ncomment\n")
+      .text(kIndexList)
+      .text("comment last\nend_header\n")
+      .unit_vertices()
+      .triangle(0, 1, 2);
+  EXPECT_EQ(load_ply(write(ply.bytes)).triangles.size(), 1u);
+}
+
 TEST_F(PlyTest, LoadsHalfAMillionTrianglesQuickly) {
   std::mt19937 random(42);
   std::uniform_real_distribution<float> coordinate(-100, 100);

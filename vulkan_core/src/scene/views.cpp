@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
 #include <set>
+#include <vector>
 
 #include "common/error.h"
 
@@ -43,11 +45,29 @@ double length(const std::array<double, 3>& v) { return std::sqrt(v[0] * v[0] + v
 
 std::vector<View> load_views(const std::filesystem::path& path) {
   const Reader r{path.string()};
-  std::ifstream in(path);
+  // A directory opens as a stream and fails only on reading, deep in the parser.
+  std::error_code status_error;
+  const auto status = std::filesystem::status(path, status_error);
+  if (std::filesystem::exists(status) && !std::filesystem::is_regular_file(status))
+    throw Error(r.file + ": not a regular file");
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(r.file + ": cannot open the views file");
+  const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  if (!in.good() && !in.eof()) throw Error(r.file + ": cannot read the views file");
+
+  // nlohmann::json keeps the last of duplicate keys silently; a views file
+  // with one is ambiguous, so the keys seen in each open object are tracked.
+  std::vector<std::set<std::string>> open_objects;
+  const auto refuse_duplicate_keys = [&](int, Json::parse_event_t event, Json& parsed) {
+    if (event == Json::parse_event_t::object_start) open_objects.emplace_back();
+    if (event == Json::parse_event_t::object_end) open_objects.pop_back();
+    if (event == Json::parse_event_t::key && !open_objects.back().insert(parsed.get<std::string>()).second)
+      r.fail("\"" + parsed.get<std::string>() + "\"", "duplicate key (an object may name each key once)");
+    return true;
+  };
   Json doc;
   try {
-    doc = Json::parse(in);
+    doc = Json::parse(text, refuse_duplicate_keys);
   } catch (const Json::parse_error& e) {
     throw Error(r.file + ": not valid JSON: " + e.what());
   }

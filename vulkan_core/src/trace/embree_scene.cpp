@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
+#include <sstream>
 #include <thread>
 
 #include "common/error.h"
@@ -18,9 +20,26 @@ constexpr std::size_t kStreamRays = 256;
   throw Error("Embree: " + what + " failed (error " + std::to_string(rtcGetDeviceError(device)) + ")");
 }
 
+std::string text(double value, int digits = 9) {
+  std::ostringstream s;
+  s.precision(digits);
+  s << value;
+  return s.str();
+}
+
+bool within_limit(float value) { return std::abs(value) <= EmbreeScene::kMaxCoordinate; }  // false for NaN
+
 }  // namespace
 
 EmbreeScene::EmbreeScene(std::span<const gpu::Triangle> triangles, std::uint32_t threads) : threads_(threads) {
+  const float* coordinates = triangles.empty() ? nullptr : &triangles.front().v0x;
+  const float* largest = std::max_element(coordinates, coordinates + 9 * triangles.size(),
+                                          [](float a, float b) { return std::abs(a) < std::abs(b); });
+  if (largest != coordinates + 9 * triangles.size() && !within_limit(*largest))
+    throw Error("Embree cannot trace this scene: triangle " + std::to_string((largest - coordinates) / 9) +
+                    " has coordinate " + text(*largest) + ", beyond the +-" + text(kMaxCoordinate, 4) +
+                    " Embree accepts for ray origins (hit points start the next rays)",
+                ExitCode::kUnsupported);
   const std::string config = "threads=" + std::to_string(threads);
   device_ = rtcNewDevice(config.c_str());
   if (!device_) fail(nullptr, "rtcNewDevice");
@@ -53,6 +72,15 @@ EmbreeScene::~EmbreeScene() {
 }
 
 double EmbreeScene::intersect(std::vector<RTCRayHit>& rays, bool coherent) const {
+  for (std::size_t i = 0; i < rays.size(); ++i) {
+    const RTCRay& r = rays[i].ray;
+    if (!(within_limit(r.org_x) && within_limit(r.org_y) && within_limit(r.org_z) && within_limit(r.dir_x) &&
+          within_limit(r.dir_y) && within_limit(r.dir_z)))
+      throw Error("Embree cannot trace ray " + std::to_string(i) + " (origin " + text(r.org_x) + " " + text(r.org_y) +
+                      " " + text(r.org_z) + ", direction " + text(r.dir_x) + " " + text(r.dir_y) + " " +
+                      text(r.dir_z) + "): a component is beyond the +-" + text(kMaxCoordinate, 4) + " Embree accepts",
+                  ExitCode::kUnsupported);
+  }
   std::atomic<std::size_t> next{0};
   auto work = [&] {
     RTCIntersectContext context;

@@ -15,6 +15,14 @@ namespace wbvh {
 // (rtcIntersect1M) by `threads` host threads.
 class EmbreeScene {
  public:
+  // The largest ray origin or direction component Embree traces: its ray
+  // validity test (RayK::valid, FLT_LARGE) fails beyond it, and the assertion
+  // (kept in Debian's build) aborts the process. By experiment: an origin at
+  // 1.844e18 traces, at 1.8441e18 aborts; the BVH build takes any float. Hit
+  // points start the next bounce's rays, so a scene with a coordinate beyond
+  // it cannot be path traced (ExitCode::kUnsupported, from the constructor).
+  static constexpr float kMaxCoordinate = 1.844e18f;
+
   EmbreeScene(std::span<const gpu::Triangle> triangles, std::uint32_t threads);
   ~EmbreeScene();
   EmbreeScene(const EmbreeScene&) = delete;
@@ -26,7 +34,8 @@ class EmbreeScene {
   static std::string version() { return RTC_VERSION_STRING; }
 
   // Closest hits of `rays`, in place; returns the wall time of the tracing
-  // alone in milliseconds. Coherent rays (primary) are traced as such.
+  // alone in milliseconds. Coherent rays (primary) are traced as such. A ray
+  // beyond kMaxCoordinate (a camera that far out) is ExitCode::kUnsupported.
   double intersect(std::vector<RTCRayHit>& rays, bool coherent) const;
 
   static std::vector<RTCRayHit> to_embree(std::span<const gpu::Ray> rays);

@@ -5,6 +5,38 @@
 #include <sstream>
 
 namespace wbvh {
+namespace {
+
+// Roundings on the longest path of either tracer's distance computation (see
+// float_error_in_t); a few more than the device kernel's, for Embree's order.
+constexpr int kRoundings = 16;
+
+// The largest difference of the device's and Embree's distance t along `ray`
+// that rounding alone explains, for a hit at distance t on a triangle with
+// normal ng. Both compute t = ((v0 - o) . n) / (d . n) in float, the device
+// from its stable normal (shaders/trace/traversal.glsl), Embree's Pluecker
+// test from its own; each operand is built from coordinate differences of
+// the magnitude of the origin and the hit point, at most |o| + t|d| (assuming
+// the hit triangle's vertices are of the scale of its hit points, not a
+// triangle hit far from all its corners). Each of about k roundings errs by at
+// most u = 2^-24 relative, so the numerator errs by at most
+// gamma(k) (|o| + t|d|) |n| with gamma(k) = k u / (1 - k u) (Higham, Accuracy
+// and Stability of Numerical Algorithms, ch. 3); dividing by
+// d . n = |d| |n| cos(theta) turns that into gamma(k) (|o| + t|d|) /
+// (|d| cos(theta)) in t, so rays that graze the triangle carry more. Each
+// tracer errs independently: the difference may be twice that.
+double float_error_in_t(const gpu::Ray& ray, double t, double ngx, double ngy, double ngz) {
+  constexpr double u = 0x1p-24;
+  constexpr double gamma = kRoundings * u / (1 - kRoundings * u);
+  const double d = std::sqrt(double(ray.dx) * ray.dx + double(ray.dy) * ray.dy + double(ray.dz) * ray.dz);
+  const double o = std::sqrt(double(ray.ox) * ray.ox + double(ray.oy) * ray.oy + double(ray.oz) * ray.oz);
+  const double ng = std::sqrt(ngx * ngx + ngy * ngy + ngz * ngz);
+  double cos_theta = std::abs(ray.dx * ngx + ray.dy * ngy + ray.dz * ngz) / (d * ng);
+  if (!(cos_theta > 0)) cos_theta = 1;  // no usable normal (Embree never reports a hit parallel to it)
+  return 2 * gamma * (o + std::abs(t) * d) / (d * cos_theta);
+}
+
+}  // namespace
 
 void HitAgreement::add(const HitAgreement& other) {
   rays += other.rays;
@@ -27,8 +59,10 @@ HitAgreement compare_hits(std::span<const gpu::Ray> rays, std::span<const gpu::H
     bool agree = device_hit == embree_hit;
     if (agree && device_hit) {
       const double scale = std::max(std::abs(te), std::abs(double(d.t)));
-      const double error = scale > 0 ? std::abs(double(d.t) - te) / scale : 0.0;
-      agree = error <= tolerance;
+      const double difference = std::abs(double(d.t) - te);
+      const double error = scale > 0 ? difference / scale : 0.0;
+      const RTCHit& h = embree[i].hit;
+      agree = difference <= tolerance * scale + float_error_in_t(rays[i], scale, h.Ng_x, h.Ng_y, h.Ng_z);
       if (agree) {
         a.max_relative_error = std::max(a.max_relative_error, error);
         if (triangle_ids[d.triangle] != embree[i].hit.primID) ++a.id_ties;

@@ -68,5 +68,30 @@ TEST(Views, ErrorsNameTheField) {
   EXPECT_NE(load_error(R"({"views": [{"name": "a/b", )" + ok + "}]}").find("views[0].name"), std::string::npos);
 }
 
+TEST(Views, RefusesDuplicateKeysNamingThem) {
+  const std::string view = R"({"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0], "up": [0, 1, 0],
+                               "fov_y_deg": 40})";
+  EXPECT_NE(load_error(R"({"views": [)" + view + R"(], "views": [)" + view + "]}").find("\"views\": duplicate key"),
+            std::string::npos);
+  const std::string twice_up = R"({"views": [{"name": "a", "position": [0, 0, 1], "look_at": [0, 0, 0],
+                                   "up": [0, 1, 0], "up": [1, 0, 0], "fov_y_deg": 40}]})";
+  EXPECT_NE(load_error(twice_up).find("\"up\": duplicate key"), std::string::npos);
+  // The same key in two different objects is no duplicate.
+  const auto path = write_text("two_views.json", R"({"views": [)" + view + ", " +
+                                                     std::string(view).replace(view.find("\"a\""), 3, "\"b\"") + "]}");
+  EXPECT_EQ(load_views(path).size(), 2u);
+}
+
+TEST(Views, DirectoryIsAnErrorNamingIt) {
+  const auto folder = std::filesystem::path(::testing::TempDir()) / "views_folder.json";
+  std::filesystem::create_directories(folder);
+  try {
+    load_views(folder);
+    ADD_FAILURE() << "no error for a directory";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()), folder.string() + ": not a regular file");
+  }
+}
+
 }  // namespace
 }  // namespace wbvh
