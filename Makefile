@@ -35,14 +35,19 @@ test-regress:
 # The core's tests again under AddressSanitizer + UndefinedBehaviorSanitizer,
 # from a build folder of their own. Leaks are reported for project code; the
 # ones of the Vulkan driver and loader are suppressed (vulkan_core/tests/lsan.supp).
+# Left out: the five longest device tests (their time is lavapipe compiling and
+# running kernels; their host code is covered by the shorter ones).
 SANITIZE_BUILD_DIR ?= build-asan
+SANITIZE_SKIP := DeviceBuild.EqualsCpuReferenceAt100kTriangles:DeviceBuild.EqualsCpuReferenceForEveryArityCtAndBuilder
+SANITIZE_SKIP := $(SANITIZE_SKIP):SlangKernel.PipelinesBuildWithoutValidationMessages:SlangKernel.SameHitsAndCountersAsGlslForEveryArity
+SANITIZE_SKIP := $(SANITIZE_SKIP):GpuTracerTest.PrimaryHitsAreAnalyticAndBouncesLeaveThePlane
 test-sanitize:
 	cmake -S vulkan_core -B $(SANITIZE_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWBVH_SANITIZE=ON >/dev/null
 	cmake --build $(SANITIZE_BUILD_DIR) -j $(JOBS) --target wbvh_tests
 	ASAN_OPTIONS=abort_on_error=0:detect_stack_use_after_return=1 \
 	LSAN_OPTIONS=suppressions=$(CURDIR)/vulkan_core/tests/lsan.supp:print_suppressions=0 \
 	UBSAN_OPTIONS=print_stacktrace=1 \
-	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1
+	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1 --gtest_filter=-$(SANITIZE_SKIP)
 
 # libFuzzer on the core's PLY and views readers, FUZZ_SECONDS (60) each; not
 # part of `make test` (installs clang's fuzzer runtime when missing).

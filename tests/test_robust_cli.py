@@ -1,6 +1,7 @@
 """`wbvh` on hostile inputs: every input ends with a documented exit code and
 a message naming the problem (no abort, no silent misreading)."""
 import json
+import os
 import struct
 import subprocess
 
@@ -105,3 +106,21 @@ def test_verify_accepts_rounding_at_the_hits_scale(wbvh, tmp_path):
     assert result.returncode == OK, result.stderr
     primary = json.loads(result.stdout)["verify"]["variants"][0]["primary"]
     assert primary["disagreements"] == 0 and primary["max_relative_error"] > 1e-4, primary
+
+
+def test_fifos_are_refused_without_waiting(wbvh, huge, tmp_path):
+    scene, views = huge
+    fifo = tmp_path / "input.fifo"
+    os.mkfifo(fifo)
+    for args in (["scene", "--scene", fifo], ["run", "--scene", scene, "--views", fifo]):
+        result = run(wbvh, *args, timeout=30)
+        assert result.returncode == ERROR, result.stderr
+        assert f"{fifo}: not a regular file" in result.stderr
+
+
+def test_camera_beyond_embrees_limit_is_unsupported(wbvh, tmp_path):
+    scene = write_ply(tmp_path / "unit.ply", [((-1, -1, -5), (1, -1, -5), (0, 1, -5))])
+    views = write_views(tmp_path / "far.views.json", view("far", (0, 0, 1e30), (0, 0, 0)))
+    result = run(wbvh, "run", "--backend", "embree", "--scene", scene, "--views", views, "--resolution", "16x16")
+    assert result.returncode == UNSUPPORTED, result.stderr
+    assert "Embree cannot trace ray 0 (origin 0 0 1.00000002e+30" in result.stderr, result.stderr

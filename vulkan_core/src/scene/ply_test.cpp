@@ -1,6 +1,7 @@
 #include "scene/ply.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
@@ -272,12 +273,16 @@ TEST_F(PlyTest, MissingFileIsAnError) {
   }
 }
 
-TEST_F(PlyTest, DirectoryIsAnError) {
-  try {
-    load_ply(dir_);
-    ADD_FAILURE() << "no error";
-  } catch (const Error& e) {
-    EXPECT_EQ(std::string(e.what()), dir_.string() + ": not a regular file");
+TEST_F(PlyTest, DirectoryAndFifoAreErrors) {
+  const auto fifo = dir_ / "scene.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const auto& path : {dir_, fifo}) {
+    try {
+      load_ply(path);  // returns at once: no waiting for a writer to the FIFO
+      ADD_FAILURE() << "no error for " << path;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), path.string() + ": not a regular file");
+    }
   }
 }
 
