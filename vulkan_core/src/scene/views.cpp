@@ -68,7 +68,7 @@ std::vector<View> load_views(const std::filesystem::path& path) {
   Json doc;
   try {
     doc = Json::parse(text, refuse_duplicate_keys);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, and out_of_range for a number beyond double
     throw Error(r.file + ": not valid JSON: " + e.what());
   }
   if (!doc.is_object()) r.fail("(top level)", "expected an object with a \"views\" array");

@@ -93,5 +93,16 @@ TEST(Views, DirectoryIsAnErrorNamingIt) {
   }
 }
 
+// Inputs the fuzzer (vulkan_core/fuzz) once crashed the reader with.
+TEST(Views, FuzzFindingsAreErrorsNamingTheFile) {
+  const auto path = std::filesystem::path(WBVH_TEST_DATA) / "fuzz/views_number_overflow.json";
+  try {
+    load_views(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path.string() + ": not valid JSON: ", 0), 0u) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace wbvh
