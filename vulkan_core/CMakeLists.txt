@@ -116,6 +116,15 @@ target_include_directories(wbvh_core PUBLIC src shaders)
 target_link_libraries(wbvh_core PUBLIC Vulkan::Vulkan nlohmann_json::nlohmann_json embree Threads::Threads OpenSSL::Crypto)
 # Same float results on host and device: no fused multiply-add contraction.
 target_compile_options(wbvh_core PUBLIC -ffp-contract=off -Wall -Wextra)
+# `make test-sanitize`: the core, wbvh and the tests (PUBLIC: everything that
+# links the core) under AddressSanitizer and UndefinedBehaviorSanitizer, in a
+# build folder of their own; any undefined behaviour ends the process.
+option(WBVH_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(WBVH_SANITIZE)
+  set(SANITIZE_FLAGS -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_compile_options(wbvh_core PUBLIC ${SANITIZE_FLAGS})
+  target_link_options(wbvh_core PUBLIC ${SANITIZE_FLAGS})
+endif()
 
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 list(FILTER CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")
@@ -128,7 +137,8 @@ file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS src/*_test.cpp tests/*_test.cpp
 add_executable(wbvh_tests ${TEST_SOURCES})
 target_link_libraries(wbvh_tests PRIVATE wbvh_core GTest::gtest_main SPIRV-Tools-static)
 target_include_directories(wbvh_tests PRIVATE ${SPIRV_HEADERS_INCLUDE_DIR})
-target_compile_definitions(wbvh_tests PRIVATE WBVH_BINARY="$<TARGET_FILE:wbvh>")
+target_compile_definitions(wbvh_tests PRIVATE WBVH_BINARY="$<TARGET_FILE:wbvh>"
+                                              WBVH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
 add_dependencies(wbvh_tests wbvh)
 include(GoogleTest)
 gtest_discover_tests(wbvh_tests DISCOVERY_TIMEOUT 60)

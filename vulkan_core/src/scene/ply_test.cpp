@@ -1,6 +1,7 @@
 #include "scene/ply.h"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <chrono>
 #include <cmath>
@@ -270,6 +271,32 @@ TEST_F(PlyTest, MissingFileIsAnError) {
   } catch (const Error& e) {
     EXPECT_EQ(std::string(e.what()), path.string() + ": cannot open: No such file or directory");
   }
+}
+
+TEST_F(PlyTest, DirectoryAndFifoAreErrors) {
+  const auto fifo = dir_ / "scene.fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  for (const auto& path : {dir_, fifo}) {
+    try {
+      load_ply(path);  // returns at once: no waiting for a writer to the FIFO
+      ADD_FAILURE() << "no error for " << path;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), path.string() + ": not a regular file");
+    }
+  }
+}
+
+TEST_F(PlyTest, CommentsMayStandAnywhereInTheHeader) {
+  PlyBytes ply;
+  ply.text("ply\ncomment first\nformat binary_little_endian 1.0\nobj_info between\nelement vertex 3\n")
+      .text("comment inside an element\n")
+      .text(kXyz)
+      .text("obj_info\nelement face 1\ncomment\n")
+      .text(kIndexList)
+      .text("comment last\nend_header\n")
+      .unit_vertices()
+      .triangle(0, 1, 2);
+  EXPECT_EQ(load_ply(write(ply.bytes)).triangles.size(), 1u);
 }
 
 TEST_F(PlyTest, LoadsHalfAMillionTrianglesQuickly) {
