@@ -45,6 +45,8 @@ class Run:
     timeout_s: float
     verify: bool
     run_key: str | None = None  # set by keyed, from the prepared scene's content
+    min_sample_ms: int = 0
+    build_repeat: int = 3
 
     def columns(self) -> dict[str, Any]:
         """The run's identity as flat table columns."""
@@ -58,8 +60,9 @@ class Run:
     def core_parameters(self) -> dict[str, Any]:
         """The run's values of the core's parameters (harness.core_parameters), under their
         names: the method's, the render settings, and counters, which every run records."""
-        return {**self.parameters.model_dump(), **render_settings(self.resolution, self.spp, self.bounces,
-                                                                  self.repetitions), "counters": True}
+        return {**self.parameters.model_dump(),
+                **render_settings(self.resolution, self.spp, self.bounces, self.repetitions, self.min_sample_ms,
+                                  self.build_repeat), "counters": True}
 
 
 def expand(loaded: LoadedConfig) -> list[Run]:
@@ -82,7 +85,8 @@ def expand(loaded: LoadedConfig) -> list[Run]:
                     run = dict(sweep=config.name, method=method, scene=scene, views=views, parameters=parameters,
                                resolution=tuple(config.resolution), spp=config.spp, bounces=config.bounces,
                                repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s,
-                               verify=config.verify)
+                               verify=config.verify, min_sample_ms=config.min_sample_ms,
+                               build_repeat=config.build_repeat)
                     runs.append(Run(**run))
     return runs
 

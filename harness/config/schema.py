@@ -294,6 +294,10 @@ class Config(BaseModel):
     # --executor dask, each worker's device), or all: once on every device there is. None: on one device.
     devices: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)] | Literal["all"] | None = None
     repetitions: _render_setting("repeat") = 5  # type: ignore[valid-type]
+    # A timed sample lasts at least this long (0: the core's default per device type,
+    # docs/measurement.md); warm builds timed after the cold one.
+    min_sample_ms: _render_setting("min_sample_ms") = 0  # type: ignore[valid-type]
+    build_repeat: _render_setting("build_repeat") = 3  # type: ignore[valid-type]
     timeout_s: Annotated[float, Field(gt=0, le=CORE_MAX_TIMEOUT_S)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
     verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
@@ -305,12 +309,15 @@ class Config(BaseModel):
     pictures: Pictures | None = None
 
     def render_settings(self) -> dict[str, Any]:
-        return render_settings(self.resolution, self.spp, self.bounces, self.repetitions)
+        return render_settings(self.resolution, self.spp, self.bounces, self.repetitions, self.min_sample_ms,
+                               self.build_repeat)
 
 
-def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitions: int) -> dict[str, Any]:
+def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitions: int, min_sample_ms: int,
+                    build_repeat: int) -> dict[str, Any]:
     """The render stage's parameters under the core's names."""
-    return {"resolution": f"{resolution[0]}x{resolution[1]}", "spp": spp, "bounces": bounces, "repeat": repetitions}
+    return {"resolution": f"{resolution[0]}x{resolution[1]}", "spp": spp, "bounces": bounces, "repeat": repetitions,
+            "min_sample_ms": min_sample_ms, "build_repeat": build_repeat}
 
 
 @dataclass(frozen=True)
