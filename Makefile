@@ -6,15 +6,19 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: setup build test test-core test-python test-regress test-sanitize fuzz demo readme-images report baseline clean
+.PHONY: install setup build test test-core test-python test-regress test-sanitize fuzz demo readme-images report baseline clean
 
-setup:
+# System packages and the Python environment (idempotent).
+install:
 	bash tools/setup.sh
+
+setup: install
 	$(MAKE) --no-print-directory build
 
+# BUILD_TARGET=wbvh builds the CLI alone (the demo needs no test binaries).
 build:
 	cmake -S vulkan_core -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
-	cmake --build $(BUILD_DIR) -j $(JOBS)
+	cmake --build $(BUILD_DIR) -j $(JOBS) $(if $(BUILD_TARGET),--target $(BUILD_TARGET))
 
 test: setup
 	$(MAKE) --no-print-directory test-core test-python test-regress test-sanitize
@@ -57,7 +61,8 @@ fuzz:
 
 # The demo study (configs/demo.yaml) on the default device and its report; writes only
 # ignored paths (results/, scenes/cache/, reports/demo.pdf, reports/generated/).
-demo: setup
+demo: install
+	$(MAKE) --no-print-directory build BUILD_TARGET=wbvh
 	$(PYTHON) -m harness sweep configs/demo.yaml --wbvh $(WBVH)
 	$(PYTHON) -m harness report results/demo -o reports/demo.pdf
 	@echo "report: $(CURDIR)/reports/demo.pdf"
