@@ -18,6 +18,7 @@ import logging
 import os
 import shutil
 import signal
+import socket
 import subprocess
 import tempfile
 from dataclasses import dataclass, replace
@@ -81,6 +82,15 @@ def describe_worker() -> dict[str, Any]:
             "device_index": device["index"], "device_name": device["name"]}
 
 
+@dataclass(frozen=True)
+class WorkerRun:
+    """Where a run ran, as its worker says: the worker's name and its machine's host name
+    (the results' host column)."""
+
+    worker: str
+    host: str
+
+
 @functools.cache
 def _device_index() -> int:
     """This worker's device, found once per worker process."""
@@ -130,10 +140,10 @@ def stop_runs() -> int:
     return stopped
 
 
-def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[str, Outcome]:
+def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[WorkerRun, Outcome]:
     """Runs one task on this worker's device with its own wbvh and its copies of the scene
-    files; images come back as bytes. Returns the worker's name and the outcome, which
-    reads as if the run had run on the driver (its run, scene and image paths)."""
+    files; images come back as bytes. Returns where it ran and the outcome, which reads as
+    if the run had run on the driver (its run, scene and image paths)."""
     wbvh = find_wbvh(None)
     device = _device_index()
     cache = _worker_cache()
@@ -147,7 +157,7 @@ def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[str, 
             if document[TRACE].get(IMAGES):
                 document[TRACE][IMAGES] = [{"name": Path(path).name, "data": Path(path).read_bytes()}
                                            for path in document[TRACE][IMAGES]]
-    return str(get_worker().name), replace(outcome, run=task.run)
+    return WorkerRun(str(get_worker().name), socket.gethostname()), replace(outcome, run=task.run)
 
 
 def _failure(task: Task, reason: str) -> Outcome:
@@ -166,7 +176,7 @@ class DaskExecutor:
         self.console = console
         self.worker_cache = worker_cache
         self.workers: list[WorkerInfo] = []  # the checked ones
-        self.worker_of: dict[str, str] = {}  # run_key -> name of the worker that ran it
+        self.ran_on: dict[str, WorkerRun] = {}  # run_key -> where it ran
         self._cluster: LocalCluster | None = None
         self._client: Client | None = None
 
@@ -287,8 +297,8 @@ class DaskExecutor:
 
     def _outcome(self, future: Future, task: Task) -> Outcome:
         if future.status == "finished":
-            worker, outcome = future.result()
-            self.worker_of[task.run.run_key] = worker
+            ran_on, outcome = future.result()
+            self.ran_on[task.run.run_key] = ran_on
             return _with_images(outcome, task.image_dir)
         error = future.exception()
         if isinstance(error, KilledWorker):

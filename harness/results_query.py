@@ -265,14 +265,24 @@ def _folder(path: Path) -> Path:
 
 def load_studies(paths: Iterable[Path]) -> list[Study]:
     """The studies of the given results folders (those with a study.json), each labelled
-    with its results' device."""
+    with its device: a study per device's own, else the results' device."""
     studies = []
     for path in paths:
         record = _folder(path) / STUDY_FILE
         if record.is_file():
-            device = pd.read_parquet(results_file(path), columns=[DEVICE_NAME])[DEVICE_NAME].iloc[0]
-            studies.append(Study(json.loads(record.read_text()), device))
+            for study in study_records(json.loads(record.read_text())):
+                device = study["device_name"] if "device_name" in study else \
+                    pd.read_parquet(results_file(path), columns=[DEVICE_NAME])[DEVICE_NAME].iloc[0]
+                if device is not None:  # None: a device none of whose runs is done yet
+                    studies.append(Study(study, device))
     return studies
+
+
+def study_records(document: dict) -> list[dict]:
+    """The studies a study.json holds: one; or, of a config with devices:, one per device,
+    each naming it (device: as the config names it; device_name: the core's name of the
+    device its runs ran on, None before any is done)."""
+    return document["devices"] if "devices" in document else [document]
 
 
 def study_settings(studies: Sequence[Study], parameter: str | None = None) -> Settings:

@@ -58,11 +58,14 @@ class Outcome:
     document: dict[str, Any] | None  # the parsed JSON of a done run
     wall_s: float
     finished_at: str  # ISO 8601, UTC
+    # ISO 8601, UTC, in milliseconds (the order of runs within a second, across stages);
+    # None: the run never started (no worker could take it).
+    started_at: str | None = None
 
     def failed_instead(self, reason: str) -> "Outcome":
         """This outcome as a failure (its output could not be used)."""
         return Outcome(self.run, Status.FAILED, self.exit_code, reason, self.stderr_tail, None, self.wall_s,
-                       self.finished_at)
+                       self.finished_at, self.started_at)
 
 
 def find_wbvh(explicit: Path | None) -> Path:
@@ -118,7 +121,7 @@ def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
 def execute(wbvh: Path, task: Task) -> Outcome:
     """Runs one task to its end, its time limit, or an interrupt (which kills it and
     re-raises). A run whose Embree check (verify: true) does not pass is a failed run."""
-    started = time.monotonic()
+    started = time.monotonic(), datetime.now(timezone.utc).isoformat(timespec="milliseconds")
     try:
         code, stdout, stderr = _run_in_own_group(wbvh_command(wbvh, task), task.run.timeout_s)
     except subprocess.TimeoutExpired as timeout:
@@ -179,9 +182,11 @@ def _kill_group(process: subprocess.Popen) -> None:
 
 
 def _outcome(task: Task, status: Status, code: int | None, reason: str, stderr: str, document: Any,
-             started: float) -> Outcome:
+             started: tuple[float, str]) -> Outcome:
+    """started: the run's start, monotonic and as started_at."""
     return Outcome(task.run, status, code, reason, (stderr or "")[-STDERR_TAIL_CHARS:], document,
-                   round(time.monotonic() - started, 3), datetime.now(timezone.utc).isoformat(timespec="seconds"))
+                   round(time.monotonic() - started[0], 3), datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                   started[1])
 
 
 class Executor(Protocol):

@@ -143,7 +143,7 @@ def status_row(outcome: Outcome, provenance: Provenance) -> dict[str, Any]:
 def _provenance_columns(outcome: Outcome, provenance: Provenance) -> dict[str, Any]:
     return {"binary_sha256": provenance.binary_sha256, "git_commit": provenance.git_commit,
             "git_dirty": provenance.git_dirty, "config_sha256": provenance.config_sha256, "host": provenance.host,
-            "finished_at": outcome.finished_at, "wall_s": outcome.wall_s}
+            "started_at": outcome.started_at, "finished_at": outcome.finished_at, "wall_s": outcome.wall_s}
 
 
 def _flat(prefix: str, value: Any) -> dict[str, Any]:

@@ -15,7 +15,13 @@ A method that fixes a stage's parameter itself (methods: {Wide6: {workgroup: 32x
 runs on the Embree backend (whose BVH and traversal are not the core's), is not varied: it
 runs once per scene at its own values, and that value is its "best".
 
-The choices are written to results/<sweep>/study.json for the report (STUDY_FILE).
+With `devices:`, the study runs once per device: each device's stages choose from that
+device's runs only (the device is part of a run's key; their rows' device_name is the
+device's), never from another device's.
+
+The choices are written to results/<sweep>/study.json for the report (STUDY_FILE): one
+study_record, or with devices {"devices": [...]}, one record per device naming it
+(results_query.study_records reads both).
 """
 
 from __future__ import annotations
@@ -32,7 +38,8 @@ from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand
 from harness.config.schema import BUILTIN_DEFAULTS, Config, LoadedConfig, Stage
 from harness.config.source import Problem
-from harness.results_query import CPU_BACKEND, STUDY_FILE
+from harness.core_output import DEVICE_NAME
+from harness.results_query import CPU_BACKEND, STUDY_FILE, run_throughput
 
 TIE_TOLERANCE = 1e-9
 
@@ -55,7 +62,7 @@ def stage_problems(config: Config) -> list[Problem]:
             if used not in seen:
                 problems.append(Problem(where + ("using", position), f"{used!r} is not an earlier stage "
                                         f"(earlier: {', '.join(seen) or 'none'})"))
-            elif axes and _parameter(config.stages[seen.index(used)]) in axes:
+            elif axes and stage_parameter(config.stages[seen.index(used)]) in axes:
                 problems.append(Problem(where + ("using", position), f"stage {used!r} chose the parameter this "
                                         "stage varies"))
         for method in stage.methods:
@@ -68,7 +75,7 @@ def stage_problems(config: Config) -> list[Problem]:
     return problems
 
 
-def _parameter(stage: Stage) -> str:
+def stage_parameter(stage: Stage) -> str:
     return next(iter(stage.vary.model_dump(exclude_none=True)))
 
 
@@ -97,7 +104,7 @@ def method_values(config: Config, method: str) -> dict[str, Any]:
 def plan_stage(loaded: LoadedConfig, stage: Stage, chosen: dict[str, dict[str, Any]]) -> StagePlan:
     """The runs of a stage, given chosen: stage name -> method -> the value it chose."""
     config = loaded.config
-    parameter, values = _parameter(stage), _values(stage)
+    parameter, values = stage_parameter(stage), _values(stage)
     runs, held, varied, waiting = [], {}, set(), {}
     for method, own in config.methods.items():
         fixed = own.model_dump(exclude_none=True)
@@ -105,7 +112,7 @@ def plan_stage(loaded: LoadedConfig, stage: Stage, chosen: dict[str, dict[str, A
         if missing:
             waiting[method] = f"waiting for stage {', '.join(missing)} to choose for {method}"
             continue
-        from_stages = {_parameter(_stage(config, used)): chosen[used][method] for used in stage.using}
+        from_stages = {stage_parameter(_stage(config, used)): chosen[used][method] for used in stage.using}
         overrides = {**config.defaults.model_dump(exclude_none=True), **from_stages,
                      **(stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}),
                      **fixed}
@@ -136,7 +143,7 @@ def stage_count(config: Config, stage: Stage) -> int:
     for method, own in config.methods.items():
         values = method_values(config, method)
         fixed = own.model_dump(exclude_none=True)
-        varies = _parameter(stage) not in fixed and not is_cpu_backend(values)
+        varies = stage_parameter(stage) not in fixed and not is_cpu_backend(values)
         count += len(_values(stage)) if varies else 1
     return count * len(config.scenes)
 
@@ -178,9 +185,8 @@ def choose(plan: StagePlan, throughput: pd.DataFrame) -> dict[str, Any]:
     """method -> the stage's best value, from the per-run MRps of the stage's done runs
     (results_query.run_throughput rows: method, scene, the parameter, mrps)."""
     chosen = {}
-    mine = throughput
     for method in plan.held:
-        rows = mine[mine["method"] == method]
+        rows = throughput[throughput["method"] == method]
         if method not in plan.varied:
             if not rows.empty:
                 chosen[method] = _plain(rows[plan.parameter].iloc[0])
@@ -190,6 +196,27 @@ def choose(plan: StagePlan, throughput: pd.DataFrame) -> dict[str, Any]:
         if best is not None:
             chosen[method] = _plain(best)
     return chosen
+
+
+class MixedDevices(Exception):
+    """One device's runs ran on devices of different names: its name (a substring) is in
+    several devices' names, whose results a choice must not pool."""
+
+
+def choose_on_device(plan: StagePlan, rows: pd.DataFrame) -> tuple[str | None, dict[str, Any]]:
+    """A stage's choices on one device, from the stored rows (results_query.load_results)
+    of the plan's runs only, which are that device's (the device is part of each run's
+    key): the core's name of the device they ran on (their device_name) and method -> best
+    value; (None, {}) before any is done. Raises MixedDevices where they name several."""
+    mine = rows[rows["run_key"].isin({run.run_key for run in plan.runs})]
+    if mine.empty:
+        return None, {}
+    names = sorted(mine[DEVICE_NAME].unique())
+    if len(names) > 1:
+        raise MixedDevices(f"the runs on device {plan.runs[0].device!r} ran on {len(names)} devices "
+                           f"({', '.join(names)}): no choice from their results together; list each device by a "
+                           "name that only it has")
+    return names[0], choose(plan, run_throughput(mine))
 
 
 def _plain(value: Any) -> Any:
@@ -210,8 +237,8 @@ def study_record(config: Config, plans: list[StagePlan], chosen: dict[str, dict[
         origin[method] = {}
         for stage in config.stages:
             if stage.name in used and method in chosen.get(stage.name, {}):
-                reference[method][_parameter(stage)] = chosen[stage.name][method]
-                origin[method][_parameter(stage)] = stage.name
+                reference[method][stage_parameter(stage)] = chosen[stage.name][method]
+                origin[method][stage_parameter(stage)] = stage.name
     stages = []
     for plan in plans:
         stages.append({

@@ -23,13 +23,13 @@ from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand, keyed
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
 from harness.hashing import sha256_file
-from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, run_throughput
+from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, study_records
 from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
-from harness.study import (STUDY_FILE, choose, is_cpu_backend, method_values, plan_stage, stage_count, study_record,
-                           study_reference, write_study)
+from harness.study import (STUDY_FILE, MixedDevices, choose_on_device, is_cpu_backend, method_values, plan_stage,
+                           stage_count, stage_parameter, study_record, study_reference, write_study)
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -84,20 +84,24 @@ def print_runs(runs: list[Run], console: Console) -> None:
 
 def print_plan(loaded: LoadedConfig, console: Console) -> None:
     """--dry-run: the runs of a product; of a study, the first stage's runs and each
-    stage's count (a later stage's values are known after the stages it uses)."""
+    stage's count (a later stage's values are known after the stages it uses), on each
+    device of devices:."""
     config = loaded.config
     if not config.stages:
         print_runs(expand(loaded), console)
         return
     first = config.stages[0]
     print_runs(plan_stage(loaded, first, {}).runs, console)
+    devices = config.devices
+    per_device = "" if devices is None else (" on each device" if devices == "all" else
+                                             f" on each of {len(devices)} devices ({', '.join(devices)})")
     total = 0
     for stage in config.stages:
         count = stage_count(config, stage)
         total += count
         after = f" (values after stage {', '.join(stage.using)})" if stage.using else ""
-        console.print(f"stage {stage.name}: {count} runs{after}")
-    console.print(f"study: at most {total} runs (a run that an earlier stage made already runs once)")
+        console.print(f"stage {stage.name}: {count} runs{per_device}{after}")
+    console.print(f"study: at most {total} runs{per_device} (a run that an earlier stage made already runs once)")
 
 
 def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> SweepSummary:
@@ -110,11 +114,11 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     with _open_executor(options, wbvh, console) as executor, ResultStore(options.results_dir / config.name) as store:
         batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
         try:
+            device_names = getattr(executor, "device_names", lambda: local_device_names(wbvh))
             if config.stages:
-                _run_study(loaded, batch)
+                _run_study(loaded, batch, study_devices(loaded, device_names))
             else:
-                batch.run(config.name, expand_on_devices(
-                    loaded, getattr(executor, "device_names", lambda: local_device_names(wbvh))))
+                batch.run(config.name, expand_on_devices(loaded, device_names))
             if config.pictures is not None and not summary.stopped:
                 render_pictures(loaded, batch, _study_reference(store))
         finally:
@@ -136,13 +140,17 @@ def _open_executor(options: SweepOptions, wbvh: Path, console: Console) -> Conte
 def expand_on_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[Run]:
     """The config's runs; with `devices:`, the whole study once per device, each run pinned
     to its device by name (its run key, and the device_selector column, tell them apart)."""
-    devices = loaded.config.devices
+    devices = study_devices(loaded, device_names)
     if devices is None:
         return expand(loaded)
-    names = device_names() if devices == "all" else devices
-    return [run for name in names
-            for run in expand(replace(loaded, config=loaded.config.model_copy(update={"device": name,
-                                                                                      "devices": None})))]
+    return [run for name in devices for run in expand(pinned_to(loaded, name))]
+
+
+def study_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[str] | None:
+    """The devices a config runs on, each by its name or a substring of it: those it lists,
+    or with `devices: all` every device there is (device_names); None without devices:."""
+    devices = loaded.config.devices
+    return device_names() if devices == "all" else devices
 
 
 def local_device_names(wbvh: Path) -> list[str]:
@@ -192,27 +200,59 @@ class _Batch:
         return runs
 
 
-def _run_study(loaded: LoadedConfig, batch: _Batch) -> None:
+def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -> None:
     """Each stage once the stages it uses have chosen; study.json after each (a study
-    killed between stages goes on from the stored runs)."""
-    chosen: dict[str, dict] = {}
-    plans = []
+    killed between stages goes on from the stored runs). With devices, the study once per
+    device, each choosing from its own device's runs only; a stage's runs of every device
+    run together, and the next stage starts once they all finished (a device whose runs
+    failed waits for them in later stages, the others go on)."""
+    config = loaded.config
+    on = {device: pinned_to(loaded, device) for device in ([None] if devices is None else devices)}
+    chosen: dict[str | None, dict[str, dict]] = {device: {} for device in on}  # device -> stage -> method -> value
+    plans: dict[str | None, list] = {device: [] for device in on}
+    device_names: dict[str | None, str | None] = dict.fromkeys(on)  # the core's name of each one's device
     try:
-        for stage in loaded.config.stages:
-            plan = plan_stage(loaded, stage, chosen)
-            plans.append(plan)
-            for reason in plan.waiting.values():
-                batch.console.print(f"[yellow]stage {stage.name}[/]: {escape(reason)}")
-            runs = batch.run(f"{loaded.config.name}, stage {stage.name} ({plan.parameter})", plan.runs)
-            plans[-1] = plan = dataclasses.replace(plan, runs=runs)  # keyed: study.json names them
+        for stage in config.stages:
+            stage_plans = {device: plan_stage(on[device], stage, chosen[device]) for device in on}
+            for device, plan in stage_plans.items():
+                plans[device].append(plan)
+                for reason in plan.waiting.values():
+                    batch.console.print(f"[yellow]stage {stage.name}{_on(device)}[/]: {escape(reason)}")
+            keyed = iter(batch.run(f"{config.name}, stage {stage.name} ({stage_parameter(stage)})",
+                                   [run for plan in stage_plans.values() for run in plan.runs]))
+            for device, plan in stage_plans.items():  # batch.run keeps the order: each device's runs, keyed
+                stage_plans[device] = plans[device][-1] = dataclasses.replace(
+                    plan, runs=[next(keyed) for _ in plan.runs])
             if batch.summary.stopped:
                 break
-            chosen[stage.name] = choose(plan, run_throughput(_stored_rows(batch, runs)))
-            batch.console.print(f"stage {stage.name}: best {plan.parameter} " + ", ".join(
-                f"{method} {value}" for method, value in chosen[stage.name].items() if method in plan.varied))
+            rows = _stored_rows(batch, [run for plan in stage_plans.values() for run in plan.runs])
+            for device, plan in stage_plans.items():
+                try:
+                    name, chosen[device][stage.name] = choose_on_device(plan, rows)
+                except MixedDevices as error:
+                    batch.console.print(f"[red]stage {stage.name}{_on(device)}[/]: {escape(str(error))}")
+                    chosen[device][stage.name] = {}
+                    continue
+                device_names[device] = device_names[device] or name
+                batch.console.print(f"stage {stage.name}{_on(device)}: best {plan.parameter} " + ", ".join(
+                    f"{method} {value}" for method, value in chosen[device][stage.name].items()
+                    if method in plan.varied))
     finally:
-        write_study(batch.store.directory,
-                    study_record(loaded.config, plans, chosen, batch.store.attempted(batch.provenance.binary_sha256)))
+        attempted = batch.store.attempted(batch.provenance.binary_sha256)
+        records = {device: study_record(config, plans[device], chosen[device], attempted) for device in on}
+        write_study(batch.store.directory, records[None] if devices is None else {"devices": [
+            {"device": device, "device_name": device_names[device], **records[device]} for device in devices]})
+
+
+def pinned_to(loaded: LoadedConfig, device: str | None) -> LoadedConfig:
+    """The config pinned to one device of its devices (None: as it is, without devices:)."""
+    if device is None:
+        return loaded
+    return replace(loaded, config=loaded.config.model_copy(update={"device": device, "devices": None}))
+
+
+def _on(device: str | None) -> str:
+    return "" if device is None else f" on {escape(device)}"
 
 
 def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
@@ -226,8 +266,10 @@ def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
 
 
 def _study_reference(store: ResultStore) -> dict[str, dict] | None:
+    """The study's best values (with devices: the first device's, as the pictures are
+    rendered here)."""
     record = store.directory / STUDY_FILE
-    return study_reference(json.loads(record.read_text())) if record.is_file() else None
+    return study_reference(study_records(json.loads(record.read_text()))[0]) if record.is_file() else None
 
 
 def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, dict] | None) -> None:
@@ -311,21 +353,24 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], exec
                 yield Task(run, scenes[_scene_key(run)], store.directory / "images" / run.run_key)
 
         worker_bars: dict[str, int] = {}  # runs done per Dask worker
+        ran_on = getattr(executor, "ran_on", None)  # a Dask executor's: run_key -> where it ran
         for outcome in executor.run(tasks()):
+            placed = None if ran_on is None else ran_on.get(outcome.run.run_key)
+            # The host is the machine that ran the run: a worker's, unknown where no worker finished it.
+            ran = provenance if ran_on is None else replace(provenance, host=placed.host if placed else None)
             rows = None
             if outcome.status == Status.DONE:
                 try:
-                    rows = flatten_run(outcome, provenance, unstable_threshold)
+                    rows = flatten_run(outcome, ran, unstable_threshold)
                 except (KeyError, TypeError, ValueError) as error:
                     outcome = outcome.failed_instead(f"unreadable wbvh JSON: {type(error).__name__}: {error}")
-            store.record(outcome, provenance, rows)
+            store.record(outcome, ran, rows)
             summary.counts[str(outcome.status)] += 1
             progress.advance(bar)
-            worker = getattr(executor, "worker_of", {}).get(outcome.run.run_key)
-            if worker is not None:
-                if worker not in worker_bars:
-                    worker_bars[worker] = progress.add_task(f"  worker {escape(worker)}", total=None)
-                progress.advance(worker_bars[worker])
+            if placed is not None:
+                if placed.worker not in worker_bars:
+                    worker_bars[placed.worker] = progress.add_task(f"  worker {escape(placed.worker)}", total=None)
+                progress.advance(worker_bars[placed.worker])
             if outcome.status != Status.DONE:
                 style = "yellow" if outcome.status == Status.UNSUPPORTED else "red"
                 progress.console.print(f"[{style}]{outcome.status}[/]: {escape(describe(outcome.run))}: "
