@@ -21,15 +21,16 @@ from rich.table import Table
 
 from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand, keyed
-from harness.config.schema import METHOD_PARAMETERS, LoadedConfig
+from harness.config.schema import METHOD_PARAMETERS, LoadedConfig, Stage
+from harness.core_output import DEVICE_NAME
 from harness.hashing import sha256_file
-from harness.results_query import PICTURES_FILE, RUN_IDENTITY, load_results, resolve, study_records
+from harness.results_query import PICTURES_FILE, RUN_IDENTITY, resolve, results_file, study_records
 from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
-from harness.study import (STUDY_FILE, MixedDevices, choose_on_device, is_cpu_backend, method_values, plan_stage,
-                           stage_count, stage_parameter, study_record, study_reference, write_study)
+from harness.study import (STUDY_FILE, MixedDevices, StagePlan, choose_on_device, is_cpu_backend, method_values,
+                           plan_stage, stage_count, stage_parameter, study_record, study_reference, write_study)
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -225,23 +226,36 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
                     plan, runs=[next(keyed) for _ in plan.runs])
             if batch.summary.stopped:
                 break
-            rows = _stored_rows(batch, [run for plan in stage_plans.values() for run in plan.runs])
-            for device, plan in stage_plans.items():
-                try:
-                    name, chosen[device][stage.name] = choose_on_device(plan, rows)
-                except MixedDevices as error:
-                    batch.console.print(f"[red]stage {stage.name}{_on(device)}[/]: {escape(str(error))}")
-                    chosen[device][stage.name] = {}
-                    continue
-                device_names[device] = device_names[device] or name
-                batch.console.print(f"stage {stage.name}{_on(device)}: best {plan.parameter} " + ", ".join(
-                    f"{method} {value}" for method, value in chosen[device][stage.name].items()
-                    if method in plan.varied))
+            _choose(batch, stage, stage_plans, chosen, device_names)
     finally:
         attempted = batch.store.attempted(batch.provenance.binary_sha256)
         records = {device: study_record(config, plans[device], chosen[device], attempted) for device in on}
         write_study(batch.store.directory, records[None] if devices is None else {"devices": [
             {"device": device, "device_name": device_names[device], **records[device]} for device in devices]})
+
+
+def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], chosen: dict[str | None, dict],
+            device_names: dict[str | None, str | None]) -> None:
+    """Each device's choices of a stage (into chosen: device -> stage -> method -> value),
+    each from its own runs' stored rows; device_names learns the core's name of each
+    device from its first done runs."""
+    rows = _stored_rows(batch, [run for plan in plans.values() for run in plan.runs])
+    for device, plan in plans.items():
+        try:
+            name, chosen[device][stage.name] = choose_on_device(plan, rows)
+        except MixedDevices as error:
+            batch.console.print(f"[red]stage {stage.name}{_on(device)}[/]: {escape(str(error))}")
+            chosen[device][stage.name] = {}
+            continue
+        if device_names[device] is None and name is not None:
+            device_names[device] = name
+            twin = next((other for other, known in device_names.items() if other != device and known == name), None)
+            if twin is not None:
+                batch.console.print(f"[yellow]devices {escape(repr(twin))} and {escape(repr(device))}[/] are one "
+                                    f"device ({escape(name)}): each chooses from its own runs, but the report pools "
+                                    "their rows as that device's; list it once", highlight=False)
+        batch.console.print(f"stage {stage.name}{_on(device)}: best {plan.parameter} " + ", ".join(
+            f"{method} {value}" for method, value in chosen[device][stage.name].items() if method in plan.varied))
 
 
 def pinned_to(loaded: LoadedConfig, device: str | None) -> LoadedConfig:
@@ -256,13 +270,16 @@ def _on(device: str | None) -> str:
 
 
 def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
-    """The stored rows of the given runs measured by this wbvh."""
-    try:
-        frame = load_results([batch.store.directory])
-    except (FileNotFoundError, ValueError):  # nothing done yet
-        return pd.DataFrame(columns=["run_key", "binary_sha256", *RUN_IDENTITY])
+    """The stored rows of the given runs measured by this wbvh, each labelled with its
+    device as `source` (as load_results does, but not pooling runs of one configuration on
+    two devices of one name: each device of a study chooses from its own runs)."""
+    path = results_file(batch.store.directory)
+    if not path.is_file():  # nothing done yet
+        return pd.DataFrame(columns=["run_key", "binary_sha256", DEVICE_NAME, *RUN_IDENTITY])
+    frame = pd.read_parquet(path)
     keys = {run.run_key for run in runs}
-    return frame[frame["run_key"].isin(keys) & (frame["binary_sha256"] == batch.provenance.binary_sha256)]
+    mine = frame[frame["run_key"].isin(keys) & (frame["binary_sha256"] == batch.provenance.binary_sha256)]
+    return mine.assign(source=mine[DEVICE_NAME])
 
 
 def _study_reference(store: ResultStore) -> dict[str, dict] | None:
