@@ -59,7 +59,7 @@ class Outcome:
     wall_s: float
     finished_at: str  # ISO 8601, UTC
     # ISO 8601, UTC, in milliseconds (the order of runs within a second, across stages);
-    # None: the run never started (no worker could take it).
+    # None: not known (a Dask run that no worker finished).
     started_at: str | None = None
 
     def failed_instead(self, reason: str) -> "Outcome":

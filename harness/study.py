@@ -204,10 +204,11 @@ class MixedDevices(Exception):
 
 
 def choose_on_device(plan: StagePlan, rows: pd.DataFrame) -> tuple[str | None, dict[str, Any]]:
-    """A stage's choices on one device, from the stored rows (results_query.load_results)
-    of the plan's runs only, which are that device's (the device is part of each run's
-    key): the core's name of the device they ran on (their device_name) and method -> best
-    value; (None, {}) before any is done. Raises MixedDevices where they name several."""
+    """A stage's choices on one device, from the stored rows (with `source`, as
+    results_query.run_throughput reads them) of the plan's runs only, which are that
+    device's (the device is part of each run's key): the core's name of the device they
+    ran on (their device_name) and method -> best value; (None, {}) before any is done.
+    Raises MixedDevices where they name several."""
     mine = rows[rows["run_key"].isin({run.run_key for run in plan.runs})]
     if mine.empty:
         return None, {}
