@@ -208,6 +208,7 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
     prefix = np.dtype([(f"p{i}", p.type) for i, p in enumerate(element.properties[:at])])
     suffix = np.dtype([(f"p{i}", p.type) for i, p in enumerate(element.properties[at + 1 :])])
     count_type = np.dtype(index_list.count_type)
+    index_type = np.dtype(index_list.type)
 
     def corners_at(position: int, face: int) -> int:
         if position + prefix.itemsize + count_type.itemsize > len(data):
@@ -215,6 +216,9 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
         corners = int(np.frombuffer(data, count_type, 1, position + prefix.itemsize)[0])
         if corners < 3:
             raise SceneInputError(f"{path}: face {face}: {corners} vertex indices (a face needs at least 3)")
+        # Checked before any record type is made of it: numpy refuses record sizes past a C int.
+        if corners * index_type.itemsize > len(data) - position - prefix.itemsize - count_type.itemsize:
+            raise SceneInputError(f"{path}: face {face}: truncated ({corners} vertex indices, more than the file holds)")
         return corners
 
     # Mostly every face has as many corners as the first (triangles): then the records
@@ -232,7 +236,7 @@ def _read_faces(path: Path, data: bytes, offset: int, element: _Element,
         for face in range(element.count):
             corners = corners_at(offset, face)
             start = offset + prefix.itemsize + count_type.itemsize
-            offset = start + corners * np.dtype(index_list.type).itemsize + suffix.itemsize
+            offset = start + corners * index_type.itemsize + suffix.itemsize
             if offset > len(data):
                 raise SceneInputError(f"{path}: face {face}: truncated (the file ends inside this face)")
             polygons.append(np.frombuffer(data, index_list.type, corners, start)[None, :].copy())
