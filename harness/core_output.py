@@ -13,6 +13,8 @@ SUPPORTED_SCHEMA_VERSION = 1
 # The blocks the store flattens into BLOCK_KEY columns.
 DEVICE, SCENE, BUILD, TRACE, PIPELINE = "device", "scene", "build", "trace", "pipeline"
 BLOCKS = (DEVICE, SCENE, BUILD, TRACE, PIPELINE)
+# Every compute pipeline's creation time (a list of objects): one JSON text column.
+PIPELINE_COMPILE = "pipeline_compile"
 # Inside trace: one entry per view (named by VIEW), with each ray kind's rays and the
 # samples of every repetition; the counters of a ray kind (totals over the views); the
 # images written.
@@ -66,5 +68,5 @@ COLUMNS = (DEVICE_NAME, DEVICE_TYPE, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_A
            SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_STATS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
            PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_RENDERS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH)
 # Every path the store follows, for the test against the schema.
-PATHS_READ = (SCHEMA_VERSION, *BLOCKS, f"{TRACE}.{VIEWS}", f"{TRACE}.{COUNTERS}", f"{TRACE}.{IMAGES}",
+PATHS_READ = (SCHEMA_VERSION, *BLOCKS, PIPELINE_COMPILE, f"{TRACE}.{VIEWS}", f"{TRACE}.{COUNTERS}", f"{TRACE}.{IMAGES}",
               *(path for column in COLUMNS for path in column.paths()))

@@ -14,6 +14,7 @@ import pandas as pd
 import pyarrow as pa
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
+from harness.stats import Summary, summarize
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
@@ -196,6 +197,13 @@ def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
     renders = rows[VIEW_RENDERS].fillna(1) if VIEW_RENDERS in rows else 1
     rates = (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
     return rates[np.isfinite(rates)]
+
+
+def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:
+    """The statistics of a run's run-level samples (pooled_mrps over the given rows: its
+    views of one ray kind), the instability flag among them: the paper's speed changing
+    between repetitions within one execution (docs/measurement.md)."""
+    return summarize(pooled_mrps(rows), unstable_threshold)
 
 
 def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:

@@ -23,6 +23,7 @@ from enum import StrEnum
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Protocol
 
+from harness import machine_state
 from harness.config.runs import Run
 from harness.core_parameters import wbvh_flags
 from harness.scenes.scene_cache import PreparedScene
@@ -117,19 +118,23 @@ def verify_agreement(wbvh: Path, task: Task) -> dict[str, Any]:
 
 def execute(wbvh: Path, task: Task) -> Outcome:
     """Runs one task to its end, its time limit, or an interrupt (which kills it and
-    re-raises). A run whose Embree check (verify: true) does not pass is a failed run."""
+    re-raises). A run whose Embree check (verify: true) does not pass is a failed run. The
+    machine's state before and after the run is its document's `machine` block."""
     started = time.monotonic()
+    before = machine_state.record()
     try:
         code, stdout, stderr = _run_in_own_group(wbvh_command(wbvh, task), task.run.timeout_s)
     except subprocess.TimeoutExpired as timeout:
         return _outcome(task, Status.TIMEOUT, None, f"no result within {task.run.timeout_s:g} s: killed",
                         timeout.stderr, None, started)
+    after = machine_state.record()
     if code == 0:
         try:
             document = json.loads(stdout)
         except json.JSONDecodeError as error:
             return _outcome(task, Status.FAILED, code, f"exit 0 but stdout is not JSON ({error})", stderr, None,
                             started)
+        document[machine_state.MACHINE] = {"before": before, "after": after}
         if task.run.verify:
             document["verify"] = verify_agreement(wbvh, task)
             if not document["verify"]["passed"]:

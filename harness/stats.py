@@ -1,5 +1,6 @@
 """Statistics over the repetitions of one measurement: the median, a bootstrap confidence
-interval of the median, and a flag for runs too noisy to compare."""
+interval of the median, and a flag for runs too noisy to compare (given a run's run-level
+samples, harness.results_query.run_stability)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,8 @@ from typing import Sequence
 
 import numpy as np
 
+# The range of a run's run-level samples over their median above which it is unstable
+# (docs/measurement.md, "The instability flag", says why 25%).
 DEFAULT_UNSTABLE_THRESHOLD = 0.25
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000
@@ -26,8 +29,8 @@ class Summary:
 
 
 def summarize(samples: Sequence[float], unstable_threshold: float = DEFAULT_UNSTABLE_THRESHOLD) -> Summary:
-    """Median and its percentile-bootstrap 95% interval. A run is unstable when the range
-    of its samples exceeds unstable_threshold relative to the median (the range, not the
+    """Median and its percentile-bootstrap 95% interval. The samples are unstable when
+    their range exceeds unstable_threshold relative to the median (the range, not the
     interval: a bootstrap interval of the median lies within the range, and with the few
     repetitions a benchmark affords it says little more)."""
     values = np.asarray(samples, dtype=np.float64)

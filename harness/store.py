@@ -35,10 +35,12 @@ import pyarrow.parquet as pq
 from rich.markup import escape
 
 from harness.atomic_files import atomic_write
-from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, IMAGE_PATH, IMAGES,
-                                 PIPELINE, RAY_KINDS, RAYS, SAMPLES, SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION,
-                                 TRACE, VIEW, VIEW_MRPS, VIEW_NAME, VIEW_RAYS, VIEWS,
-                                 RENDERS_PER_SAMPLE)
+from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, DEVICE_NAME,
+                                 DEVICE_TYPE, IMAGE_PATH, IMAGES, PIPELINE, PIPELINE_COMPILE, RAY_KINDS, RAYS, SAMPLES,
+                                 SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
+                                 VIEWS, RENDERS_PER_SAMPLE)
+from harness.machine_state import MACHINE, run_columns
+from harness.results_query import run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 
@@ -82,8 +84,11 @@ def mesa_version(driver_info: str | None) -> str | None:
 
 def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: float) -> list[dict[str, Any]]:
     """The rows of one finished run: one per view and ray kind, with every parameter, all
-    repetition samples (list columns) and their statistics, the build statistics and the
-    provenance. The fields of `wbvh run --json` it reads are named in harness.core_output."""
+    repetition samples (list columns) and their statistics, the run's stability (`spread`
+    and `unstable` of its run-level samples of the row's ray kind, the same on each of its
+    views' rows), the build statistics, each pipeline's compile time, the machine's state
+    before and after and the provenance. The fields of `wbvh run --json` it reads are named
+    in harness.core_output."""
     document = outcome.document
     version = document.get(SCHEMA_VERSION) if isinstance(document, dict) else None
     if version != SUPPORTED_SCHEMA_VERSION:
@@ -104,7 +109,11 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_flat(BUILD, build),
         **_flat(TRACE, trace),
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
+        **({PIPELINE_COMPILE: json.dumps(document[PIPELINE_COMPILE])} if PIPELINE_COMPILE in document else {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)
+        # The harness's own too (runner.execute); a document without it is from before it was recorded.
+        **(run_columns(document[MACHINE], device.get(DEVICE_NAME), device.get(DEVICE_TYPE))
+           if MACHINE in document else {}),
         **_provenance_columns(outcome, provenance),
     }
     rows = []
@@ -124,13 +133,18 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
                 summary = summarize([x for x in samples if x is not None], unstable_threshold)
                 row.update({measure: samples, f"{measure}_median": summary.median,
                             f"{measure}_ci_low": summary.ci_low, f"{measure}_ci_high": summary.ci_high})
-                if measure == VIEW_MRPS:
-                    row.update({"spread": summary.spread, "unstable": summary.unstable})
             # The core counts over all views of the run: the same totals on each view's row.
             row.update(_flat(COUNTERS_OF_KIND, counters.get(ray_kind) or {}))
             rows.append(row)
     if not rows:
         raise ValueError("wbvh JSON has no measured views")
+    for ray_kind in RAY_KINDS:
+        of_kind = [row for row in rows if row["ray_kind"] == ray_kind]
+        if of_kind:
+            stability = run_stability(pd.DataFrame(of_kind), unstable_threshold)
+            for row in of_kind:
+                row.update({"spread": stability.spread, "unstable": stability.unstable,
+                            "unstable_threshold": unstable_threshold})
     return rows
 
 

@@ -98,7 +98,7 @@ def test_the_paper_stands_beside_ours_and_each_device_beside_the_other(report):
     assert "not reported by this driver (llvmpipe)" in text
     assert "21504" in text  # the fixture GPU's 32x24 shared memory, shown as it differs from 32x2's
     assert "bistro_ext (849 tris)" in source and "san_miguel / Wide8" not in text  # scenes labelled with triangles
-    assert "36%" in text  # the unstable row of the setup section
+    assert "35%" in text  # the unstable run of the setup section
 
 
 def test_figures_are_vector_and_renders_are_kept_linear(report):

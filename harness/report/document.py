@@ -15,7 +15,8 @@ from harness.report.bvhviz import CAPTION as BVH_CAPTION, bvh_picture
 from harness.report.figures import figure5_relative_mrps
 from harness.report.paper import PAPER_SOURCE
 from harness.report.render import render_caption, scene_renders
-from harness.report.setup_section import gaps_table, scenes_table, setup_table, unstable_table
+from harness.report.setup_section import (compile_table, gaps_table, machine_warnings, scenes_table, setup_table,
+                                          unstable_table, write_unstable_csv)
 from harness.report.table_model import Cell, Table
 from harness.report.tables import (table1_resources, table2_ct, table3_workgroups, table4_kernel_modes,
                                    table5_results)
@@ -31,9 +32,15 @@ def generated_dir(output: Path) -> Path:
     return output.parent / "generated" / output.stem
 
 
+def unstable_csv(output: Path) -> Path:
+    """reports/NAME.pdf -> reports/NAME_unstable.csv: every unstable run."""
+    return output.with_name(f"{output.stem}_unstable.csv")
+
+
 def build_report(results: Sequence[Path], output: Path) -> Path:
     """Writes the Typst sources and figures of a report on the given results tables (one
-    source per device, side by side) and compiles them to output (a PDF)."""
+    source per device, side by side), compiles them to output (a PDF) and writes every
+    unstable run to the CSV beside it (unstable_csv)."""
     frame = load_results(results)
     studies = load_studies(results)
     folder = generated_dir(output)
@@ -61,8 +68,10 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
           "measured. Devices: " + ", ".join(f"#{typst_string(source)}" for source in sources(frame)) + ".",
         "= Setup",
         typst_figure(setup_table(frame)),
+        *(f"*Warning:* {typst_text(warning)}" for warning in machine_warnings(frame)),
         typst_figure(scenes_table(frame)),
-        typst_figure(unstable_table(frame)),
+        typst_figure(compile_table(frame)),
+        typst_figure(unstable_table(frame, write_unstable_csv(frame, unstable_csv(output)).name)),
         typst_figure(gaps_table(load_statuses(results), studies, frame)),
         "= Scenes and their BVHs",
         typst_pictures(renders, "Figure 4", render_caption(bool(pictures_rendered))),
@@ -90,6 +99,11 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
 def typst_string(text: str) -> str:
     """A Typst string literal: shows any text as it is."""
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n") + '"'
+
+
+def typst_text(text: str) -> str:
+    """Plain text as Typst markup: shown as it is."""
+    return f"#{typst_string(text)}"
 
 
 def typst_figure(table: Table) -> str:

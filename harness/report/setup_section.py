@@ -1,20 +1,28 @@
 """The report's setup section: where the numbers come from (device, driver, commit,
-config, dates, sweep size), the scenes, and the runs flagged unstable."""
+config, dates, sweep size, the machine's state around the runs), the warnings about that
+state, the scenes, compile and build times, and the runs flagged unstable (the worst in
+the report, all of them in a CSV beside it)."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from harness.core_output import (DEVICE_API_VERSION, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_NAME, DEVICE_TYPE,
-                                 SCENE_PATH, SCENE_SHA256, SCENE_TRIANGLES, VIEW_NAME)
-from harness.report.table_model import Cell, Row, Table, cells, triangle_count
-from harness.results_query import (RUN_IDENTITY, Study, configuration_text, is_true, scene_order, sources,
-                                   varied_parameters)
+                                 PIPELINE_COMPILE, RAY_KINDS, SCENE_PATH, SCENE_SHA256, SCENE_TRIANGLES, VIEW_NAME)
+from harness.report.table_model import Cell, Row, Table, cells, magnitude, triangle_count
+from harness.results_query import (RUN_IDENTITY, Study, configuration_text, is_true, scene_order,
+                                   sources, varied_parameters)
 
-UNSTABLE_LISTED = 40  # beyond this many, the table says how many more
+UNSTABLE_LISTED = 10  # the worst; the CSV beside the report lists them all
 GAPS_LISTED = 40
+# A CPU driver's run competed for the CPUs when the 1-minute load average before or after
+# it exceeds this many runnable tasks per usable CPU (the run itself keeps at most one per CPU busy).
+HIGH_LOAD_PER_CPU = 1.0
+MACHINE_BEFORE, MACHINE_AFTER = "machine_before_", "machine_after_"
 
 
 def setup_table(frame: pd.DataFrame) -> Table:
@@ -35,7 +43,12 @@ def setup_table(frame: pd.DataFrame) -> Table:
         "Measured (UTC)": lambda rows: f"{rows['finished_at'].min()[:16]} to {rows['finished_at'].max()[:16]}",
         "Sweep size": lambda rows: (f"{rows.drop_duplicates(list(RUN_IDENTITY)).shape[0]} runs, {len(rows)} rows "
                                     f"(view × ray kind), {_values(rows, 'repetitions')} repetitions"),
-        "Unstable rows": lambda rows: f"{int(rows['unstable'].map(is_true).sum())} of {len(rows)}",
+        "Unstable runs": lambda rows: f"{len(unstable_runs(rows))} of {_run_count(rows)}",
+        "GPU clocks (MHz)": _gpu_clocks,
+        "CPU": lambda rows: _values(rows, MACHINE_BEFORE + "cpu_model"),
+        "CPU governor": lambda rows: _values(rows, MACHINE_BEFORE + "cpu_governor"),
+        "CPU driver threads": _driver_threads,
+        "Load average (1 min)": _load_range,
     }
     rows = tuple(Row((Cell(name), *(Cell(fact(source_rows)) for source_rows in columns)))
                  for name, fact in facts.items())
@@ -54,21 +67,119 @@ def scenes_table(frame: pd.DataFrame) -> Table:
                  tuple(rows), labels=5)
 
 
-def unstable_table(frame: pd.DataFrame) -> Table:
-    """The rows whose repetitions spread wider than the sweep's threshold (their medians
-    are in the tables all the same)."""
-    flagged = frame[frame["unstable"].map(is_true)].sort_values("spread", ascending=False)
+def unstable_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """One row per unstable run, the worst first: its identity, run_key, each ray kind's
+    spread (the range of its run-level samples over their median; the store puts it on
+    every row of the run), the worst, the ray kinds flagged and the threshold."""
+    listed = []
+    for identity, run in frame.groupby(list(RUN_IDENTITY), sort=False, dropna=False):
+        spreads = {kind: run.loc[run["ray_kind"] == kind, "spread"].max() for kind in RAY_KINDS}
+        flagged = [kind for kind in RAY_KINDS if run.loc[run["ray_kind"] == kind, "unstable"].map(is_true).any()]
+        if flagged:
+            listed.append({**dict(zip(RUN_IDENTITY, identity)), "run_key": run["run_key"].iloc[0],
+                           **{f"{kind}_spread": spreads[kind] for kind in RAY_KINDS},
+                           "spread": max(spreads[kind] for kind in flagged), "unstable_ray_kinds": ", ".join(flagged),
+                           "unstable_threshold": run["unstable_threshold"].iloc[0] if "unstable_threshold" in run
+                           else np.nan})
+    columns = [*RUN_IDENTITY, "run_key", *(f"{kind}_spread" for kind in RAY_KINDS), "spread", "unstable_ray_kinds",
+               "unstable_threshold"]
+    return pd.DataFrame(listed, columns=columns).sort_values("spread", ascending=False, kind="stable")
+
+
+def write_unstable_csv(frame: pd.DataFrame, path: Path) -> Path:
+    """Every unstable run (unstable_runs) as CSV at path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    unstable_runs(frame).to_csv(path, index=False)
+    return path
+
+
+def unstable_table(frame: pd.DataFrame, csv_name: str) -> Table:
+    """The UNSTABLE_LISTED worst unstable runs (their medians are in the tables all the
+    same), with how many there are and the CSV that lists them all."""
+    flagged = unstable_runs(frame)
     varied = varied_parameters(frame)
-    rows = [Row(cells(row["source"], row["scene"], row["method"], configuration_text(row, varied), row[VIEW_NAME],
-                      row["ray_kind"], f"{row['spread']:.0%}"))
+    rows = [Row(cells(row["source"], row["scene"], row["method"], configuration_text(row, varied),
+                      row["unstable_ray_kinds"], f"{row['spread']:.0%}"))
             for _, row in flagged.head(UNSTABLE_LISTED).iterrows()]
-    if len(flagged) > UNSTABLE_LISTED:
-        rows.append(Row((Cell(f"… and {len(flagged) - UNSTABLE_LISTED} more (the results' `unstable` column)",
-                              colspan=7),)))
-    caption = ("Rows flagged unstable: the range of their repetitions exceeds the sweep's threshold relative to "
-               "the median." if rows else "No row is flagged unstable.")
-    return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "View", "Ray kind",
-                                            "Spread"), tuple(rows), labels=6)
+    count = f"{len(flagged)} of {_run_count(frame)} runs unstable"
+    caption = (f"{count}. A run is unstable when the range of its run-level samples (all rays of all its views over "
+               "their total time, per repetition, for one ray kind) exceeds the sweep's threshold relative to their "
+               "median (docs/measurement.md). "
+               + (f"The {min(len(flagged), UNSTABLE_LISTED)} widest are listed; all of them are in "
+                  f"`{csv_name}` beside this report." if len(flagged) else ""))
+    return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "Ray kind", "Spread"),
+                 tuple(rows), labels=5)
+
+
+def compile_table(frame: pd.DataFrame) -> Table:
+    """Per source and language: each kernel's pipeline creation time (the median over the
+    runs of each run's total for that shader), then the cold build's host time apart from
+    the warm builds' (medians over the runs)."""
+    runs = frame.drop_duplicates(list(RUN_IDENTITY))
+    runs = runs[runs[PIPELINE_COMPILE].notna()] if PIPELINE_COMPILE in runs else runs.iloc[0:0]
+    rows = []
+    for (source, language), of_language in runs.groupby(["source", "language"], sort=False):
+        per_run = [pd.DataFrame(json.loads(text)).groupby("shader")["compile_ms"].sum()
+                   for text in of_language[PIPELINE_COMPILE]]
+        kernels = pd.concat(per_run, axis=1)
+        for shader, times in kernels.iterrows():
+            rows.append(Row(cells(source, language, shader, str(int(times.notna().sum())),
+                                  magnitude(float(times.median())))))
+        for label, column in (("whole build, cold (host: its first build)", "build_cold_host_ms"),
+                              ("whole build, warm (host: median of its warm builds)", "build_host_ms")):
+            if column in of_language:
+                times = of_language[column].dropna()
+                rows.append(Row(cells(source, language, label, str(len(times)),
+                                      magnitude(float(times.median())) if len(times) else "—")))
+    caption = ("Compile time of each kernel: the wall time of creating its compute pipelines in a run, the median over "
+               "the runs (with the on-disk pipeline cache warm a creation is a cache hit; CPU drivers compile at the "
+               "first dispatch, which the cold build holds). The cold build's host time stands apart from the warm "
+               "builds' that Table 5's build times come from." if rows else
+               "No compile times recorded (results from before the core reported `pipeline_compile`, or Embree "
+               "runs only).")
+    return Table("Compile and build times", caption, ("Source", "Language", "Kernel", "Runs", "Median (ms)"),
+                 tuple(rows), labels=4, merged=2)
+
+
+def machine_warnings(frame: pd.DataFrame) -> list[str]:
+    """What the machine's state says about the runs, per source: GPU clocks that moved
+    between before and after a run or were not locked (the paper locked them), GPU clocks
+    not recorded, and a CPU driver's runs under a high load average."""
+    warnings = []
+    for source in sources(frame):
+        rows = frame[frame["source"] == source]
+        runs = rows.drop_duplicates(list(RUN_IDENTITY))
+        total = len(runs)
+        if MACHINE_BEFORE + "cpu_model" not in runs or runs[MACHINE_BEFORE + "cpu_model"].isna().all():
+            warnings.append(f"{source}: the machine's state was not recorded (results from before the harness "
+                            "recorded it).")
+            continue
+        if (runs[DEVICE_TYPE] == "cpu").all():
+            load = runs[[MACHINE_BEFORE + "load_1m", MACHINE_AFTER + "load_1m"]].max(axis=1)
+            high = int((load > HIGH_LOAD_PER_CPU * runs[MACHINE_BEFORE + "cpus_usable"]).sum())
+            if high:
+                warnings.append(f"{source}: the 1-minute load average exceeded {HIGH_LOAD_PER_CPU:g} per usable CPU "
+                                f"before or after {high} of {total} runs (up to {load.max():.1f}): other work "
+                                "competed for the CPUs the driver runs on.")
+            continue
+        sm = [MACHINE_BEFORE + "gpu_sm_mhz", MACHINE_AFTER + "gpu_sm_mhz"]
+        if sm[0] not in runs or runs[sm[0]].isna().all():
+            why = _values(runs, MACHINE_BEFORE + "gpu_unavailable")
+            warnings.append(f"{source}: GPU clocks not recorded ({why}).")
+            continue
+        moved = np.zeros(total, dtype=bool)
+        for clock in ("sm_mhz", "mem_mhz"):
+            before, after = runs[MACHINE_BEFORE + "gpu_" + clock], runs[MACHINE_AFTER + "gpu_" + clock]
+            moved |= (before.notna() & after.notna() & (before != after)).to_numpy()
+        if moved.any():
+            warnings.append(f"{source}: the GPU clocks moved between before and after {int(moved.sum())} of {total} "
+                            "runs.")
+        locked = (runs[MACHINE_BEFORE + "gpu_clocks_locked"].map(is_true)
+                  & runs[MACHINE_AFTER + "gpu_clocks_locked"].map(is_true))
+        if not locked.all():
+            warnings.append(f"{source}: the GPU clocks were not locked in {int((~locked).sum())} of {total} runs "
+                            "(the paper locked them; `nvidia-smi -lgc`, docs/measurement.md).")
+    return warnings
 
 
 def gaps_table(statuses: pd.DataFrame, studies: list[Study], frame: pd.DataFrame) -> Table:
@@ -105,6 +216,55 @@ def _values(rows: pd.DataFrame, column: str, length: int | None = None, transfor
         return "—"
     values = [transform(value)[:length] for value in dict.fromkeys(rows[column].dropna())]
     return ", ".join(values) or "—"
+
+
+def _run_count(rows: pd.DataFrame) -> int:
+    return rows.drop_duplicates(list(RUN_IDENTITY)).shape[0]
+
+
+def _range(values: pd.Series, format_value=lambda value: f"{value:g}") -> str:
+    values = values.dropna()
+    if values.empty:
+        return "—"
+    low, high = values.min(), values.max()
+    return format_value(low) if low == high else f"{format_value(low)}–{format_value(high)}"
+
+
+def _gpu_clocks(rows: pd.DataFrame) -> str:
+    """SM and memory clocks over the readings before and after the runs, and how many
+    runs had them locked both times."""
+    if (rows[DEVICE_TYPE] == "cpu").all() or MACHINE_BEFORE + "gpu_sm_mhz" not in rows:
+        return "—"
+    runs = rows.drop_duplicates(list(RUN_IDENTITY))
+    readings = {clock: pd.concat([runs[MACHINE_BEFORE + "gpu_" + clock], runs[MACHINE_AFTER + "gpu_" + clock]])
+                for clock in ("sm_mhz", "mem_mhz")}
+    locked = (runs[MACHINE_BEFORE + "gpu_clocks_locked"].map(is_true)
+              & runs[MACHINE_AFTER + "gpu_clocks_locked"].map(is_true))
+    return (f"SM {_range(readings['sm_mhz'])}, memory {_range(readings['mem_mhz'])} (before and after each run); "
+            f"locked in {int(locked.sum())} of {len(runs)} runs")
+
+
+def _driver_threads(rows: pd.DataFrame) -> str:
+    """A CPU driver's threads: LP_NUM_THREADS where set, else one per usable CPU (lavapipe's
+    default), with LP_NATIVE_VECTOR_WIDTH where set and the traversal's dispatch."""
+    if not (rows[DEVICE_TYPE] == "cpu").all() or MACHINE_BEFORE + "cpus_usable" not in rows:
+        return "—"
+    threads = rows[MACHINE_BEFORE + "lp_num_threads"] if MACHINE_BEFORE + "lp_num_threads" in rows else None
+    text = (f"LP_NUM_THREADS {_values(rows, MACHINE_BEFORE + 'lp_num_threads')}"
+            if threads is not None and threads.notna().any()
+            else f"one per usable CPU ({_values(rows, MACHINE_BEFORE + 'cpus_usable')}; LP_NUM_THREADS unset)")
+    if MACHINE_BEFORE + "lp_native_vector_width" in rows and rows[MACHINE_BEFORE + "lp_native_vector_width"].notna().any():
+        text += f", LP_NATIVE_VECTOR_WIDTH {_values(rows, MACHINE_BEFORE + 'lp_native_vector_width')}"
+    if "trace_dispatch_workgroups" in rows:
+        text += f"; persistent dispatch {_range(rows['trace_dispatch_workgroups'], lambda v: f'{v:.0f}')} workgroups"
+    return text
+
+
+def _load_range(rows: pd.DataFrame) -> str:
+    columns = [MACHINE_BEFORE + "load_1m", MACHINE_AFTER + "load_1m"]
+    if not all(column in rows for column in columns):
+        return "—"
+    return f"{_range(pd.concat([rows[c] for c in columns]), lambda v: f'{v:.2f}')} (before and after each run)"
 
 
 def _commits(rows: pd.DataFrame) -> str:
