@@ -70,7 +70,7 @@ def reference_mrps(scene: str, kind: str) -> pd.Series:
 def test_every_paper_table_and_figure_is_in_the_pdf(report):
     _, text, _ = report
     for heading in ("Table 1.", "Table 2.", "Table 3.", "Table 4.", "Table 5.", "Figure 4.", "Figure 5.", "BVH.",
-                    "Setup.", "Scenes.", "Unstable runs."):
+                    "Setup.", "Scenes.", "Unstable runs.", "Compile and build times."):
         assert heading in text
     for header in ("Build time (ms)", "Avg. children per node", "Avg. primitives per leaf", "Primary rays (MRps)",
                    "Secondary rays (MRps)", "c_t = 1", "c_t = 6", "32x2", "32x24", "32x32", "Primary rays",
@@ -99,6 +99,14 @@ def test_the_paper_stands_beside_ours_and_each_device_beside_the_other(report):
     assert "21504" in text  # the fixture GPU's 32x24 shared memory, shown as it differs from 32x2's
     assert "bistro_ext (849 tris)" in source and "san_miguel / Wide8" not in text  # scenes labelled with triangles
     assert "35%" in text  # the unstable run of the setup section
+
+
+def test_the_unstable_runs_are_counted_and_all_listed_in_the_csv_beside_the_pdf(report):
+    _, text, folder = report
+    csv = pd.read_csv(folder.parent.parent / "both_unstable.csv")  # reports/generated/both -> reports/
+    # The fixture's one unstable run, on each device.
+    assert len(csv) == 2 and set(csv["source"]) == {"Fixture GPU (synthetic numbers)", LLVMPIPE}
+    assert "2 of 200 runs unstable" in text and "both_unstable.csv beside this report" in text
 
 
 def test_figures_are_vector_and_renders_are_kept_linear(report):
