@@ -5,9 +5,10 @@ run document's `machine` block); the store keeps the run's GPU of it as machine_
 machine_after_* columns (docs/measurement.md, "Machine state").
 
 Each GPU's `clock_control` says what sets its clocks: NVIDIA's active clocks-event reasons
-(a bitmask, hex), AMD's performance level. A GPU's clocks count as locked when its driver says it holds them at a user's setting: for
-NVIDIA the "applications clocks setting" clocks-event reason (NVML's user-defined clocks,
-what `nvidia-smi -lgc` or `-ac` set) is active, for AMD the performance level is not auto.
+(a bitmask, hex), AMD's performance level. Its clocks count as locked when the driver says
+it holds them at a user's setting: for NVIDIA the "applications clocks setting" reason
+(NVML's user-defined clocks, what `nvidia-smi -lgc` or `-ac` set) is active, for AMD the
+performance level is not auto.
 """
 
 from __future__ import annotations

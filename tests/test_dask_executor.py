@@ -28,7 +28,8 @@ from harness.sweep import SweepOptions, expand_on_devices, run_sweep
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "tests" / "fixtures" / "dask_sweep.yaml"  # configs/ci.yaml's methods, one small scene
 # What differs between two sweeps of the same runs: the timings, when they ran, where images went.
-TIMED = ("ms", "mrps", "spread", "unstable", "finished_at", "wall_s", "image_path")
+TIMED = ("ms", "mrps", "spread", "unstable", "finished_at", "wall_s", "image_path", "machine_",  # the state around it
+         "pipeline_compile")
 
 
 def _timed(column: str) -> bool:

@@ -223,7 +223,8 @@ def test_clocks_that_moved_or_were_not_locked_are_warned_about_with_the_count(nv
     assert any(warning.startswith(f"{H100}: the GPU clocks were not locked in 1 of 3 runs (the paper locked them")
                for warning in warnings)
     facts = {row.cells[0].text: row.cells[1].text for row in setup_table(rows).rows}
-    assert facts["GPU clocks (MHz)"] == "SM 345–1980, memory 405–2619 (before and after each run); locked in 2 of 3 runs"
+    assert facts["GPU clocks (MHz)"] == ("SM 345–1980, memory 405–2619 (before and after each run); "
+                                         "locked in 2 of 3 runs")
 
 
 def test_locked_steady_clocks_give_no_warning_and_no_tool_says_why(nvidia_smi, tmp_path):

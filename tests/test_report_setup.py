@@ -78,7 +78,8 @@ def test_the_report_lists_the_ten_worst_and_the_csv_holds_every_unstable_run(tmp
     frame = flagged_fixture(14)
     table = unstable_table(frame, "demo_unstable.csv")
     assert len(table.rows) == UNSTABLE_LISTED == 10
-    assert table.caption.startswith("14 of 100 runs unstable.") and "`demo_unstable.csv` beside this report" in table.caption
+    assert table.caption.startswith("14 of 100 runs unstable.")
+    assert "`demo_unstable.csv` beside this report" in table.caption
     spreads = [row.cells[-1].text for row in table.rows]
     assert spreads[0] == "43%" and spreads[-1] == "34%"  # the widest first
     csv = pd.read_csv(write_unstable_csv(frame, tmp_path / "demo_unstable.csv"))

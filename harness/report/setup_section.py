@@ -249,15 +249,19 @@ def _driver_threads(rows: pd.DataFrame) -> str:
     default), with LP_NATIVE_VECTOR_WIDTH where set and the traversal's dispatch."""
     if not (rows[DEVICE_TYPE] == "cpu").all() or MACHINE_BEFORE + "cpus_usable" not in rows:
         return "—"
-    threads = rows[MACHINE_BEFORE + "lp_num_threads"] if MACHINE_BEFORE + "lp_num_threads" in rows else None
-    text = (f"LP_NUM_THREADS {_values(rows, MACHINE_BEFORE + 'lp_num_threads')}"
-            if threads is not None and threads.notna().any()
+    threads, width = MACHINE_BEFORE + "lp_num_threads", MACHINE_BEFORE + "lp_native_vector_width"
+    text = (f"LP_NUM_THREADS {_values(rows, threads)}" if _set(rows, threads)
             else f"one per usable CPU ({_values(rows, MACHINE_BEFORE + 'cpus_usable')}; LP_NUM_THREADS unset)")
-    if MACHINE_BEFORE + "lp_native_vector_width" in rows and rows[MACHINE_BEFORE + "lp_native_vector_width"].notna().any():
-        text += f", LP_NATIVE_VECTOR_WIDTH {_values(rows, MACHINE_BEFORE + 'lp_native_vector_width')}"
+    if _set(rows, width):
+        text += f", LP_NATIVE_VECTOR_WIDTH {_values(rows, width)}"
     if "trace_dispatch_workgroups" in rows:
         text += f"; persistent dispatch {_range(rows['trace_dispatch_workgroups'], lambda v: f'{v:.0f}')} workgroups"
     return text
+
+
+def _set(rows: pd.DataFrame, column: str) -> bool:
+    """Whether a variable recorded in column was set for some run."""
+    return column in rows and rows[column].notna().any()
 
 
 def _load_range(rows: pd.DataFrame) -> str:
