@@ -105,7 +105,7 @@ def unstable_table(frame: pd.DataFrame, csv_name: str) -> Table:
     caption = (f"{count}. A run is unstable when the range of its run-level samples (all rays of all its views over "
                "their total time, per repetition, for one ray kind) exceeds the sweep's threshold relative to their "
                "median (docs/measurement.md). "
-               + (f"The {min(len(flagged), UNSTABLE_LISTED)} widest are listed; all of them are in "
+               + (f"Below, the {min(len(flagged), UNSTABLE_LISTED)} of widest spread; every one is in "
                   f"`{csv_name}` beside this report." if len(flagged) else ""))
     return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "Ray kind", "Spread"),
                  tuple(rows), labels=5)
@@ -178,7 +178,7 @@ def machine_warnings(frame: pd.DataFrame) -> list[str]:
                   & runs[MACHINE_AFTER + "gpu_clocks_locked"].map(is_true))
         if not locked.all():
             warnings.append(f"{source}: the GPU clocks were not locked in {int((~locked).sum())} of {total} runs "
-                            "(the paper locked them; `nvidia-smi -lgc`, docs/measurement.md).")
+                            "(the paper locked them, with nvidia-smi -lgc; see docs/measurement.md).")
     return warnings
 
 
