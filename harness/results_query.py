@@ -14,10 +14,10 @@ import pandas as pd
 import pyarrow as pa
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
-from harness.stats import Summary, summarize
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
+from harness.stats import Summary, summarize
 
 RESULTS_FILE = "results.parquet"
 STATUS_FILE = "status.parquet"

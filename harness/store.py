@@ -109,7 +109,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_flat(BUILD, build),
         **_flat(TRACE, trace),
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
-        **({PIPELINE_COMPILE: json.dumps(document[PIPELINE_COMPILE])} if PIPELINE_COMPILE in document else {}),
+        **(_flat(PIPELINE_COMPILE, document[PIPELINE_COMPILE]) if PIPELINE_COMPILE in document else {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)
         # The harness's own too (runner.execute); a document without it is from before it was recorded.
         **(run_columns(document[MACHINE], device.get(DEVICE_NAME), device.get(DEVICE_TYPE))
