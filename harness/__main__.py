@@ -198,17 +198,19 @@ def add_regress_command(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--baseline", type=Path, required=True, help="e.g. results/baselines/ci.parquet")
     parser.add_argument("--write-baseline", action="store_true",
                         help="replace the baseline with these results instead (deliberately: make baseline)")
+    parser.add_argument("--wbvh", type=Path, help="the core binary that measured the results, to measure a speed "
+                                                  "drop again (default: $WBVH, build/wbvh, PATH)")
     parser.set_defaults(handler=_regress)
 
 
 def _regress(args: argparse.Namespace) -> int:
-    from harness.regress import check, print_regression, write_baseline
+    from harness.regress import CoreRemeasurer, check, print_regression, write_baseline
 
     try:
         if args.write_baseline:
             console.print(f"{args.baseline}: baseline written, {write_baseline(args.results, args.baseline)} rows")
             return EXIT_OK
-        regression = check(args.results, args.baseline)
+        regression = check(args.results, args.baseline, CoreRemeasurer(args.wbvh, console))
     except (FileNotFoundError, ValueError) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES

@@ -5,18 +5,34 @@ rewritten only deliberately, by `make baseline`):
   per leaf, SAH cost, ...), the traversal counters (`counters_*`: nodes visited, boxes and
   triangles tested, per ray kind) and the rays of each view are deterministic, so any
   change is a real one: integers must be equal, other numbers equal to 1e-6 relative;
+  they are never measured again;
 - correctness: Embree agreement (`wbvh verify`, column `verify_passed`) where present;
 - speed: MRays/s relative to Binary (same scene, ray kind and swept parameters), compared
   with the baseline's by a bootstrap of the repetition samples. A CPU driver swings by
-  ±30%, so speed fails only on a large drop (below 0.6 of the baseline's) that is also
-  significant (p < 0.01); every comparison is logged. A run's MRays/s pools its views per
+  ±30%, so a drop counts only when large (below 0.6 of the baseline's) and significant
+  (p < 0.01); every comparison is logged. A run's MRays/s pools its views per
   repetition (as the report's Table 5): the core times the repetitions of one view back to
   back, so a few milliseconds of interference slow all of them alike, and per-view samples
   would call that significant. Repetitions share their run's conditions all the same, so p
   understates the swings between runs (two sweeps of one binary on lavapipe differ by
   ±30% at p = 0.0005): the 40% floor is what absorbs them.
-"""
 
+A drop is measured again before it fails: the method's run and its Binary run were made
+seconds or minutes apart in the sweep, so a burst of load on a shared machine that lands
+on one of them looks like a drop (forest Wide6/Binary 1.18 → 0.34 at p = 0.0005 while
+another job ran). The re-measurement runs the same two `wbvh run` commands as the sweep
+(rebuilt from the results' rows, checked against their run keys) interleaved, method then
+Binary, for REMEASURE_ROUNDS rounds. Each round's ratio of the two (each the median of its
+repetitions) compares runs made seconds apart, under the same load; the re-measured
+relative speed is the median of the rounds' ratios, and the drop reproduces, and fails,
+when that is below the same floor of the baseline's. Five rounds, so a burst of load that
+spoils one or two rounds cannot decide either way, at about ten runs' time (a minute on
+lavapipe at CI size) for each drop; a paired test over five rounds could not reach p < 0.01
+(the sign test's least p is 1/32), so the floor decides alone, as it is what absorbs the
+swings between runs in any case. A drop that cannot be measured again (no core binary,
+another binary than the results', no scene or views file) fails as first measured, saying
+why.
+"""
 from __future__ import annotations
 
 import io
@@ -24,7 +40,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 import pandas as pd
@@ -32,10 +48,16 @@ from rich.console import Console
 from rich.table import Table
 
 from harness.atomic_files import atomic_write
+from harness.config.runs import Run, keyed
+from harness.config.schema import METHOD_PARAMETERS, Config, MethodParameters
 from harness.core_output import BUILD_STATS, COUNTERS_OF_KIND, DEVICE_NAME, VIEW_RAYS
+from harness.hashing import sha256_file
 from harness.results_query import (CONFIGURATION, configuration_text, load_results, pooled_mrps, reference_method,
-                                   varied_parameters)
+                                   resolve, varied_parameters)
+from harness.runner import Status, Task, execute, find_wbvh
+from harness.scenes.scene_cache import PreparedScene
 from harness.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
+from harness.store import Provenance, flatten_run
 
 RUN_KEY = ("scene", "method", *CONFIGURATION)
 ROW_KEY = (*RUN_KEY, "view", "ray_kind")
@@ -49,28 +71,40 @@ EXACT = ((re.compile(rf"{BUILD_STATS}_.+"), RUN_KEY), (re.compile(rf"{COUNTERS_O
 RELATIVE_TOLERANCE = 1e-6
 SPEED_FLOOR = 0.6  # a relative speed below 0.6 of the baseline's: a drop of more than 40%
 SIGNIFICANCE = 0.01
+REMEASURE_ROUNDS = 5  # interleaved rounds of a drop's re-measurement (the module's docstring says why)
+
+
+class RemeasureError(Exception):
+    """Why a drop could not be measured again."""
+
+
+# (the method's run rows, its reference's run rows, rounds) -> ray kind -> (the method's
+# MRays/s of each round, the reference's of each round), measured interleaved.
+Remeasure = Callable[[pd.DataFrame, pd.DataFrame, int], dict[str, tuple[np.ndarray, np.ndarray]]]
+SPEED_COLUMNS = (*SPEED_KEY, "where", "baseline", "now", "p", "dropped", "remeasured", "rounds", "verdict", "failed")
 
 
 @dataclass
 class Regression:
     """failures: what moved (where, figure, baseline -> now); notes: what was not compared
-    and why; speed: every speed comparison (SPEED_KEY, where, baseline and now relative
-    speeds, p, failed)."""
+    and why; speed: every speed comparison (SPEED_COLUMNS: where, baseline and now relative
+    speeds, p, whether that is a drop; for a drop measured again the re-measured relative
+    speed, each round's ratio and the verdict; failed)."""
 
     failures: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    speed: pd.DataFrame = field(default_factory=pd.DataFrame)
+    speed: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=SPEED_COLUMNS))
 
     @property
     def passed(self) -> bool:
         return not self.failures
 
 
-def check(results: Path, baseline: Path) -> Regression:
+def check(results: Path, baseline: Path, remeasure: Remeasure | None = None) -> Regression:
     """Compares a results table (file or results/<sweep> folder) with a baseline file."""
     if not Path(baseline).is_file():
         raise FileNotFoundError(f"no baseline at {baseline}: write one with --write-baseline (make baseline)")
-    return compare(load_results([results]), load_results([baseline]))
+    return compare(load_results([results]), load_results([baseline]), remeasure)
 
 
 # What a config sets for all of its runs: results of a config that differs in any of these
@@ -89,8 +123,10 @@ def config_differences(results: pd.DataFrame, baseline: pd.DataFrame) -> list[st
     return differences
 
 
-def compare(results: pd.DataFrame, baseline: pd.DataFrame) -> Regression:
-    """Raises ValueError where the results come from another config than the baseline's."""
+def compare(results: pd.DataFrame, baseline: pd.DataFrame, remeasure: Remeasure | None = None) -> Regression:
+    """Raises ValueError where the results come from another config than the baseline's.
+    remeasure measures each speed drop again (`harness regress` gives CoreRemeasurer); with
+    none, the first measurement decides."""
     differences = config_differences(results, baseline)
     if differences:
         raise ValueError("the results and the baseline come from different configs (" + "; ".join(differences)
@@ -108,7 +144,7 @@ def compare(results: pd.DataFrame, baseline: pd.DataFrame) -> Regression:
     if set(results[DEVICE_NAME]) != set(baseline[DEVICE_NAME]):
         regression.notes.append(f"baseline measured on {', '.join(sorted(set(baseline[DEVICE_NAME])))}, the "
                                 f"results on {', '.join(sorted(set(results[DEVICE_NAME])))}: speed compared anyway")
-    _speed(results, baseline, where, regression)
+    _speed(results, baseline, where, regression, remeasure)
     return regression
 
 
@@ -122,14 +158,30 @@ def write_baseline(results: Path, baseline: Path) -> int:
 
 
 def print_regression(regression: Regression, console: Console) -> None:
-    """The speed comparisons as a table, then notes and failures, then the verdict."""
-    if not regression.speed.empty:
+    """The speed comparisons as a table, the re-measured drops as another, then notes and
+    failures, then the verdict."""
+    speed = regression.speed
+    if not speed.empty:
         table = Table(title="MRays/s relative to Binary: baseline and now")
         for column in ("scene / method (configuration) / ray kind", "baseline", "now", "change", "p", ""):
             table.add_column(column, justify="left" if column.startswith("scene") else "right")
-        for row in regression.speed.itertuples():
+        for row in speed.itertuples():
+            mark = "[red]FAIL[/]" if row.failed else "re-measured: passes" if row.dropped else ""
             table.add_row(row.where, f"{row.baseline:.3f}", f"{row.now:.3f}", f"{row.now / row.baseline - 1:+.0%}",
-                          f"{row.p:.4f}", "[red]FAIL[/]" if row.failed else "")
+                          f"{row.p:.4f}", mark)
+        console.print(table)
+    dropped = speed[speed["dropped"].astype(bool)]
+    if not dropped.empty:
+        table = Table(title=f"Drops measured again: method and Binary interleaved, {REMEASURE_ROUNDS} rounds each "
+                            "(MRays/s relative to Binary; re-measured: the median of the rounds' ratios)")
+        for column in ("scene / method (configuration) / ray kind", "baseline", "first measurement", "re-measured",
+                       "rounds", "verdict"):
+            table.add_column(column, justify="left" if column in ("rounds", "verdict") or column.startswith("scene")
+                             else "right")
+        for row in dropped.itertuples():
+            remeasured = "" if math.isnan(row.remeasured) else f"{row.remeasured:.3f}"
+            rounds = " ".join(f"{ratio:.3f}" for ratio in row.rounds)
+            table.add_row(row.where, f"{row.baseline:.3f}", f"{row.now:.3f}", remeasured, rounds, row.verdict)
         console.print(table)
     for note in regression.notes:
         console.print(f"note: {note}", markup=False, highlight=False)
@@ -246,7 +298,8 @@ def _relative_pairs(frame: pd.DataFrame, reference: str) -> pd.DataFrame:
                                                     on=list(PAIR_KEY))
 
 
-def _speed(results: pd.DataFrame, baseline: pd.DataFrame, where, regression: Regression) -> None:
+def _speed(results: pd.DataFrame, baseline: pd.DataFrame, where, regression: Regression,
+           remeasure: Remeasure | None) -> None:
     reference = reference_method(baseline)
     if reference is None:
         regression.notes.append("no binary method in the baseline: relative speed not compared")
@@ -260,11 +313,148 @@ def _speed(results: pd.DataFrame, baseline: pd.DataFrame, where, regression: Reg
             regression.notes.append(f"{where(row)}: no timed repetition, speed not compared")
             continue
         before, now, p = drop_test(*samples)
-        failed = now < SPEED_FLOOR * before and p < SIGNIFICANCE
+        dropped = now < SPEED_FLOOR * before and p < SIGNIFICANCE
         compared.append({**{column: row[column] for column in SPEED_KEY}, "where": where(row), "baseline": before,
-                         "now": now, "p": p, "failed": failed})
-        if failed:
-            regression.failures.append(f"{where(row)}: MRays/s relative to {reference} {before:.3f} → {now:.3f} "
-                                       f"({now / before - 1:+.0%}, p = {p:.4f})")
-    regression.speed = pd.DataFrame(compared, columns=[*SPEED_KEY, "where", "baseline", "now", "p", "failed"]
-                                    ).sort_values("where", ignore_index=True)
+                         "now": now, "p": p, "dropped": dropped, "remeasured": math.nan, "rounds": [],
+                         "verdict": "drop, not measured again" if dropped else "", "failed": dropped})
+    speed = pd.DataFrame(compared, columns=list(SPEED_COLUMNS)).sort_values("where", ignore_index=True)
+    speed = speed.astype({"dropped": bool, "failed": bool})
+    if remeasure is not None:
+        _remeasure_drops(results, reference, speed, remeasure)
+    for row in speed[speed["failed"]].itertuples():
+        first = (f"{row.where}: MRays/s relative to {reference} {row.baseline:.3f} → {row.now:.3f} "
+                 f"({row.now / row.baseline - 1:+.0%}, p = {row.p:.4f})")
+        regression.failures.append(first if remeasure is None else f"{first}; {row.verdict}")
+    regression.speed = speed
+
+
+def reproduced_drop(baseline: float, method_rounds: np.ndarray,
+                    reference_rounds: np.ndarray) -> tuple[float, np.ndarray, bool]:
+    """(re-measured relative speed, each round's ratio, reproduced): the median over the
+    rounds of the method's MRays/s over its reference's of the same round; the drop
+    reproduces when that is below SPEED_FLOOR of the baseline's relative speed."""
+    ratios = np.asarray(method_rounds, dtype=float) / np.asarray(reference_rounds, dtype=float)
+    remeasured = float(np.median(ratios))
+    return remeasured, ratios, remeasured < SPEED_FLOOR * baseline
+
+
+def _remeasure_drops(results: pd.DataFrame, reference: str, speed: pd.DataFrame, remeasure: Remeasure) -> None:
+    """Measures each run with a drop again beside its reference run (once for all its ray
+    kinds) and sets the drop's verdict: failed only where it reproduces."""
+    drops = speed[speed["dropped"]]
+    for run, comparisons in drops.groupby(list(RUN_KEY), sort=False, dropna=False):
+        values = dict(zip(RUN_KEY, run))
+        shared = {column: values[column] for column in PAIR_KEY if column in values}
+        try:
+            rounds = remeasure(_rows_where(results, values), _rows_where(results, {**shared, "method": reference}),
+                               REMEASURE_ROUNDS)
+        except RemeasureError as error:
+            speed.loc[comparisons.index, "verdict"] = f"not measured again ({error})"
+            continue
+        for index, comparison in comparisons.iterrows():
+            if comparison["ray_kind"] not in rounds:
+                speed.at[index, "verdict"] = "not measured again (the re-measurement has no such rays)"
+                continue
+            remeasured, ratios, reproduced = reproduced_drop(comparison["baseline"], *rounds[comparison["ray_kind"]])
+            speed.at[index, "remeasured"] = remeasured
+            speed.at[index, "rounds"] = list(ratios)
+            speed.at[index, "failed"] = reproduced
+            speed.at[index, "verdict"] = (
+                f"reproduced: {remeasured:.3f} ({remeasured / comparison['baseline'] - 1:+.0%}) over "
+                f"{len(ratios)} interleaved rounds" if reproduced else
+                f"not reproduced ({remeasured:.3f} over {len(ratios)} interleaved rounds): passes")
+
+
+def _rows_where(frame: pd.DataFrame, values: dict[str, Any]) -> pd.DataFrame:
+    selected = pd.Series(True, index=frame.index)
+    for column, value in values.items():
+        selected &= frame[column] == value
+    return frame[selected]
+
+
+@dataclass(frozen=True)
+class _StoredScene:
+    """A scene as its results name it: by label (a run's key and columns use only that;
+    the core reads the prepared PLY, the task's)."""
+
+    label: str
+
+
+class CoreRemeasurer:
+    """Measures two runs again with the core, interleaved: each the `wbvh run` the sweep
+    made (runner.execute of the run rebuilt from its rows, on its prepared scene and views
+    from the scene cache), by the binary that measured the results."""
+
+    def __init__(self, wbvh: Path | None, console: Console):
+        """wbvh: the core binary; None: found as the sweep finds it ($WBVH, build/wbvh,
+        PATH) when a drop needs it. A given path that is not an executable is an error now."""
+        self.wbvh = None if wbvh is None else find_wbvh(wbvh)
+        self.console = console
+
+    def __call__(self, method_rows: pd.DataFrame, reference_rows: pd.DataFrame,
+                 rounds: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        try:
+            wbvh = self.wbvh or find_wbvh(None)
+        except FileNotFoundError as error:
+            raise RemeasureError(str(error)) from None
+        binary = sha256_file(wbvh)
+        tasks = [self._task(rows, binary) for rows in (method_rows, reference_rows)]
+        provenance = Provenance(binary, None, None, "", "")
+        measured: dict[str, tuple[list[float], list[float]]] = {}
+        for round_index in range(rounds):
+            for side, task in enumerate(tasks):
+                with self.console.status(f"measuring again: {task.scene.name} / {task.run.method}, round "
+                                         f"{round_index + 1} of {rounds}"):
+                    outcome = execute(wbvh, task)
+                if outcome.status != Status.DONE:
+                    raise RemeasureError(f"{task.run.method}: {outcome.reason}")
+                rows = pd.DataFrame(flatten_run(outcome, provenance, Config.model_fields["unstable_threshold"].default))
+                for ray_kind, of_kind in rows.groupby("ray_kind", sort=False):
+                    samples = pooled_mrps(of_kind)
+                    if samples.size == 0:
+                        raise RemeasureError(f"{task.run.method}: no timed repetition of its {ray_kind} rays")
+                    measured.setdefault(ray_kind, ([], []))[side].append(float(np.median(samples)))
+        return {kind: (np.array(method), np.array(reference)) for kind, (method, reference) in measured.items()}
+
+    @staticmethod
+    def _task(rows: pd.DataFrame, binary: str) -> Task:
+        """The run of the rows as the sweep ran it, on its prepared scene and the views
+        file of the scene cache that gives the rows' run key."""
+        if rows.empty:
+            raise RemeasureError("the reference run is not in the results")
+        row = rows.iloc[0]
+        if row["binary_sha256"] != binary:
+            raise RemeasureError(f"{row['method']} was measured by wbvh {row['binary_sha256'][:12]}, this wbvh is "
+                                 f"{binary[:12]}")
+        ply = resolve(row["scene_path"])
+        if ply is None:
+            raise RemeasureError(f"the scene file {row['scene_path']} is gone")
+        run = _run_of(row)
+        ply_sha256 = sha256_file(ply)
+        for views in sorted(ply.parent.glob(f"{ply.stem}-views-*.views.json")):
+            candidate = keyed(run, ply_sha256, sha256_file(views))
+            if candidate.run_key == row["run_key"]:
+                return Task(candidate, PreparedScene(row["scene"], ply, views))
+        raise RemeasureError(f"no views file beside {ply} gives {row['method']}'s run key {row['run_key']}")
+
+
+def _run_of(row: pd.Series) -> Run:
+    """The run that made a results row: its method's parameters and render settings (the
+    rows hold what the core ran; the run's key checks them). The fence timeout is not
+    recorded: the configs' default."""
+    def plain(value: Any) -> Any:
+        return value.item() if isinstance(value, np.generic) else value
+
+    width, height = (int(size) for size in row["resolution"].split("x"))
+    selector = row["device_selector"]
+    device = None if _missing(selector) else int(selector) if str(selector).isdigit() else str(selector)
+    # Runs without a device BVH (Embree's) record no build repetitions; older results no
+    # requested sample length: those ran at the run's defaults.
+    recorded = {field: int(row[column]) for field, column in (("min_sample_ms", "trace_min_sample_ms_requested"),
+                                                              ("build_repeat", "build_repetitions"))
+                if column in row.index and not _missing(row[column])}
+    return Run(sweep=row["sweep"], method=row["method"], scene=_StoredScene(row["scene"]), views=(),
+               parameters=MethodParameters(**{name: plain(row[name]) for name in METHOD_PARAMETERS}),
+               resolution=(width, height), spp=int(row["spp"]), bounces=int(row["bounces"]),
+               repetitions=int(row["repetitions"]), device=device, timeout_s=Config.model_fields["timeout_s"].default,
+               verify=False, **recorded)

@@ -1,6 +1,7 @@
 """The regression check on copies of the results fixture: unchanged passes; a changed
 counter, BVH statistic, Embree verdict or missing run fails naming what moved; a large
-significant speed drop fails while a small noisy one passes."""
+significant speed drop fails while a small noisy one passes; measured again (constructed
+rounds), a drop fails only where it reproduces."""
 
 import subprocess
 import sys
@@ -9,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.regress import compare
-from harness.results_query import load_results
+from harness.regress import REMEASURE_ROUNDS, SPEED_FLOOR, RemeasureError, compare, reproduced_drop
+from harness.results_query import load_results, pooled_mrps
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"
@@ -86,6 +87,69 @@ def test_a_small_noisy_speed_change_passes(baseline):
     assert regression.passed, regression.failures
     wide4 = regression.speed[regression.speed["method"] == "Wide4"]
     assert (wide4["now"] != wide4["baseline"]).all()
+
+
+def test_a_drop_reproduces_only_when_most_rounds_show_it():
+    reference = np.full(REMEASURE_ROUNDS, 10.0)
+    quiet = np.full(REMEASURE_ROUNDS, 10.0)  # relative speed 1.0, as the baseline's
+    spoiled = quiet.copy()
+    spoiled[:2] = 3.0  # two rounds' method run hit by a burst of load
+    remeasured, ratios, reproduced = reproduced_drop(1.0, spoiled, reference)
+    assert not reproduced and remeasured == 1.0 and list(ratios[:2]) == [0.3, 0.3]
+    slowed = spoiled.copy()
+    slowed[2] = 3.0  # three of five: the drop is there
+    assert reproduced_drop(1.0, slowed, reference)[2]
+    at_floor = np.full(REMEASURE_ROUNDS, 10.0 * SPEED_FLOOR)
+    assert not reproduced_drop(1.0, at_floor, reference)[2]
+
+
+class ConstructedRounds:
+    """Stands in for the core: each round's MRays/s for a re-measured pair of runs, the
+    method at `relative` times its baseline speed relative to the reference."""
+
+    def __init__(self, baseline, relative):
+        self.baseline, self.relative, self.calls = baseline, relative, []
+
+    def __call__(self, method_rows, reference_rows, rounds):
+        self.calls.append((method_rows, reference_rows, rounds))
+        measured = {}
+        for kind in ("primary", "secondary"):
+            method, reference = (self.baseline[self.baseline["run_key"].isin(rows["run_key"])
+                                               & (self.baseline["ray_kind"] == kind)] for rows in (method_rows, reference_rows))
+            before = np.median(pooled_mrps(method)) / np.median(pooled_mrps(reference))
+            measured[kind] = (np.full(rounds, 10.0 * before * self.relative), np.full(rounds, 10.0))
+        return measured
+
+
+def test_a_reproduced_drop_fails_and_a_transient_one_passes(baseline):
+    slowed = sped_up(baseline, "Wide4", lambda: 0.5)
+    wide4_runs = baseline[baseline["method"] == "Wide4"]["run_key"].nunique()
+    transient = ConstructedRounds(baseline, relative=0.95)
+    regression = compare(slowed, baseline, transient)
+    assert regression.passed, regression.failures
+    assert len(transient.calls) == wide4_runs  # one re-measurement per run, for both ray kinds
+    for method_rows, reference_rows, rounds in transient.calls:
+        assert set(method_rows["method"]) == {"Wide4"} and set(reference_rows["method"]) == {"Binary"}
+        assert method_rows["run_key"].nunique() == reference_rows["run_key"].nunique() == 1
+        assert set(method_rows["scene"]) == set(reference_rows["scene"]) and rounds == REMEASURE_ROUNDS
+    dropped = regression.speed[regression.speed["dropped"]]
+    assert set(dropped["method"]) == {"Wide4"} and not dropped["failed"].any()
+    assert (dropped["remeasured"] / dropped["baseline"]).round(6).eq(0.95).all()
+    assert dropped["verdict"].str.startswith("not reproduced").all()
+
+    reproduced = compare(slowed, baseline, ConstructedRounds(baseline, relative=0.5))
+    assert len(reproduced.failures) == len(dropped)
+    assert all("/ Wide4 " in f and "(-50%, p = 0.0005); reproduced: " in f and "(-50%) over 5 interleaved rounds" in f
+               for f in reproduced.failures)
+
+
+def test_a_drop_that_cannot_be_measured_again_fails_saying_why(baseline):
+    def unavailable(method_rows, reference_rows, rounds):
+        raise RemeasureError("the scene file scenes/cache/x.ply is gone")
+
+    regression = compare(sped_up(baseline, "Wide4", lambda: 0.5), baseline, unavailable)
+    assert regression.failures and all(
+        f.endswith("; not measured again (the scene file scenes/cache/x.ply is gone)") for f in regression.failures)
 
 
 def run_harness(*arguments):

@@ -132,7 +132,10 @@ WBVH_CONST kSpecCounters = 4u;
 WBVH_CONST kSpecFetchThreshold = 5u;
 WBVH_CONST kSpecQuantized = 6u;
 WBVH_CONST kSpecStackEntry = 7u;
-WBVH_CONST kTraceSpecCount = 8u;
+// A test hook, not a parameter: busy-loop rounds per opened node (0: none);
+// the host sets it from WBVH_TEST_TRAVERSAL_SPIN (trace/README.md).
+WBVH_CONST kSpecTestTraversalSpin = 8u;
+WBVH_CONST kTraceSpecCount = 9u;
 // What a traversal stack entry holds (kSpecStackEntry): the node reference
 // alone (4 bytes, the paper's), or the reference and its box's entry distance
 // (8 bytes: entries farther than the closest hit so far are skipped at pop).

@@ -20,6 +20,7 @@ layout(constant_id = kSpecCounters) const bool COUNTERS = false;            // c
 layout(constant_id = kSpecFetchThreshold) const uint FETCH_THRESHOLD = 20;  // refill below this many busy lanes
 layout(constant_id = kSpecQuantized) const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 layout(constant_id = kSpecStackEntry) const uint STACK_ENTRY = kStackEntryNode;  // what a stack entry holds (layout.h)
+layout(constant_id = kSpecTestTraversalSpin) const uint TEST_TRAVERSAL_SPIN = 0;  // test hook (layout.h)
 
 // The single kernel hands data between workgroups inside one dispatch, so
 // its writes must bypass incoherent caches.

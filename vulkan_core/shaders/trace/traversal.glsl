@@ -104,6 +104,17 @@ void visit_node(bool wanted) {
   else
     open_full(wanted ? node : 0u, entry, ref);
   if (!wanted) return;
+  if (TEST_TRAVERSAL_SPIN != 0u) {
+    // Test hook: a slower traversal on purpose. xorshift keeps a non-zero
+    // word non-zero, so the branch that keeps the loop alive never runs.
+    uint spin = node | 1u;
+    for (uint i = 0u; i < TEST_TRAVERSAL_SPIN; ++i) {
+      spin ^= spin << 13;
+      spin ^= spin >> 17;
+      spin ^= spin << 5;
+    }
+    if (spin == 0u) stack_overflowed = true;
+  }
   if (COUNTERS) {
     ++visited_nodes;
     [[unroll]] for (uint c = 0u; c < ARITY; ++c) tested_boxes += ref[c] != 0u ? 1u : 0u;

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <charconv>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 
@@ -32,6 +34,25 @@ TraceConfig checked(const Context& context, const TraceConfig& config) {
                     std::to_string(context.properties().limits.maxComputeWorkGroupCount[0]),
                 ExitCode::kUnsupported);
   return config;
+}
+
+// The test hook WBVH_TEST_TRAVERSAL_SPIN=ARITY:ROUNDS (trace/README.md): busy-loop
+// rounds per opened node for traversals of that arity, 0 for any other.
+std::uint32_t test_traversal_spin(std::uint32_t arity) {
+  const char* env = std::getenv("WBVH_TEST_TRAVERSAL_SPIN");
+  if (env == nullptr || *env == '\0') return 0;
+  const char* end = env + std::strlen(env);
+  std::uint32_t spin_arity = 0, rounds = 0;
+  const auto arity_read = std::from_chars(env, end, spin_arity);
+  bool parsed = arity_read.ec == std::errc() && arity_read.ptr != end && *arity_read.ptr == ':';
+  if (parsed) {
+    const auto rounds_read = std::from_chars(arity_read.ptr + 1, end, rounds);
+    parsed = rounds_read.ec == std::errc() && rounds_read.ptr == end;
+  }
+  if (!parsed)
+    throw Error(std::string("WBVH_TEST_TRAVERSAL_SPIN ") + env +
+                ": must be ARITY:ROUNDS, e.g. 6:200 (a test hook that slows the traversal of one arity)");
+  return spin_arity == arity ? rounds : 0;
 }
 
 std::uint64_t combine(std::uint32_t lo, std::uint32_t hi) { return (std::uint64_t{hi} << 32) | lo; }
@@ -69,6 +90,7 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
   s[gpu::kSpecQuantized] = config.nodes == NodeFormat::kQuantized ? 1u : 0u;
   s[gpu::kSpecStackEntry] = config.stack_entry == StackEntry::kNodeDistance ? gpu::kStackEntryNodeDistance
                                                                               : gpu::kStackEntryNode;
+  s[gpu::kSpecTestTraversalSpin] = test_traversal_spin(arity);
   return s;
 }
 

@@ -113,7 +113,7 @@ const std::map<std::string, std::uint32_t> kSpecByName = {
     {"ARITY", gpu::kSpecArity},         {"STACK_SIZE", gpu::kSpecStackSize},
     {"COUNTERS", gpu::kSpecCounters},   {"FETCH_THRESHOLD", gpu::kSpecFetchThreshold},
     {"QUANTIZED", gpu::kSpecQuantized},
-    {"STACK_ENTRY", gpu::kSpecStackEntry},
+    {"STACK_ENTRY", gpu::kSpecStackEntry}, {"TEST_TRAVERSAL_SPIN", gpu::kSpecTestTraversalSpin},
 };
 
 std::string lowercase(std::string s) {

@@ -19,6 +19,7 @@
 [vk::constant_id(kSpecFetchThreshold)] const uint FETCH_THRESHOLD = 20;  // refill a subgroup below this many busy lanes
 [vk::constant_id(kSpecQuantized)] const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 [vk::constant_id(kSpecStackEntry)] const uint STACK_ENTRY = kStackEntryNode;  // what a stack entry holds (layout.h)
+[vk::constant_id(kSpecTestTraversalSpin)] const uint TEST_TRAVERSAL_SPIN = 0;  // test hook (layout.h)
 
 // --- Descriptor set 0 (bindings: layout.h) ----------------------------------
 // The nodes and triangles bindings stay in the set layout for the host's

@@ -118,6 +118,16 @@ struct Traversal<Node : IWideNode> {
     const uint read = wanted ? node : 0u;
     const uint count = QUANTIZED ? open_quantized<Node>(ray, read, hits) : open_full<Node>(ray, read, hits);
     if (!wanted) return;
+    if (TEST_TRAVERSAL_SPIN != 0u) {
+      // Test hook, as in trace/traversal.glsl.
+      uint spin = node | 1u;
+      for (uint i = 0u; i < TEST_TRAVERSAL_SPIN; ++i) {
+        spin ^= spin << 13;
+        spin ^= spin >> 17;
+        spin ^= spin << 5;
+      }
+      if (spin == 0u) stack.overflowed = true;
+    }
     if (COUNTERS) {
       ++visited_nodes;
       tested_boxes += count;
