@@ -30,7 +30,7 @@ test-python:
 test-regress:
 	rm -rf $(BUILD_DIR)/ci-results
 	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
-	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet
+	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
 
 # The core's tests again under AddressSanitizer + UndefinedBehaviorSanitizer,
 # from a build folder of their own. Leaks are reported for project code; the
