@@ -6,6 +6,12 @@ several rounds, the median ratio reported, so that a shared machine's
 changing load cancels). Not a test: it
 prints figures (and, with --json, one JSON document).
 
+The `wbvh run` flags come from the core's parameter table (harness.core_parameters),
+every parameter the script does not choose at the harness's default, as a sweep's run
+gets them: warm builds (build_repeat), samples of at least min_sample_ms (0: the core's
+default for the device type), the paper's 4-byte stack entries, the shader clock where
+the device has one. It prints the clock and sample length the core used.
+
 Scene: a procedural ~1M-triangle "yard" (a tessellated ground, finely
 tessellated spheres and scattered boxes), cached under scenes/cache/.
 """
@@ -19,9 +25,13 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-from wbvh_json import wbvh_json  # beside this script
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from harness.config.schema import BUILTIN_DEFAULTS, Config, render_settings  # noqa: E402  (the harness is not installed)
+from harness.core_parameters import parse_extent, wbvh_flags  # noqa: E402
+from wbvh_json import wbvh_json  # noqa: E402  (beside this script)
 
 
 def make_scene(path: Path, seed: int = 5) -> None:
@@ -54,8 +64,9 @@ VIEWS = {"views": [
 ]}
 
 
-def run(wbvh: Path, args: list[str], timeout: float) -> dict:
-    return wbvh_json(wbvh, "run", args, timeout)
+def run(wbvh: Path, scene: list[str], values: dict, timeout: float) -> dict:
+    """`wbvh run` on the scene with the given parameter values, the others at the harness's defaults."""
+    return wbvh_json(wbvh, "run", [*scene, *wbvh_flags({**BUILTIN_DEFAULTS, **values}, "run")], timeout)
 
 
 def main() -> None:
@@ -69,7 +80,12 @@ def main() -> None:
     parser.add_argument("--resolution", default="256x256")
     parser.add_argument("--spp", type=int, default=1)
     parser.add_argument("--bounces", type=int, default=8)
-    parser.add_argument("--repeat", type=int, default=5, help="timed renders per view (medians are reported)")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="timed samples per view, each at least --min-sample-ms long (medians are reported)")
+    parser.add_argument("--min-sample-ms", type=int, default=Config.model_fields["min_sample_ms"].default,
+                        help="shortest timed sample (default 0: the core's default for the device type)")
+    parser.add_argument("--build-repeat", type=int, default=Config.model_fields["build_repeat"].default,
+                        help="warm builds timed per run")
     parser.add_argument("--rounds", type=int, default=3,
                         help="Embree-then-variant pairs per variant; the median ratio is reported")
     parser.add_argument("--timeout", type=float, default=600)
@@ -81,8 +97,9 @@ def main() -> None:
         make_scene(args.scene)
     views = args.scene.with_suffix(".views.json")
     views.write_text(json.dumps(VIEWS))
-    common = ["--scene", str(args.scene), "--views", str(views), "--resolution", args.resolution,
-              "--spp", str(args.spp), "--bounces", str(args.bounces), "--repeat", str(args.repeat)]
+    scene = ["--scene", str(args.scene), "--views", str(views)]
+    settings = render_settings(parse_extent(args.resolution), args.spp, args.bounces, args.repeat, args.min_sample_ms,
+                               args.build_repeat)
 
     # The machine may be shared and its load may change during the sweep, so
     # every variant is compared with an Embree run made right before it.
@@ -92,15 +109,16 @@ def main() -> None:
     for arity, kernel, nodes in variants:
         pairs = []
         for _ in range(args.rounds):
-            embree = run(args.wbvh, [*common, "--backend", "embree"], args.timeout)["trace"]
-            doc = run(args.wbvh, [*common, "--arity", arity, "--kernel", kernel, "--nodes", nodes,
-                                  "--workgroup", args.workgroup], args.timeout)
+            embree = run(args.wbvh, scene, {**settings, "arity": 4, "backend": "embree"}, args.timeout)["trace"]
+            doc = run(args.wbvh, scene, {**settings, "arity": int(arity), "kernel": kernel, "nodes": nodes,
+                                         "workgroup": args.workgroup}, args.timeout)
             pairs.append((embree, doc["trace"]))
             embree_runs.append({kind: embree[kind]["mrps"] for kind in ("primary", "secondary")})
         t = doc["trace"]
         row = {"arity": doc["build"]["arity"], "kernel": t["kernel"], "nodes": t["nodes"]["format"],
-               "workgroup": t["workgroup"],
-               "dispatch": t["dispatch"], "timing": t["timing"]}
+               "workgroup": t["workgroup"], "stack_entry": t["stack_entry"],
+               "dispatch": t["dispatch"], "timing": t["timing"], "clock": t["clock"],
+               "min_sample_ms": t["min_sample_ms"], "renders_per_sample": [v["renders_per_sample"] for v in t["views"]]}
         for kind in ("primary", "secondary"):
             row[kind] = {"rays": t[kind]["rays"],
                          "mrps": statistics.median(g[kind]["mrps"] for _, g in pairs),
@@ -116,8 +134,10 @@ def main() -> None:
     summary = {
         "device": doc["device"]["name"], "driver": doc["device"]["driver_info"],
         "scene": doc["scene"], "resolution": args.resolution, "spp": args.spp, "bounces": args.bounces,
-        "repeat": args.repeat,
+        "repeat": args.repeat, "build_repeat": args.build_repeat,
+        "clock": sorted({r["clock"] for r in rows}), "min_sample_ms": sorted({r["min_sample_ms"] for r in rows}),
         "embree": {"threads": embree["embree"]["threads"], "api": embree["embree"]["api"],
+                   "clock": embree["clock"], "min_sample_ms": embree["min_sample_ms"],
                    "primary_mrps": embree_median["primary"], "secondary_mrps": embree_median["secondary"],
                    "runs": embree_runs},
         "variants": rows,
@@ -129,7 +149,12 @@ def main() -> None:
         print(json.dumps(summary, indent=2))
         return
     print(f"{summary['device']} ({summary['driver']}), {summary['scene']['triangles']} triangles, "
-          f"{args.resolution}, {args.spp} spp, {args.bounces} bounces, MRays/s medians of {args.repeat} renders")
+          f"{args.resolution}, {args.spp} spp, {args.bounces} bounces, MRays/s medians of {args.repeat} samples")
+    print(f"timing: device kernels by {', '.join(summary['clock'])}, samples of at least "
+          f"{', '.join(map(str, summary['min_sample_ms']))} ms (renders per sample: "
+          f"{min(min(r['renders_per_sample']) for r in rows)} to {max(max(r['renders_per_sample']) for r in rows)}); "
+          f"Embree by {summary['embree']['clock']}, samples of at least {summary['embree']['min_sample_ms']} ms; "
+          f"builds: median of {args.build_repeat} warm ones")
     print(f"Embree {summary['embree']['threads']} threads ({summary['embree']['api']}), median of its runs: primary "
           f"{embree_median['primary']:.3f}, secondary {embree_median['secondary']:.3f} MRays/s")
     print(f"ratios: median over {args.rounds} rounds of (variant / the Embree run just before it)")
