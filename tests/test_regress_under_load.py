@@ -1,11 +1,13 @@
 """The speed check end to end on lavapipe, both ways it must hold: the CI protocol (the
 sweep of configs/ci.yaml, then `harness regress` against the committed baseline) passes
 while a busy loop runs on every core, and fails when one method's traversal really is
-slower (the core's test hook WBVH_TEST_TRAVERSAL_SPIN, vulkan_core/src/trace/README.md).
+slower (the core's test hook WBVH_TEST_TRAVERSAL_SPIN, vulkan_core/src/trace/README.md),
+which refuses a value it cannot read.
 
 Slow (minutes): CI's forest scene with Binary and Wide6 only (the comparison seen to fail
 under load, 1.18 → 0.34), against the baseline's rows of those runs."""
 
+import json
 import os
 import subprocess
 import sys
@@ -13,6 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import trimesh
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
@@ -20,8 +23,6 @@ SCENE_KIND = "forest"
 METHODS = ("Binary", "Wide6")
 SLOWED = "6:800"  # arity 6's traversal 4-5 times slower on lavapipe: far below the 0.6 floor
 COMMAND_LIMIT_S = 1800
-
-pytestmark = pytest.mark.slow
 
 
 @pytest.fixture
@@ -50,6 +51,7 @@ def sweep_and_regress(folder: Path, wbvh: Path, environment: dict[str, str]) -> 
     return harness("regress", folder / "results" / "ci", "--baseline", folder / "baseline.parquet", "--wbvh", wbvh)
 
 
+@pytest.mark.slow
 def test_the_speed_check_passes_while_every_core_is_busy(reduced_ci, wbvh):
     spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(os.cpu_count() or 1)]
     try:
@@ -63,6 +65,7 @@ def test_the_speed_check_passes_while_every_core_is_busy(reduced_ci, wbvh):
     assert "regression check passed" in regress.stdout
 
 
+@pytest.mark.slow
 def test_the_speed_check_fails_on_a_slower_traversal(reduced_ci, wbvh):
     regress = sweep_and_regress(reduced_ci, wbvh, {**os.environ, "WBVH_TEST_TRAVERSAL_SPIN": SLOWED})
     assert regress.returncode == 1, regress.stdout + regress.stderr
@@ -73,3 +76,17 @@ def test_the_speed_check_fails_on_a_slower_traversal(reduced_ci, wbvh):
     assert all("MRays/s relative to Binary" in line and "; reproduced: " in line and "over 5 interleaved rounds"
                in line for line in failures), regress.stdout
     assert "Drops measured again" in regress.stdout
+
+
+@pytest.mark.parametrize("value", ["6", "6:", "six:800", "6:800x", "6:-1"])
+def test_the_slowdown_hook_refuses_a_value_of_another_form(wbvh, tmp_path, value):
+    scene, views = tmp_path / "ball.ply", tmp_path / "ball.views.json"
+    trimesh.creation.icosphere(subdivisions=2).export(scene, encoding="binary")
+    views.write_text(json.dumps({"views": [{"name": "front", "position": [0, 0, 4], "look_at": [0, 0, 0],
+                                            "up": [0, 1, 0], "fov_y_deg": 50}]}))
+    done = subprocess.run([str(wbvh), "run", "--scene", str(scene), "--views", str(views), "--arity", "6",
+                           "--resolution", "16x16", "--spp", "1", "--bounces", "1"],
+                          env={**os.environ, "WBVH_TEST_TRAVERSAL_SPIN": value}, capture_output=True, text=True,
+                          timeout=COMMAND_LIMIT_S)
+    assert done.returncode == 1
+    assert f"WBVH_TEST_TRAVERSAL_SPIN {value}: must be ARITY:ROUNDS" in done.stderr
