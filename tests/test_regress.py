@@ -171,3 +171,8 @@ def test_the_command_writes_a_baseline_and_exits_non_zero_on_a_change(tmp_path, 
             in failed.stdout)
     missing = run_harness("regress", FIXTURE, "--baseline", tmp_path / "none.parquet")
     assert missing.returncode == 1 and "no baseline at" in missing.stderr
+
+
+def test_a_mistyped_wbvh_is_an_error_before_anything_is_compared(tmp_path):
+    refused = run_harness("regress", FIXTURE, "--baseline", FIXTURE / "results.parquet", "--wbvh", tmp_path / "wbvh")
+    assert refused.returncode == 1 and f"--wbvh {tmp_path / 'wbvh'}: no executable file there" in refused.stderr
