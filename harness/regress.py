@@ -33,6 +33,7 @@ swings between runs in any case. A drop that cannot be measured again (no core b
 another binary than the results', no scene or views file) fails as first measured, saying
 why.
 """
+
 from __future__ import annotations
 
 import io

@@ -10,7 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.regress import REMEASURE_ROUNDS, SPEED_FLOOR, RemeasureError, compare, reproduced_drop
+from rich.console import Console
+
+from harness.regress import (REMEASURE_ROUNDS, SPEED_FLOOR, CoreRemeasurer, RemeasureError, compare,
+                             reproduced_drop)
 from harness.results_query import load_results, pooled_mrps
 
 REPO = Path(__file__).resolve().parent.parent
@@ -150,6 +153,15 @@ def test_a_drop_that_cannot_be_measured_again_fails_saying_why(baseline):
     regression = compare(sped_up(baseline, "Wide4", lambda: 0.5), baseline, unavailable)
     assert regression.failures and all(
         f.endswith("; not measured again (the scene file scenes/cache/x.ply is gone)") for f in regression.failures)
+
+
+def test_the_core_measures_again_only_runs_of_its_own_binary(tmp_path, baseline):
+    other = tmp_path / "wbvh"
+    other.write_text("#!/bin/sh\nexit 1\n")
+    other.chmod(0o755)
+    with pytest.raises(RemeasureError, match=r"^Wide6 was measured by wbvh [0-9a-f]{12}, this wbvh is [0-9a-f]{12}$"):
+        CoreRemeasurer(other, Console())(baseline[one_run(baseline)], baseline[one_run(baseline, method="Binary")],
+                                         REMEASURE_ROUNDS)
 
 
 def run_harness(*arguments):
