@@ -4,7 +4,8 @@
 // between stages. The barrier only makes progress when every workgroup of the
 // dispatch is resident at once, so the host sizes the dispatch for that
 // (trace/dispatch_size.cpp) and passes the count in pc.workgroups.
-// Included by single.comp and, with the shader clock, single_clock.comp.
+// Included by single.comp and, with the shader clock, single_clock.comp; with
+// WBVH_RAY_QUERY (single_ray_query*.comp) the driver traverses.
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_KHR_shader_subgroup_vote : require
@@ -12,7 +13,11 @@
 #extension GL_EXT_control_flow_attributes : require
 #define TRACE_COHERENT coherent
 #include "trace/path.glsl"
+#ifdef WBVH_RAY_QUERY
+#include "trace/ray_query.glsl"  // the driver's traversal (--backend ray_query)
+#else
 #include "trace/scheduler.glsl"
+#endif
 
 // Waits until every workgroup arrived. One invocation per workgroup spins on
 // the other workgroups (never on a lane of its own subgroup); the rest wait at

@@ -105,7 +105,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
       auto build = build_json(o->values, result, stats);
-      add_build_timing_json(build, result, timed.timing);
+      add_build_timing_json(build, result.stage_ms, timed.timing);
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene},

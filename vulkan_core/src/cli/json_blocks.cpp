@@ -20,7 +20,7 @@ nlohmann::ordered_json scene_json(const Mesh& mesh) {
 nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceBuildResult& result,
                                   const BvhStats& stats) {
   nlohmann::ordered_json build;
-  write_parameters(build, parameters, "build", true);
+  write_parameters(build, parameters, "build", "gpu");
   nlohmann::ordered_json times;
   for (const auto& [stage, ms] : result.stage_ms) times[stage] = ms;
   build["widen_mode"] = "dispatch_per_level";
@@ -33,13 +33,14 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   return build;
 }
 
-void add_build_timing_json(nlohmann::ordered_json& build, const DeviceBuildResult& result, const BuildTiming& timing) {
+void add_build_timing_json(nlohmann::ordered_json& build, const std::map<std::string, double>& stage_ms,
+                           const BuildTiming& timing) {
   const bool warm = !timing.host_samples_ms.empty();
   build["host_ms"] = warm ? median(timing.host_samples_ms) : timing.cold_host_ms;
   build["cold_host_ms"] = timing.cold_host_ms;
   build["repetitions"] = warm ? timing.host_samples_ms.size() : 1;
   nlohmann::ordered_json samples;
-  for (const auto& [stage, ms] : result.stage_ms)
+  for (const auto& [stage, ms] : stage_ms)
     samples[stage] = warm ? timing.stage_samples_ms.at(stage) : std::vector<double>{ms};
   build["samples_ms"] = samples;
 }

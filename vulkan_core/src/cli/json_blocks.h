@@ -19,8 +19,9 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
                                   const BvhStats& stats);
 
 // The build block's timing: host_ms (median of the warm builds), cold_host_ms,
-// repetitions and samples_ms per stage.
-void add_build_timing_json(nlohmann::ordered_json& build, const DeviceBuildResult& result, const BuildTiming& timing);
+// repetitions and samples_ms per stage (the stages of `stage_ms`).
+void add_build_timing_json(nlohmann::ordered_json& build, const std::map<std::string, double>& stage_ms,
+                           const BuildTiming& timing);
 
 // "pipelines": every compute pipeline the process created, with its
 // creation (compile) time, in creation order.

@@ -1,5 +1,6 @@
 // `wbvh run`: path-trace the views of a scene through the wide BVH (or with
-// Embree, --backend embree) and report MRays/s of primary and secondary rays.
+// Embree, --backend embree, or the driver's ray queries, --backend ray_query)
+// and report MRays/s of primary and secondary rays.
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -19,6 +20,7 @@
 #include "trace/embree_tracer.h"
 #include "trace/gpu_tracer.h"
 #include "trace/image.h"
+#include "trace/ray_query_scene.h"
 #include "trace/trace_bvh.h"
 
 namespace wbvh::cli {
@@ -59,6 +61,23 @@ nlohmann::ordered_json intersection_json() {
           {"triangle_distance", "plane through the stable (least-cancelling) normal, as Embree's robust mode"}};
 }
 
+// The build block of --backend ray_query: the driver's structures, their
+// memory, and the build timed as ours.
+nlohmann::ordered_json ray_query_build_json(const TimedRayQueryBuild& built) {
+  const RayQueryMemory& m = built.scene->memory();
+  nlohmann::ordered_json build;
+  build["structure"] = {{"blas", "one opaque triangle geometry, PREFER_FAST_TRACE | ALLOW_COMPACTION, compacted"},
+                        {"tlas", "one identity instance"}};
+  build["times_ms"] = built.stage_ms;
+  build["memory"] = {{"blas_bytes", m.blas_bytes},
+                     {"blas_compacted_bytes", m.blas_compacted_bytes},
+                     {"tlas_bytes", m.tlas_bytes},
+                     {"scratch_bytes", m.scratch_bytes},
+                     {"vertex_bytes", m.vertex_bytes}};
+  add_build_timing_json(build, built.stage_ms, built.timing);
+  return build;
+}
+
 CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   auto o = std::make_shared<Options>();
   sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
@@ -72,20 +91,26 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     const BuildConfig& build = parameters.build;
     const TraceConfig& config = parameters.trace;
     const bool embree = parameters.backend == "embree";
+    const bool ray_query = parameters.backend == "ray_query";
 
-    DeviceSession session(global);
+    DeviceSession session(global, ray_query);
     if (!embree) check_workgroup_supported(session.context, config.workgroup);  // before any work
     const Mesh mesh = load_ply(o->scene);
     const std::vector<View> views = load_views(o->views);
     if (!o->image_dir.empty()) std::filesystem::create_directories(o->image_dir);
 
     std::optional<TraceBvh> bvh;
+    std::optional<TimedRayQueryBuild> driver_scene;
     std::optional<GpuTracer> gpu_tracer, counting_tracer;
     std::optional<EmbreeScene> embree_scene;
     std::optional<EmbreeTracer> embree_tracer;
     if (embree) {
       embree_scene.emplace(mesh.triangles, std::max(1u, std::thread::hardware_concurrency()));
       embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
+    } else if (ray_query) {
+      // The driver counts nothing: --counters does not apply (trace.counters is left out).
+      driver_scene.emplace(build_ray_query_timed(session.context, mesh.triangles, parameters.build_repeat));
+      gpu_tracer.emplace(session.context, session.pipelines, *driver_scene->scene, ray_offset_for(mesh), config);
     } else {
       bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build,
                                   config.nodes == NodeFormat::kQuantized, parameters.build_repeat));
@@ -151,7 +176,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       for (const RenderSummary& s : view) issued += s.issued, finished += s.finished;
 
     nlohmann::ordered_json trace;
-    write_parameters(trace, parameters, "trace", !embree);
+    write_parameters(trace, parameters, "trace", parameters.backend);
     if (embree) {
       trace["language"] = "c++ (Embree " + EmbreeScene::version() + ")";
       trace["embree"] = {{"version", EmbreeScene::version()},
@@ -159,6 +184,10 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                          {"threads", embree_scene->threads()},
                          {"scene_flags", "robust"},
                          {"build_ms", embree_scene->build_ms()}};
+    } else if (ray_query) {
+      trace["dispatch"] = to_json(gpu_tracer->dispatch());
+      trace["subgroup_size"] = session.context.capabilities().subgroup_size;
+      trace["intersection"] = "the driver's (rayQueryEXT over opaque triangles, no culling)";
     } else {
       trace["dispatch"] = to_json(gpu_tracer->dispatch());
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
@@ -187,8 +216,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
           {"scene", scene_json(mesh)}};
       if (bvh) {
         doc["build"] = build_json(parameters, bvh->build, bvh->stats);
-        add_build_timing_json(doc["build"], bvh->build, bvh->timing);
+        add_build_timing_json(doc["build"], bvh->build.stage_ms, bvh->timing);
       }
+      if (driver_scene) doc["build"] = ray_query_build_json(*driver_scene);
       doc["trace"] = trace;
       if (!embree) {
         const auto pipelines = gpu_tracer->traversal_pipelines();
@@ -201,9 +231,10 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       const auto& s = trace["secondary"];
       std::printf("%s, %zu view(s), %ux%u, %u spp, %u bounces, %s\n", o->scene.c_str(), views.size(),
                   config.resolution.x, config.resolution.y, config.spp, config.bounces,
-                  embree ? "Embree" : ("arity " + std::to_string(build.arity) + ", " + to_string(config.kernel) +
-                                       " kernel")
-                                          .c_str());
+                  embree      ? "Embree"
+                  : ray_query ? ("ray query, " + to_string(config.kernel) + " kernel").c_str()
+                              : ("arity " + std::to_string(build.arity) + ", " + to_string(config.kernel) + " kernel")
+                                    .c_str());
       auto print = [](const char* kind, const nlohmann::ordered_json& j) {
         if (j["mrps"].is_null()) std::printf("  %-9s %12llu rays\n", kind, j["rays"].get<unsigned long long>());
         else std::printf("  %-9s %12llu rays  %8.3f MRays/s (median)\n", kind, j["rays"].get<unsigned long long>(),

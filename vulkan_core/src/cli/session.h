@@ -5,10 +5,11 @@
 
 namespace wbvh::cli {
 
-// The device objects a subcommand works with, made from the global options.
+// The device objects a subcommand works with, made from the global options;
+// `ray_query` enables the driver's ray tracing (--backend ray_query).
 struct DeviceSession {
-  explicit DeviceSession(const GlobalOptions& global)
-      : context({global.validate, global.device, global.timeout_s}), pipelines(context) {}
+  explicit DeviceSession(const GlobalOptions& global, bool ray_query = false)
+      : context({global.validate, global.device, global.timeout_s, ray_query}), pipelines(context) {}
   Context context;
   PipelineCache pipelines;
 };

@@ -1,10 +1,13 @@
 // `wbvh verify`: every chosen arity x kernel x workgroup traces the views of
 // a scene; the hit distance of every primary and secondary ray must agree
 // with Embree on exactly the same rays (the device's own, recorded launch by
-// launch).
+// launch). --backend ray_query checks the driver's traversal instead, once
+// per kernel x workgroup (the other axes do not apply to it).
 #include <algorithm>
 #include <cstdio>
 #include <memory>
+#include <numeric>
+#include <set>
 #include <thread>
 
 #include "cli/json_blocks.h"
@@ -17,6 +20,7 @@
 #include "scene/views.h"
 #include "trace/embree_scene.h"
 #include "trace/gpu_tracer.h"
+#include "trace/ray_query_scene.h"
 #include "trace/trace_bvh.h"
 #include "trace/verify.h"
 
@@ -38,10 +42,12 @@ RunParameters verify_defaults() {
   return defaults;
 }
 
-// The values of the verify axes and the language, for the JSON and the log.
+// The values of the verify axes that apply to the backend and the language,
+// for the JSON and the log.
 nlohmann::ordered_json variant_json(const RunParameters& v, const std::vector<const Parameter*>& axes) {
   nlohmann::ordered_json j;
-  for (const Parameter* p : axes) j[p->name] = parameter_json(*p, v);
+  for (const Parameter* p : axes)
+    if (applies_to(*p, v.backend)) j[p->name] = parameter_json(*p, v);
   const Parameter& language = find_parameter("language");
   j[language.name] = parameter_json(language, v);
   return j;
@@ -71,9 +77,18 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     std::vector<RunParameters> variants = o->parameters->variants();
     for (RunParameters& v : variants) v.trace.record = true, v.trace.repeat = 1;
     const std::vector<const Parameter*> axes = o->parameters->axes();
+    const std::string backend = variants.front().backend;
+    if (backend == "embree")
+      throw Error("wbvh verify checks a device backend against Embree: --backend embree would compare Embree with "
+                  "itself (take gpu or ray_query)");
+    const bool ray_query = backend == "ray_query";
+    if (ray_query) {  // variants differing only in what the driver ignores are one
+      std::set<std::string> seen;
+      std::erase_if(variants, [&](const RunParameters& v) { return !seen.insert(variant_json(v, axes).dump()).second; });
+    }
     const TraceConfig& first = variants.front().trace;
 
-    DeviceSession session(global);
+    DeviceSession session(global, ray_query);
     for (const RunParameters& v : variants) check_workgroup_supported(session.context, v.trace.workgroup);  // before any work
     const Mesh mesh = load_ply(o->scene);
     const std::vector<View> views = load_views(o->views);
@@ -86,15 +101,26 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       return v.trace.nodes == NodeFormat::kQuantized;
     });
     std::optional<BuildConfig> built;
+    // The driver's hits name the mesh's own triangle order.
+    std::optional<RayQueryScene> driver_scene;
+    std::vector<std::uint32_t> mesh_order;
+    if (ray_query) {
+      driver_scene.emplace(session.context, mesh.triangles);
+      mesh_order.resize(mesh.triangles.size());
+      std::iota(mesh_order.begin(), mesh_order.end(), 0u);
+    }
     for (const RunParameters& v : variants) {
       const TraceConfig& config = v.trace;
-      if (!built || !(*built == v.build)) {
+      if (!ray_query && (!built || !(*built == v.build))) {
         bvh.reset();
         bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build, quantized));
         built = v.build;
       }
-      GpuTracer tracer(session.context, session.pipelines, bvh->nodes(config.nodes), *bvh->build.bvh.triangles,
-                       v.build.arity, ray_offset_for(mesh), config);
+      GpuTracer tracer = ray_query ? GpuTracer(session.context, session.pipelines, *driver_scene, ray_offset_for(mesh),
+                                               config)
+                                   : GpuTracer(session.context, session.pipelines, bvh->nodes(config.nodes),
+                                               *bvh->build.bvh.triangles, v.build.arity, ray_offset_for(mesh), config);
+      const std::vector<std::uint32_t>& triangle_ids = ray_query ? mesh_order : bvh->wide.triangle_ids;
       HitAgreement primary, secondary;
       std::uint64_t issued = 0, finished = 0, overflows = 0;
       for (const View& view : views) {
@@ -108,8 +134,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
           const bool is_primary = slot % (config.bounces + 1) == 0;
           const std::string what = "view '" + view.name + "' launch " + std::to_string(slot);
           (is_primary ? primary : secondary)
-              .add(compare_hits(render.rays[slot], render.hits[slot], reference, bvh->wide.triangle_ids,
-                                o->tolerance, what));
+              .add(compare_hits(render.rays[slot], render.hits[slot], reference, triangle_ids, o->tolerance, what));
         }
       }
       HitAgreement all = primary;
@@ -126,8 +151,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                          {"stack_overflows", overflows},
                          {"passed", ok}});
       results.push_back(result);
-      std::string name;
-      for (const Parameter* p : axes) name += parameter_text(*p, p->get(v)) + " ";
+      std::string name = ray_query ? "ray_query " : "";
+      for (const Parameter* p : axes)
+        if (applies_to(*p, backend)) name += parameter_text(*p, p->get(v)) + " ";
       std::fprintf(global.json ? stderr : stdout,
                    "%s%8llu rays, %llu disagree (%.2e), %llu id ties, issued %llu finished %llu, "
                    "%llu stack overflows: %s\n",
@@ -143,7 +169,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       emit_json({{"device", describe_device(session.context.physical_device(), session.context.device_index())},
                  {"scene", scene_json(mesh)},
                  {"verify",
-                  {{"tolerance", o->tolerance},
+                  {{"backend", backend},
+                   {"tolerance", o->tolerance},
                    {"max_disagreement", o->max_disagreement},
                    {"resolution", {first.resolution.x, first.resolution.y}},
                    {"spp", first.spp},

@@ -15,13 +15,13 @@ struct RawBuffer {
   void* mapped = nullptr;
 };
 
-RawBuffer allocate(const Context& context, VkDeviceSize bytes, VkMemoryPropertyFlags required,
-                   VkMemoryPropertyFlags preferred, const std::string& name) {
+RawBuffer allocate(const Context& context, VkDeviceSize bytes, VkBufferUsageFlags extra_usage,
+                   VkMemoryPropertyFlags required, VkMemoryPropertyFlags preferred, const std::string& name) {
   RawBuffer raw;
   VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   info.size = bytes == 0 ? 4 : bytes;  // zero-sized buffers are invalid; keep a word
   info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-               VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT;
+               VK_BUFFER_USAGE_TRANSFER_DST_BIT | VK_BUFFER_USAGE_INDIRECT_BUFFER_BIT | extra_usage;
   if (context.capabilities().buffer_device_address) info.usage |= VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT;
   info.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
   vk_check(vkCreateBuffer(context.device(), &info, nullptr, &raw.buffer), "creating buffer '" + name + "'");
@@ -47,9 +47,9 @@ RawBuffer allocate(const Context& context, VkDeviceSize bytes, VkMemoryPropertyF
 
 }  // namespace
 
-Buffer::Buffer(const Context& context, VkDeviceSize bytes, std::string name)
+Buffer::Buffer(const Context& context, VkDeviceSize bytes, std::string name, VkBufferUsageFlags extra_usage)
     : context_(&context), bytes_(bytes), name_(std::move(name)) {
-  const RawBuffer raw = allocate(context, bytes, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0, name_);
+  const RawBuffer raw = allocate(context, bytes, extra_usage, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT, 0, name_);
   buffer_ = raw.buffer;
   memory_ = raw.memory;
   mapped_ = raw.mapped;
@@ -94,7 +94,7 @@ void Buffer::download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const
 
 void Buffer::staged_copy(bool to_device, void* host, VkDeviceSize bytes, VkDeviceSize offset) const {
   const RawBuffer staging =
-      allocate(*context_, bytes, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
+      allocate(*context_, bytes, 0, VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT,
                VK_MEMORY_PROPERTY_HOST_CACHED_BIT, name_ + " (staging)");
   if (to_device) std::memcpy(staging.mapped, host, bytes);
   Commands commands(*context_);

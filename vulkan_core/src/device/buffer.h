@@ -16,7 +16,9 @@ namespace wbvh {
 // staging buffer. Every buffer has a name used in error messages.
 class Buffer {
  public:
-  Buffer(const Context& context, VkDeviceSize bytes, std::string name);
+  // `extra_usage`: usages beyond a storage buffer's (the driver's
+  // acceleration structures and their build inputs).
+  Buffer(const Context& context, VkDeviceSize bytes, std::string name, VkBufferUsageFlags extra_usage = 0);
   ~Buffer();
   Buffer(Buffer&& other) noexcept;
   Buffer(const Buffer&) = delete;

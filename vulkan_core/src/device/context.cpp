@@ -124,6 +124,22 @@ bool has_device_extension(VkPhysicalDevice device, const char* name) {
                      [&](const VkExtensionProperties& e) { return std::strcmp(e.extensionName, name) == 0; });
 }
 
+std::string missing_for_ray_query(VkPhysicalDevice device) {
+  for (const char* extension : {VK_KHR_ACCELERATION_STRUCTURE_EXTENSION_NAME, VK_KHR_RAY_QUERY_EXTENSION_NAME,
+                                VK_KHR_DEFERRED_HOST_OPERATIONS_EXTENSION_NAME})
+    if (!has_device_extension(device, extension)) return extension;
+  VkPhysicalDeviceRayQueryFeaturesKHR query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RAY_QUERY_FEATURES_KHR};
+  VkPhysicalDeviceAccelerationStructureFeaturesKHR structure{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_FEATURES_KHR, &query};
+  VkPhysicalDeviceVulkan12Features v12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES, &structure};
+  VkPhysicalDeviceFeatures2 features{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2, &v12};
+  vkGetPhysicalDeviceFeatures2(device, &features);
+  if (!structure.accelerationStructure) return "accelerationStructure (VK_KHR_acceleration_structure)";
+  if (!query.rayQuery) return "rayQuery (VK_KHR_ray_query)";
+  if (!v12.bufferDeviceAddress) return "bufferDeviceAddress";
+  return "";
+}
+
 Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   if (!(timeout_s_ > 0 && timeout_s_ <= kMaxTimeoutS)) {  // also refuses NaN
     std::ostringstream message;
@@ -188,7 +204,14 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   capabilities_.shader_subgroup_clock = has_clock && clock.shaderSubgroupClock;
   capabilities_.shader_device_clock = has_clock && clock.shaderDeviceClock;
   capabilities_.pipeline_executable_properties = has_executable && executable.pipelineExecutableInfo;
-  capabilities_.ray_query = has_device_extension(physical_device_, VK_KHR_RAY_QUERY_EXTENSION_NAME);
+  if (config.ray_query) {
+    const std::string missing = missing_for_ray_query(physical_device_);
+    if (!missing.empty())
+      throw Error(std::string(properties_.deviceName) + ": --backend ray_query needs " + missing +
+                      ", which the device lacks",
+                  ExitCode::kUnsupported);
+    capabilities_.ray_query = true;
+  }
   capabilities_.shader_int64 = features.features.shaderInt64;
   capabilities_.buffer_device_address = v12.bufferDeviceAddress;
   capabilities_.timestamp_period_ns = properties_.limits.timestampPeriod;
@@ -222,6 +245,17 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   if (capabilities_.pipeline_executable_properties) {
     link(en_exec);
     extensions.push_back(VK_KHR_PIPELINE_EXECUTABLE_PROPERTIES_EXTENSION_NAME);
+  }
+  VkPhysicalDeviceAccelerationStructureFeaturesKHR en_structure{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_FEATURES_KHR};
+  en_structure.accelerationStructure = VK_TRUE;
+  VkPhysicalDeviceRayQueryFeaturesKHR en_query{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RAY_QUERY_FEATURES_KHR};
+  en_query.rayQuery = VK_TRUE;
+  if (capabilities_.ray_query) {
+    link(en_structure);
+    link(en_query);
+    extensions.insert(extensions.end(), {VK_KHR_ACCELERATION_STRUCTURE_EXTENSION_NAME, VK_KHR_RAY_QUERY_EXTENSION_NAME,
+                                         VK_KHR_DEFERRED_HOST_OPERATIONS_EXTENSION_NAME});
   }
   enabled.pNext = chain;
 

@@ -17,6 +17,10 @@ struct ContextConfig {
   bool validate = false;      // Khronos validation layer; messages are counted
   std::string device;         // index or name substring; empty = best present
   double timeout_s = 120.0;   // every fence wait, in (0, kMaxTimeoutS]
+  // Enable the driver's ray tracing (--backend ray_query); a device without
+  // it is refused (ExitCode::kUnsupported). Off, runs enable exactly what
+  // they did before it existed.
+  bool ray_query = false;
 };
 
 // Optional capabilities found on the chosen device (and enabled when present).
@@ -27,7 +31,7 @@ struct DeviceCapabilities {
   bool shader_subgroup_clock = false;
   bool shader_device_clock = false;
   bool pipeline_executable_properties = false;
-  bool ray_query = false;
+  bool ray_query = false;  // enabled: ContextConfig::ray_query on a device that has it
   bool shader_int64 = false;
   bool buffer_device_address = false;  // storage buffers also get a device address (Buffer::address)
   float timestamp_period_ns = 1.0f;
@@ -85,6 +89,11 @@ std::vector<VkPhysicalDevice> enumerate_devices(VkInstance instance);
 // best one present when it is empty: discrete, then integrated, virtual, CPU.
 std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector);
 bool has_device_extension(VkPhysicalDevice device, const char* name);
+// What --backend ray_query needs that `device` lacks (the first missing
+// extension or feature, by its Vulkan name), or empty when it has it all:
+// VK_KHR_acceleration_structure, VK_KHR_ray_query, VK_KHR_deferred_host_operations
+// (which the first requires) and bufferDeviceAddress.
+std::string missing_for_ray_query(VkPhysicalDevice device);
 
 // `seconds` as vkWaitForFences' nanoseconds, saturating at UINT64_MAX (wait
 // forever) where the product would not fit: a cast would wrap it to ~0 s.

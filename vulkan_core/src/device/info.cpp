@@ -102,7 +102,7 @@ nlohmann::ordered_json describe_device(VkPhysicalDevice device, std::uint32_t in
                        {"subgroup", has_clock && clock.shaderSubgroupClock},
                        {"device", has_clock && clock.shaderDeviceClock}};
   d["pipeline_executable_properties"] = has_exec;
-  d["ray_query"] = has_device_extension(device, VK_KHR_RAY_QUERY_EXTENSION_NAME);
+  d["ray_query"] = missing_for_ray_query(device).empty();  // everything --backend ray_query needs
   d["acceleration_structure"] = has_device_extension(device, VK_KHR_ACCELERATION_STRUCTURE_EXTENSION_NAME);
   d["max_workgroup_size"] = {l.maxComputeWorkGroupSize[0], l.maxComputeWorkGroupSize[1], l.maxComputeWorkGroupSize[2]};
   d["max_workgroup_invocations"] = l.maxComputeWorkGroupInvocations;

@@ -170,11 +170,18 @@ std::vector<Parameter> make_table() {
     if (t[i].json_key.empty()) t[i].json_key = "trace." + t[i].name;
   }
   language.gpu_only = true;  // Embree runs name their own language
+  // The driver's traversal runs in our path tracer: its kernel mode and
+  // workgroup apply, in GLSL (the only ray query kernels).
+  for (Parameter& p : t)
+    p.ray_query = p.name == "kernel" || p.name == "workgroup" || p.name == "language" ||
+                  p.name == "persistent_workgroups";
 
   auto& backend = t.emplace_back(choice("backend", "--backend", S::kTrace,
-                                        "Who traces: the Vulkan kernels (gpu) or Embree 3 on the host with the same rays (embree)",
-                                        {"gpu", "embree"}));
-  backend.commands = {"run"};
+                                        "Who traces: the Vulkan kernels (gpu), Embree 3 on the host with the same rays "
+                                        "(embree), or the driver's acceleration structures and ray queries in the "
+                                        "same path tracer (ray_query)",
+                                        {"gpu", "embree", "ray_query"}));
+  backend.commands = {"run", "verify"};
   backend.json_key = "trace.backend";
   backend.get = [](const RunParameters& v) { return Value(v.backend); };
   backend.put = [](RunParameters& v, const Value& x) { v.backend = x.get<std::string>(); };
@@ -396,6 +403,7 @@ nlohmann::ordered_json parameter_table_json() {
     j["commands"] = p.commands;
     j["verify_axis"] = p.verify_axis;
     j["gpu_only"] = p.gpu_only;
+    j["ray_query"] = p.ray_query;
     j["help"] = p.help;
     list.push_back(j);
   }
@@ -413,10 +421,17 @@ ParameterValue parameter_json(const Parameter& p, const RunParameters& values) {
   return {e.x, e.y};
 }
 
-void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block, bool gpu) {
+bool applies_to(const Parameter& p, const std::string& backend) {
+  if (backend == "gpu") return true;
+  if (p.stage == ParameterStage::kBuild) return false;  // the other backends build their own structures
+  return !p.gpu_only || (backend == "ray_query" && p.ray_query);
+}
+
+void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block,
+                      const std::string& backend) {
   const std::string prefix = block + ".";
   for (const Parameter& p : parameter_table()) {
-    if (!p.json_key.starts_with(prefix) || (p.gpu_only && !gpu) || p.type == ParameterType::kFlag) continue;
+    if (!p.json_key.starts_with(prefix) || !applies_to(p, backend) || p.type == ParameterType::kFlag) continue;
     at_path(doc, p.json_key.substr(prefix.size())) = parameter_json(p, values);
   }
 }

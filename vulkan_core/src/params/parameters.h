@@ -22,7 +22,9 @@ namespace wbvh {
 struct RunParameters {
   BuildConfig build;
   TraceConfig trace;
-  std::string backend = "gpu";  // gpu (Vulkan kernels) or embree (Embree 3 on the host)
+  // gpu (our Vulkan kernels), embree (Embree 3 on the host) or ray_query (the
+  // driver's acceleration structures and traversal in our path tracer)
+  std::string backend = "gpu";
   std::uint32_t build_repeat = 3;   // warm builds timed after the cold one (`wbvh run`)
   std::uint32_t min_sample_ms = 0;  // a timed sample lasts at least this long; 0: the device type's default
 };
@@ -55,6 +57,7 @@ struct Parameter {
   std::string json_key;               // dotted path in the JSON output; empty: not printed as such
   std::vector<std::string> commands;  // subcommands that take the flag
   bool gpu_only = false;              // meaningless for --backend embree (not printed there)
+  bool ray_query = false;             // a gpu_only one that --backend ray_query takes too (printed there)
   bool verify_axis = false;           // `wbvh verify` takes a list and checks every value
   std::function<ParameterValue(const RunParameters&)> get;
   std::function<void(RunParameters&, const ParameterValue&)> put;  // of a checked value
@@ -78,9 +81,14 @@ void check_parameters(const RunParameters& values);
 nlohmann::ordered_json parameter_table_json();
 // A parameter's value as the JSON output shows it (extents as [x, y]).
 ParameterValue parameter_json(const Parameter& parameter, const RunParameters& values);
+// Whether `parameter` means something for `backend` (RunParameters::backend):
+// everything for gpu; for the others, what is not gpu_only (ray_query: or
+// marked ray_query) and not a build parameter (they build their own).
+bool applies_to(const Parameter& parameter, const std::string& backend);
 // Sets every parameter whose json_key lies in `block` ("build", "trace")
-// in `doc`, that block, skipping gpu_only ones when `gpu` is false.
-void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block, bool gpu);
+// in `doc`, that block, skipping those that do not apply to `backend`.
+void write_parameters(nlohmann::ordered_json& doc, const RunParameters& values, const std::string& block,
+                      const std::string& backend);
 
 std::string to_string(ParameterStage stage);
 

@@ -9,6 +9,7 @@
 #include "device/commands.h"
 #include "device/timestamps.h"
 #include "trace/camera.h"
+#include "trace/ray_query_scene.h"
 
 namespace wbvh {
 namespace {
@@ -18,8 +19,10 @@ std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
 }
 
 // Validated, and refused before any work if the device cannot run it.
-TraceConfig checked(const Context& context, const TraceConfig& config) {
+TraceConfig checked(const Context& context, const TraceConfig& config, bool ray_query) {
   validate(config);
+  if (ray_query && config.language != "glsl")
+    throw Error("--backend ray_query: the ray query kernels are GLSL only, not --language " + config.language);
   check_workgroup_supported(context, config.workgroup);
   if (!context.capabilities().buffer_device_address || !context.capabilities().shader_int64)
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
@@ -74,9 +77,20 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
 
 GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
                      std::uint32_t arity, float ray_offset, const TraceConfig& config)
+    : GpuTracer(context, pipelines, nodes, nodes.address(), triangles, arity, false, ray_offset, config) {}
+
+GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const RayQueryScene& scene, float ray_offset,
+                     const TraceConfig& config)
+    : GpuTracer(context, pipelines, scene.tlas_buffer(), scene.tlas_address(), scene.triangles(), 0, true, ray_offset,
+                config) {}
+
+GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes,
+                     VkDeviceAddress nodes_address, const Buffer& triangles, std::uint32_t arity, bool ray_query,
+                     float ray_offset, const TraceConfig& config)
     : context_(context),
-      config_(checked(context, config)),
+      config_(checked(context, config, ray_query)),
       nodes_(nodes),
+      nodes_address_(nodes_address),
       triangles_(triangles),
       ray_offset_(ray_offset),
       shader_clock_(context.capabilities().shader_device_clock),
@@ -93,16 +107,18 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
       state_(context, 4ull * (gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * config_.launches()), "trace state"),
       image_(context, 3ull * 4 * config_.pixels(), "image") {
   const std::vector<std::uint32_t> stage = stage_specialization(config_);
-  const std::vector<std::uint32_t> traversal = traversal_specialization(config_, arity, fetch_threshold_);
-  const std::string clock = shader_clock_ ? "_clock" : "";
+  // The ray query kernels take only the workgroup: the rest is the wide BVH's.
+  const std::vector<std::uint32_t> traversal =
+      ray_query ? stage : traversal_specialization(config_, arity, fetch_threshold_);
+  // Kernel names: trace/[slang/]{single,traverse}[_ray_query][_clock].
+  const std::string folder = config_.language == "slang" ? "trace/slang/" : "trace/";
+  const std::string variant = std::string(ray_query ? "_ray_query" : "") + (shader_clock_ ? "_clock" : "");
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {
-    const std::string single = config_.language == "slang" ? "trace/slang/single" : "trace/single";
-    single_ = &pipelines.get({single + clock, traversal, gpu::kTraceBufferCount, push});
+    single_ = &pipelines.get({folder + "single" + variant, traversal, gpu::kTraceBufferCount, push});
   } else {
     generate_ = &pipelines.get({"trace/generate", stage, gpu::kTraceBufferCount, push});
-    const std::string traverse = config_.language == "slang" ? "trace/slang/traverse" : "trace/traverse";
-    traverse_ = &pipelines.get({traverse + clock, traversal, gpu::kTraceBufferCount, push});
+    traverse_ = &pipelines.get({folder + "traverse" + variant, traversal, gpu::kTraceBufferCount, push});
     shade_ = &pipelines.get({"trace/shade", stage, gpu::kTraceBufferCount, push});
   }
 }
@@ -128,7 +144,7 @@ gpu::TracePush GpuTracer::push_constants(const View& view, std::uint32_t samples
   p.hit_regions = hit_regions_;
   p.max_rays = config_.pixels();
   p.workgroups = dispatch_.workgroups;
-  const VkDeviceAddress nodes = nodes_.address(), triangles = triangles_.address();
+  const VkDeviceAddress nodes = nodes_address_, triangles = triangles_.address();
   p.nodes_address_lo = static_cast<std::uint32_t>(nodes);
   p.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
   p.triangles_address_lo = static_cast<std::uint32_t>(triangles);

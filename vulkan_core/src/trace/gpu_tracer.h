@@ -15,6 +15,8 @@
 
 namespace wbvh {
 
+class RayQueryScene;
+
 // The specialization constants of the traversal kernels (trace/traverse*,
 // trace/single*, both languages), indexed by the ids in layout.h (kSpec*);
 // `fetch_threshold` is effective_fetch_threshold's.
@@ -22,13 +24,19 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
                                                     std::uint32_t fetch_threshold);
 
 // The wavefront path tracer on the device, over a wide BVH already in device
-// buffers (nodes and reordered triangles, layout.h).
+// buffers (nodes and reordered triangles, layout.h), or over the driver's
+// acceleration structures (--backend ray_query: the same generate and shade
+// stages, the traversal by ray queries).
 class GpuTracer {
  public:
   // Refuses a workgroup the device cannot run (ExitCode::kUnsupported)
   // before creating anything. The BVH buffers must outlive the tracer.
   GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
             std::uint32_t arity, float ray_offset, const TraceConfig& config);
+  // The driver traverses `scene`, which must outlive the tracer; the config's
+  // node format, stack and fetch threshold do not apply, nor its counters.
+  GpuTracer(const Context& context, PipelineCache& pipelines, const RayQueryScene& scene, float ray_offset,
+            const TraceConfig& config);
 
   // Renders `view` with `samples` samples per pixel (the config's spp when 0).
   RenderResult render(const View& view, std::uint32_t samples = 0);
@@ -41,6 +49,10 @@ class GpuTracer {
   std::vector<const Pipeline*> traversal_pipelines() const;
 
  private:
+  // `nodes` is bound at kBindingNodes; the kernels read `nodes_address` (the
+  // wide nodes', or the TLAS's for ray queries).
+  GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, VkDeviceAddress nodes_address,
+            const Buffer& triangles, std::uint32_t arity, bool ray_query, float ray_offset, const TraceConfig& config);
   gpu::TracePush push_constants(const View& view, std::uint32_t samples) const;
   void record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
                         std::uint32_t samples);
@@ -51,6 +63,7 @@ class GpuTracer {
   const Context& context_;
   TraceConfig config_;
   const Buffer& nodes_;      // bound, but the kernels read them through their addresses
+  VkDeviceAddress nodes_address_;
   const Buffer& triangles_;
   float ray_offset_;
   bool shader_clock_;
