@@ -1,4 +1,4 @@
-# CI smoke sweep: every GLSL arity (and the quantized 4-wide nodes) on two small scenes, on lavapipe in well under 5 minutes.
+# CI smoke sweep: every GLSL arity (and the quantized 4-wide nodes, and the driver's ray queries) on two small scenes, on lavapipe in well under 5 minutes.
 name: ci
 scenes:
   - {kind: interior, triangles: 10000, seed: 1}
@@ -20,3 +20,4 @@ methods:
   Wide4 quantized: {arity: 4, nodes: quantized}  # 8-bit child boxes (beyond the paper)
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Ray query: {arity: 2, backend: ray_query}  # the driver's structures and ray queries (beyond the paper; arity: every method names one, the driver ignores it)

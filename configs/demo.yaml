@@ -26,6 +26,7 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Ray query: {arity: 2, backend: ray_query}  # the driver's structures and ray queries (beyond the paper; arity: every method names one, the driver ignores it)
   Embree: {arity: 2, backend: embree}  # same rays and path tracer on the host CPU
 stages:
   - {name: ct, vary: {ct: [2, 4]}, best: average}

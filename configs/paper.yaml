@@ -4,7 +4,8 @@
 # c_t 1..6 at each method's reference workgroup (32x2, 32x32 for Wide6), then the nine
 # workgroup sizes at each method's best c_t (Table 2's rule), then both kernel modes at the
 # best c_t and workgroup (Table 3's rule): 375 runs instead of the full product's
-# 2,700 (put the three lists under sweep: instead of stages: for that).
+# 2,700 (put the three lists under sweep: instead of stages: for that), and one run per
+# scene of the driver's ray queries, which the stages do not vary.
 name: paper
 scenes:
   - {kind: interior, triangles: 1040000, seed: 1, name: bistro_int}
@@ -31,6 +32,7 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Ray query: {arity: 2, backend: ray_query}  # the driver's structures and ray queries (beyond the paper; arity: every method names one, the driver ignores it)
 stages:
   - name: ct
     vary: {ct: [1, 2, 3, 4, 5, 6]}

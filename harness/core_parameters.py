@@ -34,6 +34,7 @@ class Parameter:
     specialization_constants: tuple[int, ...]  # trace kernels' constant ids (layout.h)
     verify_axis: bool  # `wbvh verify` takes a list and checks every value
     gpu_only: bool  # meaningless for the Embree backend
+    ray_query: bool  # a gpu_only one that the ray_query backend takes too
     choices: tuple[Any, ...] | None = None
     minimum: float | None = None
     maximum: float | None = None

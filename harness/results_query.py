@@ -31,6 +31,7 @@ CONFIGURATION = (*METHOD_PARAMETERS, *RENDER_SETTINGS)
 RUN_IDENTITY = ("source", "scene", "method", *CONFIGURATION)
 PAPER_REFERENCE_METHOD = "Binary"
 CPU_BACKEND = "embree"
+CORE_BACKEND = "gpu"  # the core's own BVH and kernels; "ray_query": the driver's structures in the same path tracer
 
 
 def results_file(path: Path) -> Path:
@@ -99,11 +100,11 @@ def sources(frame: pd.DataFrame) -> list[str]:
 
 def method_order(frame: pd.DataFrame) -> list[str]:
     """Methods by arity, then language, then node layout, then name: the paper's Binary,
-    Wide4, Wide4 Slang, Wide6, Wide8 (quantized layouts after the full one); the CPU
-    (Embree) reference last."""
+    Wide4, Wide4 Slang, Wide6, Wide8 (quantized layouts after the full one); then the
+    driver's ray queries (no arity of ours); the CPU (Embree) reference last."""
     methods = frame.drop_duplicates("method")[["method", "arity", "language", "nodes", "backend"]]
-    methods = methods.assign(cpu=methods["backend"] == CPU_BACKEND)
-    return list(methods.sort_values(["cpu", "arity", "language", "nodes", "method"])["method"])
+    methods = methods.assign(cpu=methods["backend"] == CPU_BACKEND, driver=methods["backend"] != CORE_BACKEND)
+    return list(methods.sort_values(["cpu", "driver", "arity", "language", "nodes", "method"])["method"])
 
 
 def is_cpu(frame: pd.DataFrame) -> pd.Series:
@@ -119,9 +120,10 @@ def scene_order(frame: pd.DataFrame) -> list[str]:
 
 def reference_method(frame: pd.DataFrame) -> str | None:
     """The method the others are relative to: the paper's Binary, else the first binary
-    (arity 2) GLSL method on full nodes; None when there is no binary method."""
+    (arity 2) GLSL method on full nodes of our own kernels; None when there is no binary
+    method."""
     binary = sorted(frame.loc[(frame["arity"] == 2) & (frame["language"] == "glsl") & (frame["nodes"] == "full")
-                              & ~is_cpu(frame), "method"].unique())
+                              & (frame["backend"] == CORE_BACKEND), "method"].unique())
     if PAPER_REFERENCE_METHOD in binary:
         return PAPER_REFERENCE_METHOD
     return binary[0] if binary else None

@@ -25,6 +25,7 @@ from typing import Any, Iterable, Iterator, Protocol
 
 from harness.config.runs import Run
 from harness.core_parameters import wbvh_flags
+from harness.results_query import CPU_BACKEND
 from harness.scenes.scene_cache import PreparedScene
 
 EXIT_CODE_NAMES = {0: "ok", 1: "error", 2: "usage", 3: "unsupported", 4: "check failed", 10: "fence timeout",
@@ -130,7 +131,7 @@ def execute(wbvh: Path, task: Task) -> Outcome:
         except json.JSONDecodeError as error:
             return _outcome(task, Status.FAILED, code, f"exit 0 but stdout is not JSON ({error})", stderr, None,
                             started)
-        if task.run.verify:
+        if task.run.verify and task.run.parameters.backend != CPU_BACKEND:  # Embree is what verify compares with
             document["verify"] = verify_agreement(wbvh, task)
             if not document["verify"]["passed"]:
                 return _outcome(task, Status.FAILED, code, f"verify: {document['verify']['detail']}", stderr, None,

@@ -96,8 +96,9 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
     build = document.get(BUILD) or {}  # Embree runs build no device BVH
     common = {
         **outcome.run.columns(),
-        # The c_t and c_i the core computed with (float32), not the config's text of them.
-        **({"ct": float(build["ct"]), "ci": float(build["ci"])} if build else {}),
+        # The c_t and c_i the core computed with (float32), not the config's text of them
+        # (the driver's build, --backend ray_query, takes none).
+        **({"ct": float(build["ct"]), "ci": float(build["ci"])} if "ct" in build else {}),
         **device,
         "mesa_version": mesa_version(device.get(DEVICE_DRIVER_INFO)),
         **_flat(SCENE, document[SCENE]),

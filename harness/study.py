@@ -12,8 +12,8 @@ Values equal within TIE_TOLERANCE (relative) are equal; of equal averages the fi
 wins. A value lacking some scene's result (a failed run) does not compete.
 
 A method that fixes a stage's parameter itself (methods: {Wide6: {workgroup: 32x32}}), or
-runs on the Embree backend (whose BVH and traversal are not the core's), is not varied: it
-runs once per scene at its own values, and that value is its "best".
+runs on the Embree or ray query backend (whose BVH and traversal are not the core's), is not
+varied: it runs once per scene at its own values, and that value is its "best".
 
 The choices are written to results/<sweep>/study.json for the report (STUDY_FILE).
 """
@@ -32,7 +32,7 @@ from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand
 from harness.config.schema import BUILTIN_DEFAULTS, Config, LoadedConfig, Stage
 from harness.config.source import Problem
-from harness.results_query import CPU_BACKEND, STUDY_FILE
+from harness.results_query import CORE_BACKEND, CPU_BACKEND, STUDY_FILE
 
 TIE_TOLERANCE = 1e-9
 
@@ -109,7 +109,7 @@ def plan_stage(loaded: LoadedConfig, stage: Stage, chosen: dict[str, dict[str, A
         overrides = {**config.defaults.model_dump(exclude_none=True), **from_stages,
                      **(stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}),
                      **fixed}
-        vary = parameter not in fixed and not is_cpu_backend({**BUILTIN_DEFAULTS, **overrides})
+        vary = parameter not in fixed and runs_core_traversal({**BUILTIN_DEFAULTS, **overrides})
         if vary:
             varied.add(method)
         held[method] = {name: value for name, value in {**BUILTIN_DEFAULTS, **overrides}.items() if name != parameter}
@@ -129,6 +129,12 @@ def is_cpu_backend(parameters: dict[str, Any]) -> bool:
     return parameters.get("backend") == CPU_BACKEND
 
 
+def runs_core_traversal(parameters: dict[str, Any]) -> bool:
+    """Whether a method traces with the core's own BVH and kernels (backend gpu): Embree
+    and the driver's ray queries build and traverse their own structures."""
+    return parameters.get("backend") == CORE_BACKEND
+
+
 def stage_count(config: Config, stage: Stage) -> int:
     """A stage's run count (its choices do not change it; some runs may be an earlier
     stage's, done once)."""
@@ -136,7 +142,7 @@ def stage_count(config: Config, stage: Stage) -> int:
     for method, own in config.methods.items():
         values = method_values(config, method)
         fixed = own.model_dump(exclude_none=True)
-        varies = _parameter(stage) not in fixed and not is_cpu_backend(values)
+        varies = _parameter(stage) not in fixed and runs_core_traversal(values)
         count += len(_values(stage)) if varies else 1
     return count * len(config.scenes)
 

@@ -28,8 +28,8 @@ from harness.runner import Executor, LocalExecutor, Status, Task, core_command, 
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
-from harness.study import (STUDY_FILE, choose, is_cpu_backend, method_values, plan_stage, stage_count, study_record,
-                           study_reference, write_study)
+from harness.study import (STUDY_FILE, choose, is_cpu_backend, method_values, plan_stage, runs_core_traversal,
+                           stage_count, study_record, study_reference, write_study)
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -65,6 +65,8 @@ def describe(run: Run) -> str:
     p = run.parameters
     if is_cpu_backend(p.model_dump()):
         return f"{run.scene.label} / {run.method}: Embree on the host CPU"
+    if not runs_core_traversal(p.model_dump()):
+        return f"{run.scene.label} / {run.method}: the driver's ray queries, {p.kernel}, wg {p.workgroup}"
     return (f"{run.scene.label} / {run.method}: arity {p.arity}, {p.language}, {p.nodes} nodes, {p.kernel}, "
             f"wg {p.workgroup}, ct {p.ct:g}, ci {p.ci:g}")
 

@@ -6,10 +6,12 @@ from harness.core_parameters import CONSTRAINTS, CORE_PARAMETERS, Constraint, wb
 
 
 def test_flags_are_the_ones_the_command_takes_in_table_order():
-    values = {"arity": 8, "ct": 0.1, "workgroup": "16x4", "repeat": 3, "counters": True, "backend": "embree"}
-    assert wbvh_flags(values, "run") == ["--arity", "8", "--ct", "0.1", "--workgroup", "16x4", "--backend", "embree",
-                                         "--repeat", "3", "--counters"]
-    assert wbvh_flags(values, "verify") == ["--arity", "8", "--ct", "0.1", "--workgroup", "16x4"]
+    values = {"arity": 8, "ct": 0.1, "workgroup": "16x4", "repeat": 3, "counters": True, "backend": "ray_query"}
+    assert wbvh_flags(values, "run") == ["--arity", "8", "--ct", "0.1", "--workgroup", "16x4", "--backend",
+                                         "ray_query", "--repeat", "3", "--counters"]
+    # verify checks the run's backend (ours or the driver's) against Embree; it renders once, uncounted.
+    assert wbvh_flags(values, "verify") == ["--arity", "8", "--ct", "0.1", "--workgroup", "16x4", "--backend",
+                                            "ray_query"]
     assert wbvh_flags({"counters": False}, "run") == []
 
 

@@ -78,9 +78,11 @@ def outputs(wbvh, scene, tmp_path_factory):
                             "--compare", "embree,binned-sah")],
         "run": [wbvh_json(wbvh, "run", *common, "--repeat", 2, "--counters", "--image-dir", images),
                 wbvh_json(wbvh, "run", *common, "--kernel", "single", "--nodes", "quantized", "--language", "slang"),
-                wbvh_json(wbvh, "run", *common, "--backend", "embree")],
+                wbvh_json(wbvh, "run", *common, "--backend", "embree"),
+                wbvh_json(wbvh, "run", *common, "--backend", "ray_query", "--counters", "--build-repeat", 2)],
         "verify": [wbvh_json(wbvh, "verify", *common, "--arity", "2,8", "--kernel", "separated",
-                             "--nodes", "full")],
+                             "--nodes", "full"),
+                   wbvh_json(wbvh, "verify", *common, "--backend", "ray_query", "--kernel", "separated")],
         "selftest": [wbvh_json(wbvh, "selftest")],
     }
 
@@ -99,11 +101,15 @@ def test_the_cores_output_matches_its_schema(outputs, command):
         assert problems(command, document) == []
 
 
-def test_the_run_forms_cover_both_backends_and_the_optional_blocks(outputs):
-    gpu, single, embree = outputs["run"]
+def test_the_run_forms_cover_every_backend_and_the_optional_blocks(outputs):
+    gpu, single, embree, ray_query = outputs["run"]
     assert "counters" in gpu["trace"] and "images" in gpu["trace"]
     assert single["trace"]["kernel"] == "single" and single["trace"]["nodes"]["format"] == "quantized"
     assert embree["trace"]["backend"] == "embree" and "build" not in embree
+    # The driver counts nothing: no counters block even when asked, rather than zeros.
+    assert ray_query["trace"]["backend"] == "ray_query" and "counters" not in ray_query["trace"]
+    assert "memory" in ray_query["build"] and "stats" not in ray_query["build"]
+    assert outputs["verify"][1]["verify"]["backend"] == "ray_query"
 
 
 def test_a_renamed_or_missing_field_fails(outputs):
@@ -116,7 +122,11 @@ def test_a_renamed_or_missing_field_fails(outputs):
     extra["device"]["gpu_name"] = "x"
     gpu_block_on_embree = copy.deepcopy(outputs["run"][2])
     gpu_block_on_embree["build"] = run["build"]
-    for broken in (renamed, missing, extra, gpu_block_on_embree):
+    counters_on_ray_query = copy.deepcopy(outputs["run"][3])
+    counters_on_ray_query["trace"]["counters"] = run["trace"]["counters"]
+    our_stats_on_ray_query = copy.deepcopy(outputs["run"][3])
+    our_stats_on_ray_query["build"]["stats"] = run["build"]["stats"]
+    for broken in (renamed, missing, extra, gpu_block_on_embree, counters_on_ray_query, our_stats_on_ray_query):
         assert problems("run", broken)
     build = copy.deepcopy(outputs["build"][1])
     build["build"]["times_ms"]["widening"] = build["build"]["times_ms"].pop("widen")

@@ -268,3 +268,73 @@ def test_both_stack_entries_trace_the_same_image(wbvh, clutter, tmp_path):
     assert counters["node"]["secondary"]["nodes_visited"] > counters["node_distance"]["secondary"]["nodes_visited"]
     for image in (tmp_path / "node").iterdir():
         assert image.read_bytes() == (tmp_path / "node_distance" / image.name).read_bytes(), image.name
+
+
+# --- The driver's traversal (--backend ray_query) ---------------------------------
+
+
+@pytest.mark.parametrize("scene", ["clutter", "slivers"])
+def test_ray_query_agrees_with_embree(wbvh, scene, request):
+    """The driver's hits on our rays, in both kernel modes; axes that do not apply to it
+    (arity, nodes, stack entries) name no variant."""
+    path, views = request.getfixturevalue(scene)
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--backend", "ray_query",
+                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", *SMALL, "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)["verify"]
+    assert doc["passed"] and doc["backend"] == "ray_query"
+    assert [(v["kernel"], v["workgroup"]) for v in doc["variants"]] == [
+        ("separated", [32, 2]), ("separated", [8, 4]), ("single", [32, 2]), ("single", [8, 4])]
+    for v in doc["variants"]:
+        assert "arity" not in v and "nodes" not in v and v["language"] == "glsl"
+        assert v["rays_issued"] == v["rays_finished"] == v["primary"]["rays"] + v["secondary"]["rays"]
+        assert v["primary"]["disagreements"] == v["secondary"]["disagreements"] == 0
+
+
+def test_ray_query_run_reports_the_drivers_build_and_no_counters(wbvh, clutter):
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--backend", "ray_query", "--arity", "8",
+                 "--resolution", "24x16", "--spp", "1", "--bounces", "2", "--repeat", "2", "--build-repeat", "2",
+                 "--counters", "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)
+    trace, build = doc["trace"], doc["build"]
+    assert trace["backend"] == "ray_query" and trace["kernel"] == "separated" and trace["language"] == "glsl"
+    assert trace["rays_issued"] == trace["rays_finished"] > 0
+    assert trace["primary"]["mrps"] > 0 and trace["secondary"]["mrps"] > 0
+    # Not counted by the driver: absent, not zero; our BVH's parameters do not apply.
+    assert "counters" not in trace and "nodes" not in trace and "stack_size" not in trace
+    assert "arity" not in build and "stats" not in build
+    memory = build["memory"]
+    assert 0 < memory["blas_compacted_bytes"] <= memory["blas_bytes"] and memory["tlas_bytes"] > 0
+    triangles = doc["scene"]["triangles"]
+    assert memory["vertex_bytes"] == 36 * triangles
+    assert build["repetitions"] == 2 and len(build["samples_ms"]["blas"]) == 2
+    assert build["times_ms"]["total"] == pytest.approx(sum(build["times_ms"][s] for s in ("blas", "compact", "tlas")))
+    assert [p["shader"] for p in doc["pipeline_compile"] if p["shader"].startswith("trace/traverse")] == [
+        "trace/traverse_ray_query_clock"]
+
+
+def test_ray_query_renders_embrees_image(wbvh, clutter, tmp_path):
+    """Same rays, same shading: the driver's image is Embree's up to rounding."""
+    path, views = clutter
+    images = {}
+    for backend in ("ray_query", "embree"):
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--backend", backend, *SMALL, "--repeat", "1",
+                     "--image-dir", tmp_path / backend)
+        assert result.returncode == 0, result.stderr
+        images[backend] = sorted((tmp_path / backend).glob("*.pfm"))
+    assert [p.name for p in images["ray_query"]] == [p.name for p in images["embree"]] != []
+    for ours, theirs in zip(images["ray_query"], images["embree"]):
+        a = np.frombuffer(ours.read_bytes()[-40 * 30 * 12:], dtype="<f4")
+        b = np.frombuffer(theirs.read_bytes()[-40 * 30 * 12:], dtype="<f4")
+        assert np.mean(np.abs(a - b)) < 1e-3, ours.name
+
+
+def test_ray_query_refuses_what_it_cannot_do(wbvh, clutter):
+    path, views = clutter
+    common = ["--scene", path, "--views", views, "--resolution", "8x8", "--spp", "1", "--bounces", "0"]
+    slang = run(wbvh, "run", *common, "--backend", "ray_query", "--language", "slang")
+    assert slang.returncode == 1 and "GLSL only" in slang.stderr
+    embree = run(wbvh, "verify", *common, "--backend", "embree")
+    assert embree.returncode == 1 and "compare Embree with itself" in embree.stderr

@@ -17,8 +17,8 @@ from harness.report.paper import PAPER_SOURCE
 from harness.report.render import render_caption, scene_renders
 from harness.report.setup_section import gaps_table, scenes_table, setup_table, unstable_table
 from harness.report.table_model import Cell, Table
-from harness.report.tables import (table1_resources, table2_ct, table3_workgroups, table4_kernel_modes,
-                                   table5_results)
+from harness.report.tables import (DRIVER_BACKEND, DRIVER_STRUCTURE, table1_resources, table2_ct, table3_workgroups,
+                                   table4_kernel_modes, table5_results)
 from harness.results_query import (load_pictures, load_results, load_statuses, load_studies, resolve, scene_order,
                                    sources)
 
@@ -67,7 +67,8 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
         "= Scenes and their BVHs",
         typst_pictures(renders, "Figure 4", render_caption(bool(pictures_rendered))),
         typst_pictures(pictures, "BVH", f"The scenes with the boxes of one tree level ({BVH_CAPTION}; the core's "
-                       "tree is PLOC++, collapsed and widened).", missing="scene file not found"),
+                       "tree is PLOC++, collapsed and widened)." + driver_structures_note(frame),
+                       missing="scene file not found"),
         "= Results",
         typst_figure(table5_results(frame, studies)),
         ("No binary method to compare with: Figure 5 needs one." if figure5 is None else
@@ -110,6 +111,14 @@ def typst_figure(table: Table) -> str:
     body = ",\n    ".join(items)
     return (f"#figure(kind: table, numbering: none, caption: [*{table.title}.* {table.caption}],\n"
             f"  results-table(columns: {len(table.header)}, labels: {table.labels},\n    {body}))")
+
+
+def driver_structures_note(frame) -> str:
+    """What the BVH caption says of methods whose structure the driver builds (backend
+    ray_query): opaque, so there is no picture of it."""
+    methods = sorted(frame.loc[frame["backend"] == DRIVER_BACKEND, "method"].unique())
+    return (f" {', '.join(methods)}: {DRIVER_STRUCTURE} (the driver's acceleration structures), no picture."
+            if methods else "")
 
 
 def typst_pictures(images: dict[str, Path | None], title: str, caption: str, missing: str = "no render") -> str:

@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 import pandas as pd
 
+from harness.core_parameters import CORE_PARAMETERS
 from harness.core_output import DEVICE_DRIVER, DEVICE_NAME, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
 from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_modes, paper_resources,
                                   paper_scene_methods, paper_workgroups)
@@ -36,6 +37,8 @@ RESOURCE_STATISTICS = {
 NOT_REPORTED = "not reported by this driver"
 NO_EXTENSION = "not reported: the driver lacks VK_KHR_pipeline_executable_properties"
 CPU_REFERENCE = "CPU reference (Embree)"
+DRIVER_BACKEND = "ray_query"  # the driver's acceleration structures, opaque to us
+DRIVER_STRUCTURE = "the driver's structure is opaque"
 # What the tables name a parameter in their captions.
 SETTING_NAMES = {"ct": "$c_t$", "workgroup": "workgroup", "kernel": "kernel"}
 
@@ -80,6 +83,9 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
         for row in _ordered(ran, frame, ["kernel"], key={"kernel": {"single": 0, "separated": 1}.get}).itertuples():
             if row.backend == "embree":
                 rows.append(Row((*cells(row.method, "—", "—", source), Cell(f"{CPU_REFERENCE}: no shader", colspan=3))))
+            elif row.backend == DRIVER_BACKEND:
+                rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
+                                 Cell(f"{why} (the driver traverses: no stack of ours)", colspan=3))))
             else:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
                                  Cell(f"{why} (the traversal stack: {4 * int(row.stack_size)} bytes by design)",
@@ -206,6 +212,7 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     reference (Embree) stands beside the device's methods, without tree statistics."""
     ours = scene_method_summary(frame, study_settings(studies))
     cpu = set(frame.loc[is_cpu(frame), "method"])
+    driver = set(frame.loc[frame["backend"] == DRIVER_BACKEND, "method"])
     paper = paper_scene_methods()
     paper = paper[paper["scene"].isin(ours["scene"])]
     data = pd.concat([ours, _paper_rows(paper, frame)], ignore_index=True)
@@ -224,7 +231,8 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
             build = (f"{magnitude(row['build_ms'])} (Embree, host)" if embree
                      else f"{magnitude(row['build_ms'])} ({ratio(row['build_ms_rel'])})")
             shape = (Cell("— (Embree's own BVH: no statistics)", colspan=2),) if embree else (
-                Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"])))
+                (Cell(f"— ({DRIVER_STRUCTURE}: no statistics)", colspan=2),) if row["method"] in driver else (
+                    Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"]))))
             rows.append(Row((
                 *cells(labels[scene], row["method"], row["source"]),
                 Cell(build, bold=best["build_ms"][index]), *shape,
@@ -320,6 +328,8 @@ def _with_lacking(rows: list[Row], frame: pd.DataFrame, ours: pd.DataFrame | lis
         name = SETTING_NAMES.get(parameter, parameter).replace("$", "")  # cells are plain text
         if is_cpu(group).all():
             why = f"{CPU_REFERENCE}: no {name}"
+        elif (group["backend"] == DRIVER_BACKEND).all() and CORE_PARAMETERS[parameter].stage == "build":
+            why = f"{DRIVER_STRUCTURE}: no {name}"
         elif len(values) == 1:
             why = f"not varied: {name} {values[0]} only (fixed by the method or config)"
         else:

@@ -92,15 +92,35 @@ TEST(Parameters, LaunchesOfOneViewAreBounded) {
 
 TEST(Parameters, JsonWriterFollowsTheKeys) {
   nlohmann::ordered_json trace;
-  write_parameters(trace, default_parameters(), "trace", true);
+  write_parameters(trace, default_parameters(), "trace", "gpu");
   EXPECT_EQ(trace["nodes"]["format"], "full");
   EXPECT_EQ(trace["workgroup"], nlohmann::ordered_json({32, 2}));
   nlohmann::ordered_json embree;
-  write_parameters(embree, default_parameters(), "trace", false);
+  write_parameters(embree, default_parameters(), "trace", "embree");
   EXPECT_FALSE(embree.contains("kernel"));
   EXPECT_EQ(embree["backend"], "gpu");
   EXPECT_EQ(embree["resolution"], nlohmann::ordered_json({256, 256}));
   EXPECT_FALSE(embree.contains("arity")) << "build parameters stay in the build block";
+  // The driver's traversal takes our kernel mode and workgroup, not our BVH's layout or stack.
+  nlohmann::ordered_json ray_query;
+  write_parameters(ray_query, default_parameters(), "trace", "ray_query");
+  EXPECT_EQ(ray_query["kernel"], "separated");
+  EXPECT_EQ(ray_query["workgroup"], nlohmann::ordered_json({32, 2}));
+  EXPECT_FALSE(ray_query.contains("nodes"));
+  EXPECT_FALSE(ray_query.contains("stack_entry"));
+  EXPECT_FALSE(ray_query.contains("fetch_threshold_requested"));
+}
+
+TEST(Parameters, BuildParametersApplyToOurBackendOnly) {
+  for (const char* name : {"arity", "ct", "builder"}) {
+    EXPECT_TRUE(applies_to(find_parameter(name), "gpu")) << name;
+    EXPECT_FALSE(applies_to(find_parameter(name), "ray_query")) << name;
+    EXPECT_FALSE(applies_to(find_parameter(name), "embree")) << name;
+  }
+  EXPECT_TRUE(applies_to(find_parameter("workgroup"), "ray_query"));
+  EXPECT_FALSE(applies_to(find_parameter("workgroup"), "embree"));
+  EXPECT_FALSE(applies_to(find_parameter("counters"), "ray_query"));
+  EXPECT_TRUE(applies_to(find_parameter("spp"), "ray_query"));
 }
 
 }  // namespace
