@@ -23,10 +23,20 @@ def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
     assert len(table) == runs * views * 2  # one row per run x view x ray kind
     assert set(table["ray_kind"]) == {"primary", "secondary"}
     assert table.groupby(["scene", "method"]).ngroups == runs
-    measured = [c for c in table.columns if c.endswith("_median") or c.startswith(("build_stats_", "build_times_ms_"))]
-    assert measured, "no measured columns"
-    nan_columns = [c for c in measured if table[c].isna().any()]
-    assert not nan_columns, f"NaN in measured columns: {nan_columns}"
+    # Our build's stages and statistics for our kernels; the driver's stages and memory for
+    # its ray queries, whose structure has no statistics of ours and no counters.
+    driver_stages = [f"build_times_ms_{stage}" for stage in ("blas", "compact", "tlas")]
+    ours, driver = table[table["backend"] == "gpu"], table[table["backend"] == "ray_query"]
+    assert len(ours) and len(driver) and len(ours) + len(driver) == len(table)
+    for rows, measured in (
+            (ours, [c for c in table.columns if c.endswith("_median") or c.startswith("build_stats_")
+                    or (c.startswith("build_times_ms_") and c not in driver_stages)]),
+            (driver, [c for c in table.columns if c.endswith("_median") or c.startswith("build_memory_")]
+             + [*driver_stages, "build_times_ms_total"])):
+        assert measured, "no measured columns"
+        nan_columns = [c for c in measured if rows[c].isna().any()]
+        assert not nan_columns, f"NaN in measured columns: {nan_columns}"
+    assert driver.filter(regex="^(build_stats|counters)_").isna().all().all()
     assert (table["mrps_median"] > 0).all()
     assert table["mrps"].map(len).eq(config["repetitions"]).all()
     for column in ("device_name", "device_driver_info", "binary_sha256", "git_commit", "config_sha256", "host"):
