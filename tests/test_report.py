@@ -12,11 +12,11 @@ import pandas as pd
 import pypdf
 import pytest
 
-from harness.report.document import build_report, generated_dir, typst_pictures
+from harness.report.document import build_report, driver_structures_note, generated_dir, typst_pictures
 from harness.report.render import scene_renders
 from harness.report.setup_section import gaps_table
-from harness.report.tables import table2_ct, table3_workgroups, table4_kernel_modes, table5_results
-from harness.results_query import Study, load_results
+from harness.report.tables import table1_resources, table2_ct, table3_workgroups, table4_kernel_modes, table5_results
+from harness.results_query import Study, load_results, method_order, reference_method
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"
@@ -184,3 +184,29 @@ def test_a_method_without_a_result_keeps_its_row_and_says_why():
     wide8 = [row for row in rows if row[1] == "Wide8" and row[0].startswith("san_miguel")]
     assert [row[2:] for row in wide8] == [["Fixture GPU (synthetic numbers)",
                                            "no result at the reference settings (see Gaps)"]]
+
+
+def test_the_drivers_ray_queries_stand_beside_ours_without_our_statistics():
+    """A ray query method (the Binary runs as the driver's): in Table 5 with its build time
+    and MRps but no tree statistics, in Table 1 without our stack, never the reference,
+    after our methods, and the BVH pictures say its structure is opaque."""
+    frame = load_results([FIXTURE])
+    ours_only = [c for c in frame.columns if c.startswith(("build_stats_", "counters_"))]
+    # The study does not vary the driver's method: it runs at its own values only.
+    reference = (frame["ct"] == 2.0) & (frame["workgroup"] == "32x2") & (frame["kernel"] == "separated")
+    driver = frame[(frame["method"] == "Binary") & reference].assign(method="Ray query", backend="ray_query",
+                                                       **{c: np.nan for c in ours_only})
+    both = pd.concat([frame, driver], ignore_index=True)
+    assert reference_method(both) == "Binary" and method_order(both)[-1] == "Ray query"
+    rows = [[cell.text for cell in row.cells] for row in table5_results(both).rows if not row.paper]
+    ray_query = [row for row in rows if row[1] == "Ray query"]
+    assert len(ray_query) == both["scene"].nunique()
+    for row in ray_query:
+        assert row[4] == "— (the driver's structure is opaque: no statistics)"
+        assert not row[3].startswith("—") and not row[5].startswith("—")
+    table1 = [[cell.text for cell in row.cells] for row in table1_resources(both).rows]
+    assert any(row[0] == "Ray query" for row in table1)
+    ct = [[cell.text for cell in row.cells] for row in table2_ct(both).rows if row.cells[0].text == "Ray query"]
+    assert ct and ct[0][-1] == "the driver's structure is opaque: no c_t"
+    assert "Ray query: the driver's structure is opaque" in driver_structures_note(both)
+    assert driver_structures_note(frame) == ""

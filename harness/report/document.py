@@ -117,8 +117,7 @@ def driver_structures_note(frame) -> str:
     """What the BVH caption says of methods whose structure the driver builds (backend
     ray_query): opaque, so there is no picture of it."""
     methods = sorted(frame.loc[frame["backend"] == DRIVER_BACKEND, "method"].unique())
-    return (f" {', '.join(methods)}: {DRIVER_STRUCTURE} (the driver's acceleration structures), no picture."
-            if methods else "")
+    return f" {', '.join(methods)}: {DRIVER_STRUCTURE} (its acceleration structures), so no picture." if methods else ""
 
 
 def typst_pictures(images: dict[str, Path | None], title: str, caption: str, missing: str = "no render") -> str:
