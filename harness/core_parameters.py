@@ -34,12 +34,12 @@ class Parameter:
     specialization_constants: tuple[int, ...]  # trace kernels' constant ids (layout.h)
     verify_axis: bool  # `wbvh verify` takes a list and checks every value
     gpu_only: bool  # meaningless for the Embree backend
-    ray_query: bool  # a gpu_only one that the ray_query backend takes too
     choices: tuple[Any, ...] | None = None
     minimum: float | None = None
     maximum: float | None = None
     exclusive_minimum: float | None = None
     max_area: int | None = None
+    ray_query: bool = False  # a gpu_only one that the ray_query backend takes too
 
     def text(self, value: Any) -> str:
         """A value as the flag takes it; reals exactly (repr), not rounded."""
