@@ -39,6 +39,7 @@ class Parameter:
     maximum: float | None = None
     exclusive_minimum: float | None = None
     max_area: int | None = None
+    ray_query: bool = False  # a gpu_only one that the ray_query backend takes too
 
     def text(self, value: Any) -> str:
         """A value as the flag takes it; reals exactly (repr), not rounded."""
