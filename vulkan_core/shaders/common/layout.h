@@ -177,6 +177,11 @@ struct TraceGlobals {
   uint stack_overflows;    // rays that needed more than STACK_SIZE entries
   uint barrier_arrived;    // single kernel: workgroups at the device-wide barrier
   uint barrier_generation; // single kernel: barriers passed so far
+  // Occupancy discovery of the single kernel (trace/single_kernel.glsl):
+  // workgroups that arrived at the poll, kDiscoveryPollClosed set once it
+  // closed; and the workgroups that arrived before it closed (0 until then).
+  uint discovery_poll;
+  uint discovered_workgroups;
 };
 // Push constants of every trace kernel (at most 128 bytes).
 struct TracePush {
@@ -192,19 +197,25 @@ struct TracePush {
   uint ray_regions;   // ray and path buffers hold this many launches (2, or all when recording)
   uint hit_regions;   // hit buffer likewise (1, or all when recording)
   uint max_rays;      // rays per region = width * height
-  uint workgroups;    // single kernel: workgroups taking part in device-wide barriers
+  uint discovery_window;  // single kernel: polls without a new arrival after which the poll closes,
+  uint discovery_target;  // or once this many workgroups arrived (the most the host expects resident)
   // Device addresses of the wide nodes and the reordered triangles (read
   // through buffer references: CPU drivers turn those into vector gathers).
   uint nodes_address_lo, nodes_address_hi;
   uint triangles_address_lo, triangles_address_hi;
 };
 WBVH_CONST kTraceSlotWords = 12u;
-WBVH_CONST kTraceGlobalsWords = 3u;
+WBVH_CONST kTraceGlobalsWords = 5u;
 // Word offsets of the fields (the Slang kernels address the state buffer word
 // by word; C++ checks each against offsetof).
 WBVH_CONST kGlobalsStackOverflowsWord = 0u;
 WBVH_CONST kGlobalsBarrierArrivedWord = 1u;
 WBVH_CONST kGlobalsBarrierGenerationWord = 2u;
+WBVH_CONST kGlobalsDiscoveryPollWord = 3u;
+WBVH_CONST kGlobalsDiscoveredWorkgroupsWord = 4u;
+// Set in TraceGlobals.discovery_poll when the poll closes; the bits below
+// it count arrivals (at most 2^31 workgroups are launched).
+WBVH_CONST kDiscoveryPollClosed = 0x80000000u;
 WBVH_CONST kSlotRayCountWord = 0u;
 WBVH_CONST kSlotNextRayWord = 1u;
 WBVH_CONST kSlotFinishedWord = 2u;
@@ -242,7 +253,9 @@ static_assert(sizeof(Ray) == 32 && sizeof(Hit) == 8 && sizeof(PathState) == 16);
 static_assert(sizeof(TraceSlot) == 4 * kTraceSlotWords && sizeof(TraceGlobals) == 4 * kTraceGlobalsWords);
 static_assert(offsetof(TraceGlobals, stack_overflows) == 4 * kGlobalsStackOverflowsWord &&
               offsetof(TraceGlobals, barrier_arrived) == 4 * kGlobalsBarrierArrivedWord &&
-              offsetof(TraceGlobals, barrier_generation) == 4 * kGlobalsBarrierGenerationWord);
+              offsetof(TraceGlobals, barrier_generation) == 4 * kGlobalsBarrierGenerationWord &&
+              offsetof(TraceGlobals, discovery_poll) == 4 * kGlobalsDiscoveryPollWord &&
+              offsetof(TraceGlobals, discovered_workgroups) == 4 * kGlobalsDiscoveredWorkgroupsWord);
 static_assert(offsetof(TraceSlot, ray_count) == 4 * kSlotRayCountWord &&
               offsetof(TraceSlot, next_ray) == 4 * kSlotNextRayWord &&
               offsetof(TraceSlot, finished) == 4 * kSlotFinishedWord &&

@@ -1,9 +1,13 @@
 // Single kernel: the whole path tracer of one view (every sample and bounce)
 // in one persistent dispatch. A software scheduler runs the stages in order
 // (generate, then per bounce traverse and shade) with a device-wide barrier
-// between stages. The barrier only makes progress when every workgroup of the
-// dispatch is resident at once, so the host sizes the dispatch for that
-// (trace/dispatch_size.cpp) and passes the count in pc.workgroups.
+// between stages. The barrier only makes progress among workgroups that are
+// resident at once, so the kernel finds out which are: the host launches
+// generously (trace/dispatch_size.cpp) and occupancy discovery (Sorensen,
+// Donaldson et al., "Portable Inter-Workgroup Barrier Synchronisation for
+// GPUs", OOPSLA 2016) admits the workgroups that arrive while its poll is
+// open; the others exit at once. All work is spread over the participants
+// by their dense ids, never by gl_WorkGroupID.
 // Included by single.comp and, with the shader clock, single_clock.comp.
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_ballot : require
@@ -14,15 +18,54 @@
 #include "trace/path.glsl"
 #include "trace/scheduler.glsl"
 
-// Waits until every workgroup arrived. One invocation per workgroup spins on
-// the other workgroups (never on a lane of its own subgroup); the rest wait at
-// the workgroup barrier.
+shared uint participant;   // this workgroup's dense id, or kDiscoveryPollClosed
+shared uint participants;  // workgroups admitted by the poll
+
+// Occupancy discovery; false for a workgroup that arrived after the poll
+// closed. A workgroup is admitted only while it runs, and an admitted one
+// runs until the kernel ends, so the admitted workgroups are co-resident.
+// The first to arrive closes the poll once pc.discovery_target workgroups
+// arrived (the most the host expects to be resident), or once
+// pc.discovery_window polls in a row saw no new arrival. Without that window
+// it would close at once, and a CPU driver, which wakes its threads one by
+// one, would admit only its first thread's workgroup (correct, but one thread
+// doing all the work). Each arrival restarts the window, so the poll closes
+// within (launched + 1) windows.
+bool join_discovered_workgroups() {
+  if (gl_LocalInvocationIndex == 0u) {
+    const uint arrived = atomicAdd(globals.discovery_poll, 1u);
+    participant = (arrived & kDiscoveryPollClosed) != 0u ? kDiscoveryPollClosed : arrived;
+    if (arrived == 0u) {
+      uint seen = 1u, quiet = 0u;
+      while (seen < pc.discovery_target && quiet < pc.discovery_window) {
+        const uint now = atomicAdd(globals.discovery_poll, 0u);
+        quiet = now == seen ? quiet + 1u : 0u;
+        seen = now;
+      }
+      // Arrivals before the close got the ids 0 .. count - 1.
+      const uint count = atomicOr(globals.discovery_poll, kDiscoveryPollClosed);
+      atomicExchange(globals.discovered_workgroups, count);
+    }
+    if (participant != kDiscoveryPollClosed) {
+      uint count = 0u;
+      while ((count = atomicAdd(globals.discovered_workgroups, 0u)) == 0u) {
+      }
+      participants = count;
+    }
+  }
+  barrier();
+  return participant != kDiscoveryPollClosed;
+}
+
+// Waits until every participant arrived. One invocation per workgroup spins
+// on the other participants (never on a lane of its own subgroup); the rest
+// wait at the workgroup barrier.
 void device_barrier() {
   memoryBarrierBuffer();
   barrier();
   if (gl_LocalInvocationIndex == 0u) {
     const uint generation = atomicAdd(globals.barrier_generation, 0u);
-    if (atomicAdd(globals.barrier_arrived, 1u) == pc.workgroups - 1u) {
+    if (atomicAdd(globals.barrier_arrived, 1u) == participants - 1u) {
       atomicExchange(globals.barrier_arrived, 0u);
       memoryBarrierBuffer();
       atomicAdd(globals.barrier_generation, 1u);
@@ -36,8 +79,9 @@ void device_barrier() {
 }
 
 void main() {
-  const uint invocation = gl_WorkGroupID.x * kWorkgroupInvocations + gl_LocalInvocationIndex;
-  const uint invocations = pc.workgroups * kWorkgroupInvocations;
+  if (!join_discovered_workgroups()) return;
+  const uint invocation = participant * kWorkgroupInvocations + gl_LocalInvocationIndex;
+  const uint invocations = participants * kWorkgroupInvocations;
   for (uint s = 0u; s < pc.spp; ++s) {
     const uint first_slot = launch_slot(s, 0u);
     if (invocation == 0u) slots[first_slot].ray_count = pc.max_rays;

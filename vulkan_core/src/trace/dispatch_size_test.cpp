@@ -4,26 +4,62 @@
 
 #include <cstdlib>
 
+#include "common/error.h"
+
 namespace wbvh {
 namespace {
 
-TEST(DispatchSize, CpuDeviceGetsAtMostOneWorkgroupPerDriverThread) {
+TEST(DispatchSize, CpuDeviceLaunchesSeveralWorkgroupsPerDriverThreadForDiscovery) {
   Context context({false, "", 30.0});
   if (context.properties().deviceType != VK_PHYSICAL_DEVICE_TYPE_CPU) GTEST_SKIP() << "not a CPU device";
   const char* saved = std::getenv("LP_NUM_THREADS");
   const std::string previous = saved ? saved : "";
   setenv("LP_NUM_THREADS", "3", 1);
   EXPECT_EQ(concurrent_cpu_workgroups(), 3u);
-  EXPECT_EQ(resident_workgroups(context, 0).workgroups, 3u);
-  EXPECT_EQ(resident_workgroups(context, 2).workgroups, 2u);
-  const DispatchSize capped = resident_workgroups(context, 100);
-  EXPECT_EQ(capped.workgroups, 3u);
-  EXPECT_NE(capped.reason.find("capped"), std::string::npos);
+  const DispatchSize generous = single_kernel_workgroups(context, 0, 64, 1);
+  EXPECT_EQ(generous.workgroups, 12u);
+  ASSERT_TRUE(generous.discovery.has_value());
+  EXPECT_GT(generous.discovery->window, 0u);
+  EXPECT_EQ(generous.discovery->target, 3u);
+  EXPECT_EQ(generous.discovery->renders, 0u);
+  // A request launches exactly that many, more than the driver threads included.
+  const DispatchSize forced = single_kernel_workgroups(context, 100, 64, 1);
+  EXPECT_EQ(forced.workgroups, 100u);
+  EXPECT_EQ(forced.discovery->target, 100u);
+  EXPECT_NE(forced.reason.find("--persistent-workgroups 100"), std::string::npos);
   setenv("LP_NUM_THREADS", "500", 1);
   EXPECT_EQ(concurrent_cpu_workgroups(), 32u);  // llvmpipe's own limit
   if (saved) setenv("LP_NUM_THREADS", previous.c_str(), 1);
   else unsetenv("LP_NUM_THREADS");
   EXPECT_GE(traversal_workgroups(context, 1 << 20, 64).workgroups, 1u);
+  EXPECT_FALSE(traversal_workgroups(context, 1 << 20, 64).discovery.has_value());
+}
+
+TEST(DispatchSize, RequestBeyondTheDispatchLimitIsRefused) {
+  Context context({false, "", 30.0});
+  const std::uint32_t limit = context.properties().limits.maxComputeWorkGroupCount[0];
+  if (limit == UINT32_MAX) GTEST_SKIP() << "the device dispatches any 32-bit count";
+  try {
+    single_kernel_workgroups(context, limit + 1, 64, 1);
+    FAIL() << "expected a refusal";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kUnsupported);
+    EXPECT_NE(std::string(e.what()).find(std::to_string(limit)), std::string::npos);
+  }
+}
+
+TEST(DispatchSize, DiscoveryKeepsTheFewestAndMostAdmitted) {
+  OccupancyDiscovery discovery{256, 12};
+  for (std::uint32_t admitted : {3u, 1u, 4u}) discovery.record(admitted);
+  EXPECT_EQ(discovery.fewest, 1u);
+  EXPECT_EQ(discovery.most, 4u);
+  EXPECT_EQ(discovery.renders, 3u);
+  const nlohmann::ordered_json j = to_json(DispatchSize{12, "why", discovery});
+  EXPECT_EQ(j["discovery_window"], 256);
+  EXPECT_EQ(j["discovery_target"], 12);
+  EXPECT_EQ(j["discovered_workgroups"]["min"], 1);
+  EXPECT_EQ(j["discovered_workgroups"]["max"], 4);
+  EXPECT_EQ(j["discovered_workgroups"]["renders"], 3);
 }
 
 }  // namespace

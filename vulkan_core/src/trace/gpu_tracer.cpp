@@ -82,7 +82,9 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
       shader_clock_(context.capabilities().shader_device_clock),
       fetch_threshold_(effective_fetch_threshold(config_, context.capabilities().subgroup_size)),
       dispatch_(config_.kernel == KernelMode::kSingle
-                    ? resident_workgroups(context, config_.persistent_workgroups)
+                    ? single_kernel_workgroups(context, config_.persistent_workgroups,
+                                               static_cast<std::uint32_t>(config_.workgroup.area()),
+                                               ceil_div(config_.pixels(), config_.workgroup.area()))
                     : traversal_workgroups(context, config_.pixels(),
                                            static_cast<std::uint32_t>(config_.workgroup.area()))),
       ray_regions_(config_.record ? config_.launches() : 2),
@@ -127,7 +129,10 @@ gpu::TracePush GpuTracer::push_constants(const View& view, std::uint32_t samples
   p.ray_regions = ray_regions_;
   p.hit_regions = hit_regions_;
   p.max_rays = config_.pixels();
-  p.workgroups = dispatch_.workgroups;
+  if (dispatch_.discovery) {
+    p.discovery_window = dispatch_.discovery->window;
+    p.discovery_target = dispatch_.discovery->target;
+  }
   const VkDeviceAddress nodes = nodes_.address(), triangles = triangles_.address();
   p.nodes_address_lo = static_cast<std::uint32_t>(nodes);
   p.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
@@ -164,6 +169,20 @@ void GpuTracer::record_separated(Commands& commands, Timestamps& timestamps, gpu
   }
 }
 
+void GpuTracer::record_discovery(std::uint32_t discovered) {
+  if (discovered == 0 || discovered > dispatch_.workgroups)
+    throw Error("single kernel: occupancy discovery reported " + std::to_string(discovered) + " of " +
+                std::to_string(dispatch_.workgroups) + " launched workgroups");
+  dispatch_.discovery->record(discovered);
+  const std::uint32_t requested = config_.persistent_workgroups;
+  if (requested != 0 && discovered < requested)
+    throw Error("--persistent-workgroups " + std::to_string(requested) + ": only " + std::to_string(discovered) +
+                    " of the " + std::to_string(requested) + " launched workgroups were running at once on " +
+                    context_.properties().deviceName + " (occupancy discovery); ask for at most " +
+                    std::to_string(discovered) + ", or 0 for as many as discovery admits",
+                ExitCode::kUnsupported);
+}
+
 RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
   if (samples == 0) samples = config_.spp;
   const std::uint32_t launches = samples * (config_.bounces + 1);
@@ -192,6 +211,7 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
   gpu::TraceGlobals globals;
   std::memcpy(&globals, words.data(), sizeof(globals));
   result.stack_overflows = globals.stack_overflows;
+  if (!separated) record_discovery(globals.discovered_workgroups);
 
   result.launches.resize(launches);
   for (std::uint32_t slot = 0; slot < launches; ++slot) {

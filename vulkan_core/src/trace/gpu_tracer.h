@@ -33,7 +33,8 @@ class GpuTracer {
   // Renders `view` with `samples` samples per pixel (the config's spp when 0).
   RenderResult render(const View& view, std::uint32_t samples = 0);
 
-  // Persistent workgroups of the traversal (separated) or of the single kernel.
+  // Persistent workgroups of the traversal (separated) or of the single
+  // kernel, with what occupancy discovery admitted in the renders so far.
   const DispatchSize& dispatch() const { return dispatch_; }
   std::uint32_t fetch_threshold() const { return fetch_threshold_; }
   bool uses_shader_clock() const { return shader_clock_; }
@@ -44,6 +45,9 @@ class GpuTracer {
   gpu::TracePush push_constants(const View& view, std::uint32_t samples) const;
   void record_separated(Commands& commands, Timestamps& timestamps, gpu::TracePush push,
                         std::uint32_t samples);
+  // Records what the single kernel's occupancy discovery admitted; refuses
+  // fewer than --persistent-workgroups asked for (ExitCode::kUnsupported).
+  void record_discovery(std::uint32_t discovered);
   // Dispatches a trace kernel with every buffer bound (layout.h's kBinding*).
   void dispatch(Commands& commands, const Pipeline& pipeline, const gpu::TracePush& push,
                 std::uint32_t workgroups) const;

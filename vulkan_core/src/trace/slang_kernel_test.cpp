@@ -193,7 +193,6 @@ class SlangKernel : public ::testing::Test {
     push.ray_regions = 1;
     push.hit_regions = 1;
     push.max_rays = count;
-    push.workgroups = workgroups;
     const VkDeviceAddress nodes = nodes_buffer.address(), triangles = bvh.triangles->address();
     push.nodes_address_lo = static_cast<std::uint32_t>(nodes);
     push.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);

@@ -43,7 +43,7 @@ struct TraceConfig {
   std::uint32_t repeat = 3;                   // timed renders of every view
   bool counters = false;                      // count nodes, boxes, triangles (specialization constant)
   std::uint32_t fetch_threshold = 0;          // 0: the paper's 20 of 32 lanes, scaled to the subgroup
-  std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as are surely resident
+  std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as discovery admits
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
   std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant

@@ -63,6 +63,11 @@ struct TraceState {
     return before;
   }
   static void atomic_max(uint word, uint value) { InterlockedMax(state[word], value); }
+  static uint atomic_or(uint word, uint value) {
+    uint before;
+    InterlockedOr(state[word], value, before);
+    return before;
+  }
   static void atomic_exchange(uint word, uint value) {
     uint before;
     InterlockedExchange(state[word], value, before);

@@ -4,6 +4,6 @@ import single_kernel;
 
 [shader("compute")]
 [numthreads(WORKGROUP_X, WORKGROUP_Y, 1)]
-void main(uint3 workgroup: SV_GroupID, uint local_index: SV_GroupIndex) {
-  run_single_kernel<DeviceClock>(workgroup.x, local_index);
+void main(uint local_index: SV_GroupIndex) {
+  run_single_kernel<DeviceClock>(local_index);
 }

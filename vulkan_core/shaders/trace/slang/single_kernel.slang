@@ -1,21 +1,53 @@
 // Single kernel in Slang: the whole path tracer of one view (every sample and
 // bounce) in one persistent dispatch, the twin of trace/single_kernel.glsl. A
 // software scheduler runs the stages in order (generate, then per bounce
-// traverse and shade) with a device-wide barrier between stages; the host
-// sizes the dispatch so every workgroup is resident (pc.workgroups).
+// traverse and shade) with a device-wide barrier between stages, among the
+// workgroups that occupancy discovery found co-resident (see the GLSL twin).
 __exported import scheduler;
 __exported import path;
 
 static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;
 
-// Waits until every workgroup arrived. One invocation per workgroup spins on
-// the other workgroups (never on a lane of its own subgroup); the rest wait at
-// the workgroup barrier.
+groupshared uint participant;   // this workgroup's dense id, or kDiscoveryPollClosed
+groupshared uint participants;  // workgroups admitted by the poll
+
+// Occupancy discovery, as join_discovered_workgroups in the GLSL twin (whose
+// comment says when the poll closes and why it waits);
+// false for a workgroup that arrived after the poll closed.
+bool join_discovered_workgroups(uint local_index) {
+  if (local_index == 0u) {
+    const uint arrived = TraceState.atomic_add(kGlobalsDiscoveryPollWord, 1u);
+    participant = (arrived & kDiscoveryPollClosed) != 0u ? kDiscoveryPollClosed : arrived;
+    if (arrived == 0u) {
+      uint seen = 1u, quiet = 0u;
+      while (seen < pc.discovery_target && quiet < pc.discovery_window) {
+        const uint now = TraceState.atomic_add(kGlobalsDiscoveryPollWord, 0u);
+        quiet = now == seen ? quiet + 1u : 0u;
+        seen = now;
+      }
+      // Arrivals before the close got the ids 0 .. count - 1.
+      const uint count = TraceState.atomic_or(kGlobalsDiscoveryPollWord, kDiscoveryPollClosed);
+      TraceState.atomic_exchange(kGlobalsDiscoveredWorkgroupsWord, count);
+    }
+    if (participant != kDiscoveryPollClosed) {
+      uint count = 0u;
+      while ((count = TraceState.atomic_add(kGlobalsDiscoveredWorkgroupsWord, 0u)) == 0u) {
+      }
+      participants = count;
+    }
+  }
+  GroupMemoryBarrierWithGroupSync();
+  return participant != kDiscoveryPollClosed;
+}
+
+// Waits until every participant arrived. One invocation per workgroup spins
+// on the other participants (never on a lane of its own subgroup); the rest
+// wait at the workgroup barrier.
 void device_barrier(uint local_index) {
   DeviceMemoryBarrierWithGroupSync();
   if (local_index == 0u) {
     const uint generation = TraceState.atomic_add(kGlobalsBarrierGenerationWord, 0u);
-    if (TraceState.atomic_add(kGlobalsBarrierArrivedWord, 1u) == pc.workgroups - 1u) {
+    if (TraceState.atomic_add(kGlobalsBarrierArrivedWord, 1u) == participants - 1u) {
       TraceState.atomic_exchange(kGlobalsBarrierArrivedWord, 0u);
       DeviceMemoryBarrier();
       TraceState.atomic_add(kGlobalsBarrierGenerationWord, 1u);
@@ -28,9 +60,10 @@ void device_barrier(uint local_index) {
   DeviceMemoryBarrierWithGroupSync();
 }
 
-void run_single_kernel<Clock : IShaderClock>(uint workgroup, uint local_index) {
-  const uint invocation = workgroup * kWorkgroupInvocations + local_index;
-  const uint invocations = pc.workgroups * kWorkgroupInvocations;
+void run_single_kernel<Clock : IShaderClock>(uint local_index) {
+  if (!join_discovered_workgroups(local_index)) return;
+  const uint invocation = participant * kWorkgroupInvocations + local_index;
+  const uint invocations = participants * kWorkgroupInvocations;
   for (uint s = 0u; s < pc.spp; ++s) {
     const uint first_slot = launch_slot(s, 0u);
     if (invocation == 0u) state[TraceState.slot_word(first_slot, kSlotRayCountWord)] = pc.max_rays;
