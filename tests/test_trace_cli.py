@@ -1,7 +1,9 @@
 """`wbvh run` and `wbvh verify` from outside, on lavapipe with the validation
 layer: every traversal variant agrees with Embree, stack overflow and lost rays
-are errors, images repeat bit for bit, impossible workgroups are refused."""
+are errors, images repeat bit for bit, impossible workgroups are refused, the
+separated kernel's shader clock agrees with its timestamps."""
 import json
+import os
 import subprocess
 
 import numpy as np
@@ -268,3 +270,24 @@ def test_both_stack_entries_trace_the_same_image(wbvh, clutter, tmp_path):
     assert counters["node"]["secondary"]["nodes_visited"] > counters["node_distance"]["secondary"]["nodes_visited"]
     for image in (tmp_path / "node").iterdir():
         assert image.read_bytes() == (tmp_path / "node_distance" / image.name).read_bytes(), image.name
+
+
+@pytest.mark.parametrize("threads, lowest_ratio", [("0", 0.8), ("2", 0.5)])
+def test_separated_kernel_shader_clock_lies_inside_its_timestamps(wbvh, clutter, threads, lowest_ratio):
+    """Per sample, the shader clock (first start to last end of a traversal's
+    invocations) spans part of what the timestamps around its dispatch span:
+    never more, and most of it on dispatches long enough to time (tens of ms).
+    The gap is lavapipe's per-dispatch start and stop: with a thread pool
+    (LP_NUM_THREADS > 0) waking the workers and the queue thread, under load
+    up to several ms; without one (0) microseconds (docs/measurement.md)."""
+    path, views = clutter
+    result = subprocess.run([str(wbvh), "run", "--scene", str(path), "--views", str(views), "--kernel", "separated",
+                             "--workgroup", "32x32", "--resolution", "192x192", "--spp", "1", "--bounces", "0",
+                             "--repeat", "2", "--json"],
+                            capture_output=True, text=True, timeout=240, env={**os.environ, "LP_NUM_THREADS": threads})
+    assert result.returncode == 0, result.stderr
+    trace = json.loads(result.stdout)["trace"]
+    assert trace["clock"] == "shader_clock"
+    for view in trace["views"]:
+        for clock_ms, timestamps_ms in zip(view["primary"]["ms"], view["timestamps_ms"]["primary"], strict=True):
+            assert lowest_ratio * timestamps_ms <= clock_ms <= 1.001 * timestamps_ms, (view["view"], threads)
