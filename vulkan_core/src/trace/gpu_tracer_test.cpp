@@ -70,6 +70,14 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
         for (const gpu::Ray& ray : r.rays[bounce]) EXPECT_GT(ray.dz, 0.0f);
       }
       EXPECT_EQ(r.stack_overflows, 0u);
+      // The single kernel's work went to the workgroups discovery admitted.
+      const std::optional<OccupancyDiscovery>& discovery = tracer.dispatch().discovery;
+      ASSERT_EQ(discovery.has_value(), kernel == KernelMode::kSingle);
+      if (discovery) {
+        EXPECT_EQ(discovery->renders, 1u);
+        EXPECT_GE(discovery->fewest, 1u);
+        EXPECT_LE(discovery->most, tracer.dispatch().workgroups);
+      }
       // Lit by the sky after one bounce off an albedo-0.7 plane: 0.7 * sky, at most 0.7.
       for (float v : r.image) {
         EXPECT_GT(v, 0.3f);
