@@ -27,22 +27,26 @@ Hit closest_hit(Ray r) {
   return Hit(rayQueryGetIntersectionTEXT(query, true), uint(rayQueryGetIntersectionPrimitiveIndexEXT(query, true)));
 }
 
-// Traces every ray of launch `slot`, ray i by invocation i of the dispatch
-// (and every dispatch-size-th after it); called by all invocations of the
-// dispatch in uniform control flow.
+// Traces every ray of launch `slot`; called by all invocations of the
+// dispatch in uniform control flow. Subgroups take batches of rays from the
+// launch's counter, as scheduler.glsl's lanes do, so the work needs no
+// workgroup ids: the single kernel's participants are not gl_WorkGroupID.
 void trace_launch(uint slot) {
   const uint ray_count = slots[slot].ray_count;
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
-  const uint invocations = gl_NumWorkGroups.x * kWorkgroupInvocations;
-  const uint invocation = gl_WorkGroupID.x * kWorkgroupInvocations + gl_LocalInvocationIndex;
+  const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
+  const uint lane = subgroupBallotExclusiveBitCount(subgroupBallot(true));
   clock_launch_started(slot);
-  // The same trip count for every invocation: the ballot needs uniform control flow.
-  for (uint start = 0u; start < ray_count; start += invocations) {
-    const uint i = start + invocation;
+  while (true) {
+    uint first = 0u;
+    if (subgroupElect()) first = atomicAdd(slots[slot].next_ray, lanes);
+    first = subgroupBroadcastFirst(first);
+    if (first >= ray_count) break;  // subgroup-uniform
+    const uint i = first + lane;
     const bool valid = i < ray_count;
     if (valid) hits[first_hit + i] = closest_hit(rays[first_ray + i]);
     const uint written = subgroupBallotBitCount(subgroupBallot(valid));
-    if (subgroupElect() && written > 0u) atomicAdd(slots[slot].finished, written);
+    if (subgroupElect()) atomicAdd(slots[slot].finished, written);
   }
   clock_launch_ended(slot);
 }
