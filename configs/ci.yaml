@@ -20,3 +20,4 @@ methods:
   Wide4 quantized: {arity: 4, nodes: quantized}  # 8-bit child boxes (beyond the paper)
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Wide8 CWBVH: {arity: 8, traversal: cwbvh}  # compressed 8-wide nodes, octant-ordered children (Ylitie et al. 2017)

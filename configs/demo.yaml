@@ -26,6 +26,7 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Wide8 CWBVH: {arity: 8, traversal: cwbvh}  # compressed 8-wide nodes, octant-ordered children (Ylitie et al. 2017)
   Embree: {arity: 2, backend: embree}  # same rays and path tracer on the host CPU
 stages:
   - {name: ct, vary: {ct: [2, 4]}, best: average}

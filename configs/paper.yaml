@@ -31,6 +31,7 @@ methods:
   Wide4 Slang: {arity: 4, language: slang, stack_size: 96}
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Wide8 CWBVH: {arity: 8, traversal: cwbvh}  # compressed 8-wide nodes, octant-ordered children (Ylitie et al. 2017)
 stages:
   - name: ct
     vary: {ct: [1, 2, 3, 4, 5, 6]}

@@ -109,6 +109,49 @@ WBVH_CONST kFloatExponentShift = 23u;
 #define WBVH_QUANTIZED_NODE_WORDS(k) (WBVH_QUANTIZED_REF_WORD(k) + (k))
 
 // ---------------------------------------------------------------------------
+// Compressed wide BVH node (trace option --traversal cwbvh, arity 8;
+// nodes/cwbvh.h), Ylitie, Karras & Laine 2017: 80 bytes, children placed in
+// slots by the octant of the ray direction they are best reached from.
+//   words 0..2: origin p x y z (float);
+//   word 3: bytes 0..2 the biased exponents ex ey ez (grid steps 2^(e-127),
+//           as the quantized node), byte 3 imask (bit s: slot s holds an
+//           internal node);
+//   word 4: child base: node index of the first internal child; the
+//           internal children follow one another in slot order;
+//   word 5: triangle base: the first triangle of the leaf children, whose
+//           triangles follow one another in slot order;
+//   words 6..7: meta byte of slot s at byte s: 0 for an empty slot; an
+//           internal child 001 in bits 5..7 and 24 + s in bits 0..4; a leaf
+//           its triangle count in unary in bits 5..7 (001, 011, 111: at most
+//           kCwbvhMaxLeafTriangles) and its first triangle's offset from the
+//           triangle base in bits 0..4 (below kCwbvhNodeHitShift);
+//   words 8..19: six planes of 8 bytes, lo x, lo y, lo z, hi x, hi y, hi z:
+//           slot s's grid coordinate at byte s of the plane's two words.
+// The traversal's hit mask of a node's children (the paper's node and
+// triangle groups): a hit internal child of slot s sets bit
+// kCwbvhNodeHitShift + (s ^ octant_inverse), a hit leaf its unary count at
+// its offset, so the triangles take bits 0..23 and the internal children,
+// in the ray's near-to-far slot order, bits 24..31.
+WBVH_CONST kCwbvhArity = 8u;
+WBVH_CONST kCwbvhNodeWords = 20u;
+WBVH_CONST kCwbvhOriginWord = 0u;
+WBVH_CONST kCwbvhInfoWord = 3u;        // the exponents (as kQuantizedExponentShift) and imask
+WBVH_CONST kCwbvhImaskShift = 24u;     // imask: the info word's top byte
+WBVH_CONST kCwbvhChildBaseWord = 4u;
+WBVH_CONST kCwbvhTriangleBaseWord = 5u;
+WBVH_CONST kCwbvhMetaWord = 6u;        // two words, slot s at byte s
+WBVH_CONST kCwbvhPlaneWord = 8u;       // plane i: words kCwbvhPlaneWord + 2i and + 2i + 1
+WBVH_CONST kCwbvhPlaneWords = 2u;
+WBVH_CONST kCwbvhMetaCountShift = 5u;  // meta bits 5..7: 001 internal, unary count for a leaf
+WBVH_CONST kCwbvhMetaIndexMask = 0x1Fu;
+WBVH_CONST kCwbvhMetaInternal = 0x38u;  // (001 << 5) | 24: an internal child's meta is this plus its slot
+WBVH_CONST kCwbvhNodeHitShift = 24u;
+WBVH_CONST kCwbvhNodeHitMask = 0xFF000000u;
+WBVH_CONST kCwbvhTriangleHitMask = 0x00FFFFFFu;
+WBVH_CONST kCwbvhImaskMask = 0xFFu;    // a node group's imask: its low byte
+WBVH_CONST kCwbvhMaxLeafTriangles = 3u;
+
+// ---------------------------------------------------------------------------
 // Descriptor set 0 of every trace kernel: one storage buffer per binding,
 // kTraceBufferCount of them, all pushed for each dispatch
 // (trace/gpu_tracer.cpp). The kernels read the nodes and triangles through
@@ -238,6 +281,17 @@ static_assert(kWideHeaderWords == 2 && kWideCountWord < kWideHeaderWords && kWid
 static_assert(kQuantizedInfoWord == kQuantizedOriginWord + 3 && kQuantizedHeaderWords == kQuantizedInfoWord + 1);
 static_assert(3 * kQuantizedExponentShift <= kQuantizedCountShift && kQuantizedCountShift + 8 == 32);
 static_assert(kQuantizedChildBytes == 6 && 4 * kQuantizedByteShift == 32);
+// The CWBVH node: 80 bytes, fields in word order, planes after the header.
+static_assert(4 * kCwbvhNodeWords == 80 && kCwbvhNodeWords % 2 == 0);
+static_assert(kCwbvhInfoWord == kCwbvhOriginWord + 3 && kCwbvhChildBaseWord == kCwbvhInfoWord + 1 &&
+              kCwbvhTriangleBaseWord == kCwbvhChildBaseWord + 1 && kCwbvhMetaWord == kCwbvhTriangleBaseWord + 1 &&
+              kCwbvhPlaneWord == kCwbvhMetaWord + 2 && kCwbvhPlaneWord + 6 * kCwbvhPlaneWords == kCwbvhNodeWords);
+static_assert(3 * kQuantizedExponentShift <= kCwbvhImaskShift && kCwbvhImaskShift + 8 == 32);
+static_assert(kCwbvhMetaInternal == ((1u << kCwbvhMetaCountShift) | kCwbvhNodeHitShift) &&
+              kCwbvhNodeHitShift + kCwbvhArity == 32 && (kCwbvhNodeHitMask | kCwbvhTriangleHitMask) == 0xFFFFFFFFu);
+// Every leaf slot of a node fits the triangle bits; a leaf of the build splits into at most 8 slots.
+static_assert(kCwbvhArity * kCwbvhMaxLeafTriangles == kCwbvhNodeHitShift &&
+              kMaxLeafSize <= kCwbvhArity * kCwbvhMaxLeafTriangles);
 static_assert(sizeof(Ray) == 32 && sizeof(Hit) == 8 && sizeof(PathState) == 16);
 static_assert(sizeof(TraceSlot) == 4 * kTraceSlotWords && sizeof(TraceGlobals) == 4 * kTraceGlobalsWords);
 static_assert(offsetof(TraceGlobals, stack_overflows) == 4 * kGlobalsStackOverflowsWord &&

@@ -10,7 +10,11 @@
 #define WBVH_TRACE_SCHEDULER_GLSL
 
 #include "trace/clock.glsl"
+#ifdef WBVH_CWBVH  // the cwbvh_* kernels: the compressed wide BVH's traversal
+#include "trace/cwbvh_traversal.glsl"
+#else
 #include "trace/traversal.glsl"
+#endif
 
 // Traces every ray of launch `slot`; called by all invocations of the
 // dispatch in uniform control flow.

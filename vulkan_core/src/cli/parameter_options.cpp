@@ -1,6 +1,9 @@
 #include "cli/parameter_options.h"
 
 #include <algorithm>
+#include <optional>
+
+#include "common/error.h"
 
 namespace wbvh::cli {
 namespace {
@@ -69,8 +72,20 @@ std::vector<RunParameters> ParameterOptions::variants() const {
     }
     result = std::move(next);
   }
-  for (const RunParameters& v : result) check_parameters(v);
-  return result;
+  // Verify's axes may combine values that exclude each other (the CWBVH is
+  // 8-wide only): such combinations are left out, unless nothing else is left.
+  std::vector<RunParameters> valid;
+  std::optional<Error> first_error;
+  for (const RunParameters& v : result) {
+    try {
+      check_parameters(v);
+      valid.push_back(v);
+    } catch (const Error& e) {
+      if (!first_error) first_error = e;
+    }
+  }
+  if (valid.empty()) throw *first_error;
+  return valid;
 }
 
 RunParameters ParameterOptions::values() const {

@@ -88,17 +88,18 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       embree_tracer.emplace(*embree_scene, mesh.triangles, ray_offset_for(mesh), config);
     } else {
       bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build,
-                                  config.nodes == NodeFormat::kQuantized, parameters.build_repeat));
+                                  {config.nodes == NodeFormat::kQuantized, config.traversal == Traversal::kCwbvh},
+                                  parameters.build_repeat));
       // Timed renders run the kernel without counters; counters come from one
       // more render per view by a counting kernel without speculation, whose
       // per-ray work does not depend on which rays share a subgroup.
       TraceConfig timed = config;
       timed.counters = false;
-      gpu_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes), *bvh->build.bvh.triangles,
+      gpu_tracer.emplace(session.context, session.pipelines, bvh->nodes(config), bvh->triangles(config),
                          build.arity, ray_offset_for(mesh), timed);
       if (config.counters)
-        counting_tracer.emplace(session.context, session.pipelines, bvh->nodes(config.nodes),
-                                *bvh->build.bvh.triangles, build.arity, ray_offset_for(mesh), config);
+        counting_tracer.emplace(session.context, session.pipelines, bvh->nodes(config), bvh->triangles(config),
+                                build.arity, ray_offset_for(mesh), config);
     }
     auto render = [&](const View& view, std::uint32_t samples) {
       return embree ? embree_tracer->render(view, samples) : gpu_tracer->render(view, samples);
@@ -164,8 +165,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
       trace["stack_size"] = effective_stack_size(config);
-      trace["nodes"]["node_size_bytes"] = bvh->node_size_bytes(config.nodes);
-      trace["nodes"]["bytes"] = bvh->nodes(config.nodes).bytes();
+      trace["nodes"]["node_size_bytes"] = bvh->node_size_bytes(config);
+      trace["nodes"]["bytes"] = bvh->nodes(config).bytes();
       trace["intersection"] = intersection_json();
     }
     trace["albedo"] = kAlbedo;
@@ -188,6 +189,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       if (bvh) {
         doc["build"] = build_json(parameters, bvh->build, bvh->stats);
         add_build_timing_json(doc["build"], bvh->build, bvh->timing);
+        if (bvh->cwbvh) doc["build"]["cwbvh"] = to_json(*bvh->cwbvh);
       }
       doc["trace"] = trace;
       if (!embree) {

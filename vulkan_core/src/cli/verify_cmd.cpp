@@ -82,18 +82,21 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json results = nlohmann::ordered_json::array();
     bool passed = true;
     std::optional<TraceBvh> bvh;
-    const bool quantized = std::any_of(variants.begin(), variants.end(), [](const RunParameters& v) {
-      return v.trace.nodes == NodeFormat::kQuantized;
-    });
+    NodeEncodings encodings;
+    for (const RunParameters& v : variants) {
+      encodings.quantized = encodings.quantized || v.trace.nodes == NodeFormat::kQuantized;
+      encodings.cwbvh = encodings.cwbvh || v.trace.traversal == Traversal::kCwbvh;
+    }
     std::optional<BuildConfig> built;
     for (const RunParameters& v : variants) {
       const TraceConfig& config = v.trace;
       if (!built || !(*built == v.build)) {
         bvh.reset();
-        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build, quantized));
+        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build,
+                                    {encodings.quantized, encodings.cwbvh && v.build.arity == gpu::kCwbvhArity}));
         built = v.build;
       }
-      GpuTracer tracer(session.context, session.pipelines, bvh->nodes(config.nodes), *bvh->build.bvh.triangles,
+      GpuTracer tracer(session.context, session.pipelines, bvh->nodes(config), bvh->triangles(config),
                        v.build.arity, ray_offset_for(mesh), config);
       HitAgreement primary, secondary;
       std::uint64_t issued = 0, finished = 0, overflows = 0;
@@ -108,7 +111,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
           const bool is_primary = slot % (config.bounces + 1) == 0;
           const std::string what = "view '" + view.name + "' launch " + std::to_string(slot);
           (is_primary ? primary : secondary)
-              .add(compare_hits(render.rays[slot], render.hits[slot], reference, bvh->wide.triangle_ids,
+              .add(compare_hits(render.rays[slot], render.hits[slot], reference, bvh->triangle_ids(config),
                                 o->tolerance, what));
         }
       }

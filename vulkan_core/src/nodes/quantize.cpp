@@ -13,10 +13,6 @@ namespace {
 constexpr std::uint32_t kMaxQ = 255;
 constexpr std::uint32_t kExponentBias = 127;
 
-// The grid step 2^(e-127) for a biased exponent e in [1, 254] (a normal float).
-float step_of(std::uint32_t biased) { return std::bit_cast<float>(biased << gpu::kFloatExponentShift); }
-float decode(std::uint32_t q, float step, float origin) { return std::fma(static_cast<float>(q), step, origin); }
-
 std::uint8_t box_byte(std::span<const std::uint32_t> box_words, std::uint32_t byte) {
   return static_cast<std::uint8_t>(box_words[byte / 4] >> (gpu::kQuantizedByteShift * (byte % 4)));
 }
@@ -40,6 +36,27 @@ bool quantize_interval(float lo, float hi, float origin, float step, std::uint32
 
 }  // namespace
 
+float step_of(std::uint32_t biased) { return std::bit_cast<float>(biased << gpu::kFloatExponentShift); }
+float decode(std::uint32_t q, float step, float origin) { return std::fma(static_cast<float>(q), step, origin); }
+
+QuantizedAxis quantize_axis(std::span<const float> lo, std::span<const float> hi, float origin, float top,
+                            std::uint32_t node) {
+  // The smallest step with 255 steps covering the node, then larger ones
+  // until every child's decoded planes contain it.
+  const double extent = double(top) - origin;
+  QuantizedAxis axis;
+  std::uint32_t& e = axis.exponent;
+  e = extent > 0 ? static_cast<std::uint32_t>(std::clamp(std::ilogb(extent / kMaxQ) + int(kExponentBias), 1, 254)) : 1;
+  while (e < 254 && double(kMaxQ) * step_of(e) < extent) ++e;
+  for (;; ++e) {
+    if (e > 254) throw Error("quantize: node " + std::to_string(node) + " spans more than float range");
+    bool fits = true;
+    for (std::size_t c = 0; c < lo.size() && fits; ++c)
+      fits = quantize_interval(lo[c], hi[c], origin, step_of(e), axis.lo[c], axis.hi[c]);
+    if (fits) return axis;
+  }
+}
+
 std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
   const std::uint32_t k = bvh.arity, words = gpu::quantized_node_words(k);
   std::vector<std::uint32_t> out(std::size_t{bvh.node_count} * words, 0u);
@@ -61,24 +78,15 @@ std::vector<std::uint32_t> quantize_nodes(const WideBvh& bvh) {
     }
     std::uint32_t info = count << gpu::kQuantizedCountShift;
     for (std::uint32_t a = 0; a < 3; ++a) {
-      // The smallest step with 255 steps covering the node, then larger ones
-      // until every child's decoded planes contain it.
-      const double extent = double(top[a]) - origin[a];
-      std::uint32_t e = extent > 0 ? static_cast<std::uint32_t>(std::clamp(std::ilogb(extent / kMaxQ) + int(kExponentBias), 1, 254)) : 1;
-      while (e < 254 && double(kMaxQ) * step_of(e) < extent) ++e;
-      std::array<std::uint32_t, 8> q_lo{}, q_hi{};
-      for (;; ++e) {
-        if (e > 254) throw Error("quantize: node " + std::to_string(n) + " spans more than float range");
-        bool fits = true;
-        for (std::uint32_t c = 0; c < count && fits; ++c)
-          fits = quantize_interval(plane(c, a), plane(c, 3 + a), origin[a], step_of(e), q_lo[c], q_hi[c]);
-        if (fits) break;
-      }
-      info |= e << (gpu::kQuantizedExponentShift * a);
+      std::array<float, 8> lo{}, hi{};
+      for (std::uint32_t c = 0; c < count; ++c) lo[c] = plane(c, a), hi[c] = plane(c, 3 + a);
+      const QuantizedAxis axis =
+          quantize_axis(std::span(lo).first(count), std::span(hi).first(count), origin[a], top[a], n);
+      info |= axis.exponent << (gpu::kQuantizedExponentShift * a);
       for (std::uint32_t c = 0; c < count; ++c) {
         const std::uint32_t lo_byte = gpu::kQuantizedChildBytes * c + a, hi_byte = lo_byte + 3;  // lo x y z, hi x y z
-        q[gpu::kQuantizedHeaderWords + lo_byte / 4] |= q_lo[c] << (gpu::kQuantizedByteShift * (lo_byte % 4));
-        q[gpu::kQuantizedHeaderWords + hi_byte / 4] |= q_hi[c] << (gpu::kQuantizedByteShift * (hi_byte % 4));
+        q[gpu::kQuantizedHeaderWords + lo_byte / 4] |= axis.lo[c] << (gpu::kQuantizedByteShift * (lo_byte % 4));
+        q[gpu::kQuantizedHeaderWords + hi_byte / 4] |= axis.hi[c] << (gpu::kQuantizedByteShift * (hi_byte % 4));
       }
       q[gpu::kQuantizedOriginWord + a] = std::bit_cast<std::uint32_t>(origin[a]);
     }

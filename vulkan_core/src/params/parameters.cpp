@@ -132,6 +132,16 @@ std::vector<Parameter> make_table() {
   nodes.get = [](const RunParameters& v) { return Value(to_string(v.trace.nodes)); };
   nodes.put = [](RunParameters& v, const Value& x) { v.trace.nodes = node_format_from_string(x.get<std::string>()); };
 
+  // Selects the kernels (trace/cwbvh_* for cwbvh), not a specialization constant.
+  auto& traversal = t.emplace_back(choice("traversal", "--traversal", S::kTrace,
+                                          "How the traversal walks the BVH: the paper's sorting network over the wide "
+                                          "nodes (sorting_network) or the compressed 8-wide BVH with octant-ordered "
+                                          "children of Ylitie et al. 2017 (cwbvh; arity 8, GLSL)",
+                                          {"sorting_network", "cwbvh"}));
+  traversal.verify_axis = true;
+  traversal.get = [](const RunParameters& v) { return Value(to_string(v.trace.traversal)); };
+  traversal.put = [](RunParameters& v, const Value& x) { v.trace.traversal = traversal_from_string(x.get<std::string>()); };
+
   auto& stack = t.emplace_back(integer("stack_size", "--stack-size", S::kTrace,
                                        "Traversal stack entries per ray, overflow is an error (0: the paper's 64 in "
                                        "GLSL, 96 in Slang)",
@@ -373,6 +383,19 @@ void check_parameters(const RunParameters& values) {
     throw Error("--spp " + std::to_string(t.spp) + " with --bounces " + std::to_string(t.bounces) + ": spp x (bounces + 1) = " +
                 std::to_string(std::uint64_t{t.spp} * (t.bounces + 1)) + " launches, at most " +
                 std::to_string(kMaxLaunches));
+  if (t.traversal == Traversal::kCwbvh) {
+    const std::string with = "--traversal cwbvh with ";
+    if (values.build.arity != gpu::kCwbvhArity)
+      throw Error(with + "--arity " + std::to_string(values.build.arity) + ": the CWBVH is 8-wide (use --arity 8)");
+    if (t.nodes != NodeFormat::kFull)
+      throw Error(with + "--nodes " + to_string(t.nodes) +
+                  ": the CWBVH reads its own 80-byte nodes (8-bit boxes by design); leave --nodes full");
+    if (t.stack_entry != StackEntry::kNode)
+      throw Error(with + "--stack-entry " + to_string(t.stack_entry) +
+                  ": its stack entries are node and triangle groups; leave --stack-entry node");
+    if (t.language != "glsl")
+      throw Error(with + "--language " + t.language + ": the CWBVH traversal is GLSL only", ExitCode::kUnsupported);
+  }
 }
 
 nlohmann::ordered_json parameter_table_json() {

@@ -18,8 +18,10 @@ std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
 }
 
 // Validated, and refused before any work if the device cannot run it.
-TraceConfig checked(const Context& context, const TraceConfig& config) {
+TraceConfig checked(const Context& context, const TraceConfig& config, std::uint32_t arity) {
   validate(config);
+  if (config.traversal == Traversal::kCwbvh && arity != gpu::kCwbvhArity)
+    throw Error("--traversal cwbvh with --arity " + std::to_string(arity) + ": the CWBVH is 8-wide (use --arity 8)");
   check_workgroup_supported(context, config.workgroup);
   if (!context.capabilities().buffer_device_address || !context.capabilities().shader_int64)
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
@@ -75,7 +77,7 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
 GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buffer& nodes, const Buffer& triangles,
                      std::uint32_t arity, float ray_offset, const TraceConfig& config)
     : context_(context),
-      config_(checked(context, config)),
+      config_(checked(context, config, arity)),
       nodes_(nodes),
       triangles_(triangles),
       ray_offset_(ray_offset),
@@ -96,12 +98,15 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
   const std::vector<std::uint32_t> traversal = traversal_specialization(config_, arity, fetch_threshold_);
   const std::string clock = shader_clock_ ? "_clock" : "";
   const std::uint32_t push = sizeof(gpu::TracePush);
+  // The kernel files: trace/NAME (GLSL), trace/slang/NAME, trace/cwbvh_NAME (GLSL only).
+  const std::string kernels = config_.traversal == Traversal::kCwbvh ? "trace/cwbvh_"
+                              : config_.language == "slang"          ? "trace/slang/"
+                                                                     : "trace/";
   if (config_.kernel == KernelMode::kSingle) {
-    const std::string single = config_.language == "slang" ? "trace/slang/single" : "trace/single";
-    single_ = &pipelines.get({single + clock, traversal, gpu::kTraceBufferCount, push});
+    single_ = &pipelines.get({kernels + "single" + clock, traversal, gpu::kTraceBufferCount, push});
   } else {
     generate_ = &pipelines.get({"trace/generate", stage, gpu::kTraceBufferCount, push});
-    const std::string traverse = config_.language == "slang" ? "trace/slang/traverse" : "trace/traverse";
+    const std::string traverse = kernels + "traverse";
     traverse_ = &pipelines.get({traverse + clock, traversal, gpu::kTraceBufferCount, push});
     shade_ = &pipelines.get({"trace/shade", stage, gpu::kTraceBufferCount, push});
   }

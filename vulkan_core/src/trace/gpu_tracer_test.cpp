@@ -37,21 +37,27 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
   for (std::uint32_t arity : {2u, 8u}) {
     BuildConfig build;
     build.arity = arity;
-    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, /*quantized=*/true);
-    for (const auto& [kernel, nodes] : {std::pair{KernelMode::kSeparated, NodeFormat::kFull},
-                                       {KernelMode::kSingle, NodeFormat::kFull},
-                                       {KernelMode::kSeparated, NodeFormat::kQuantized},
-                                       {KernelMode::kSingle, NodeFormat::kQuantized}}) {
-      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, arity " + std::to_string(arity));
+    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.quantized = true, .cwbvh = arity == 8});
+    using K = KernelMode;
+    using N = NodeFormat;
+    using T = Traversal;
+    for (const auto& [kernel, nodes, traversal] :
+         {std::tuple{K::kSeparated, N::kFull, T::kSortingNetwork}, {K::kSingle, N::kFull, T::kSortingNetwork},
+          {K::kSeparated, N::kQuantized, T::kSortingNetwork}, {K::kSingle, N::kQuantized, T::kSortingNetwork},
+          {K::kSeparated, N::kFull, T::kCwbvh}, {K::kSingle, N::kFull, T::kCwbvh}}) {
+      if (traversal == T::kCwbvh && arity != 8) continue;
+      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, " + to_string(traversal) +
+                   ", arity " + std::to_string(arity));
       TraceConfig config;
       config.kernel = kernel;
       config.nodes = nodes;
+      config.traversal = traversal;
       config.resolution = {16, 12};
       config.spp = 2;
       config.bounces = 1;
       config.record = true;
       config.workgroup = {8, 4};
-      GpuTracer tracer(context, pipelines, bvh.nodes(nodes), *bvh.build.bvh.triangles, arity, ray_offset_for(mesh),
+      GpuTracer tracer(context, pipelines, bvh.nodes(config), bvh.triangles(config), arity, ray_offset_for(mesh),
                        config);
       const RenderResult r = tracer.render(kView);
       ASSERT_EQ(r.launches.size(), 4u);
@@ -90,7 +96,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
   BuildConfig build;
   build.arity = 2;
   build.max_leaf_size = 1;
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {});
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 1;
@@ -110,7 +116,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
 
 TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 3;
@@ -126,12 +132,34 @@ TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
 
 TEST_F(GpuTracerTest, RefusesWorkgroupsTheDeviceCannotRun) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
   TraceConfig config;
   config.workgroup = {context.properties().limits.maxComputeWorkGroupInvocations + 1, 1};
   try {
     GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 4, 0.0f, config);
     FAIL() << "accepted an impossible workgroup";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kUnsupported);
+  }
+}
+
+// The CWBVH is 8-wide and its traversal GLSL only (Slang: exit 3).
+TEST_F(GpuTracerTest, CwbvhRefusesOtherAritiesAndSlang) {
+  const Mesh mesh = squares(0);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
+  TraceConfig config;
+  config.traversal = Traversal::kCwbvh;
+  try {
+    GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 4, 0.0f, config);
+    FAIL() << "accepted arity 4";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--arity 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--traversal cwbvh"), std::string::npos) << e.what();
+  }
+  config.language = "slang";
+  try {
+    GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 8, 0.0f, config);
+    FAIL() << "accepted slang";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ExitCode::kUnsupported);
   }

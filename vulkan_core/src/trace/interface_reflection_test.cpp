@@ -174,7 +174,8 @@ TEST(InterfaceReflection, EveryGlslAndSlangTraceKernelIsEmbedded) {
   for (const auto& s : trace_kernels()) names.emplace(s.name);
   for (const char* kernel : {"trace/generate", "trace/shade", "trace/traverse", "trace/traverse_clock", "trace/single",
                              "trace/single_clock", "trace/slang/traverse", "trace/slang/traverse_clock",
-                             "trace/slang/single", "trace/slang/single_clock"})
+                             "trace/slang/single", "trace/slang/single_clock", "trace/cwbvh_traverse",
+                             "trace/cwbvh_traverse_clock", "trace/cwbvh_single", "trace/cwbvh_single_clock"})
     EXPECT_TRUE(names.count(kernel)) << kernel;
 }
 

@@ -4,6 +4,7 @@
 #include <charconv>
 
 #include "common/error.h"
+#include "common/layout.h"
 #include "params/parameters.h"
 
 namespace wbvh {
@@ -32,8 +33,19 @@ StackEntry stack_entry_from_string(const std::string& name) {
   throw Error("unknown stack entry " + name);
 }
 
+std::string to_string(Traversal traversal) { return traversal == Traversal::kCwbvh ? "cwbvh" : "sorting_network"; }
+
+Traversal traversal_from_string(const std::string& name) {
+  if (name == "sorting_network") return Traversal::kSortingNetwork;
+  if (name == "cwbvh") return Traversal::kCwbvh;
+  throw Error("unknown traversal " + name);
+}
+
 std::uint32_t effective_stack_size(const TraceConfig& config) {
   if (config.stack_size != 0) return config.stack_size;
+  // CWBVH entries are node or triangle groups of 8 bytes, at most about one
+  // per tree level: 32 of them are the sorting network's 256 bytes per ray.
+  if (config.traversal == Traversal::kCwbvh) return 32;
   return config.language == "slang" ? 96 : 64;  // the paper's (Table 1's caption)
 }
 
@@ -53,6 +65,7 @@ Extent2 parse_extent(const std::string& text, const std::string& flag) {
 void validate(const TraceConfig& config) {
   RunParameters values;
   values.trace = config;
+  if (config.traversal == Traversal::kCwbvh) values.build.arity = gpu::kCwbvhArity;  // the build's to check
   check_parameters(values);
 }
 

@@ -24,6 +24,13 @@ enum class StackEntry { kNode, kNodeDistance };
 std::string to_string(StackEntry entry);
 StackEntry stack_entry_from_string(const std::string& name);  // throws wbvh::Error
 
+// How the traversal walks the BVH: the paper's sorting network over the
+// wide nodes (any arity), or the compressed 8-wide BVH of Ylitie et al. 2017
+// with octant-ordered children (nodes/cwbvh.h, shaders/trace/cwbvh_traversal.glsl).
+enum class Traversal { kSortingNetwork, kCwbvh };
+std::string to_string(Traversal traversal);
+Traversal traversal_from_string(const std::string& name);  // throws wbvh::Error
+
 struct Extent2 {
   std::uint32_t x = 0, y = 0;
   std::uint64_t area() const { return std::uint64_t{x} * y; }
@@ -47,6 +54,7 @@ struct TraceConfig {
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
   std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant
+  Traversal traversal = Traversal::kSortingNetwork;  // selects the kernels
 
   std::uint32_t launches() const { return spp * (bounces + 1); }
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
@@ -56,7 +64,8 @@ struct TraceConfig {
 std::uint32_t effective_stack_size(const TraceConfig& config);
 
 // Checks the config against the parameter table (params/parameters.h);
-// throws wbvh::Error naming the flag.
+// throws wbvh::Error naming the flag. The traversal's arity is the build's
+// to check (check_parameters on a whole RunParameters; GpuTracer).
 void validate(const TraceConfig& config);
 
 // Refuses (ExitCode::kUnsupported) a workgroup the device cannot launch.
