@@ -173,8 +173,8 @@ def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
 
 def test_the_shipped_configs_load(tmp_path):
     loaded = {name: load_config(REPO / "configs" / f"{name}.yaml").config for name in ("demo", "paper")}
-    assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 5 * 2
+    assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 6 * 2
     # Staged studies: per stage scenes x methods x values (Embree, the demo's CPU reference, once).
-    assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (5 * 2 + 1)] * 3
-    assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * 5 * 6, 5 * 5 * 9,
-                                                                                         5 * 5 * 2]
+    assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (6 * 2 + 1)] * 3
+    assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * 6 * 6, 5 * 6 * 9,
+                                                                                         5 * 6 * 2]

@@ -76,7 +76,8 @@ def outputs(wbvh, scene, tmp_path_factory):
         "build": [wbvh_json(wbvh, "build", "--scene", path, "--arity", 4),
                   wbvh_json(wbvh, "build", "--scene", path, "--builder", "lbvh", "--repeat", 2, "--check",
                             "--compare", "embree,binned-sah")],
-        "run": [wbvh_json(wbvh, "run", *common, "--repeat", 2, "--counters", "--image-dir", images),
+        "run": [wbvh_json(wbvh, "run", *common, "--repeat", 2, "--counters", "--image-dir", images, "--arity", 8,
+                          "--traversal", "cwbvh"),
                 wbvh_json(wbvh, "run", *common, "--kernel", "single", "--nodes", "quantized", "--language", "slang"),
                 wbvh_json(wbvh, "run", *common, "--backend", "embree")],
         "verify": [wbvh_json(wbvh, "verify", *common, "--arity", "2,8", "--kernel", "separated",
@@ -101,7 +102,8 @@ def test_the_cores_output_matches_its_schema(outputs, command):
 
 def test_the_run_forms_cover_both_backends_and_the_optional_blocks(outputs):
     gpu, single, embree = outputs["run"]
-    assert "counters" in gpu["trace"] and "images" in gpu["trace"]
+    assert "counters" in gpu["trace"] and "images" in gpu["trace"] and "cwbvh" in gpu["build"]
+    assert "cwbvh" not in single["build"]
     assert single["trace"]["kernel"] == "single" and single["trace"]["nodes"]["format"] == "quantized"
     assert embree["trace"]["backend"] == "embree" and "build" not in embree
 

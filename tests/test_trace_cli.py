@@ -96,9 +96,13 @@ def test_every_variant_agrees_with_embree(wbvh, scene, request):
     doc = json.loads(result.stdout)["verify"]
     assert doc["passed"] and doc["tolerance"] == 1e-4
     variants = doc["variants"]
-    assert len(variants) == 4 * 2 * 2 * 2 * 2
+    # Every arity x kernel x workgroup x nodes x stack entry with the sorting network, and the
+    # CWBVH (8-wide, full nodes and node entries only) in each kernel mode and workgroup.
+    assert len(variants) == 4 * 2 * 2 * 2 * 2 + 2 * 2
     assert {v["nodes"] for v in variants} == {"full", "quantized"}
     assert {v["stack_entry"] for v in variants} == {"node", "node_distance"}
+    assert {(v["arity"], v["nodes"], v["stack_entry"]) for v in variants if v["traversal"] == "cwbvh"} == {
+        (8, "full", "node")}
     for v in variants:
         assert v["passed"], v
         assert v["primary"]["rays"] == 40 * 30 * (3 if scene == "clutter" else 2)
@@ -268,3 +272,57 @@ def test_both_stack_entries_trace_the_same_image(wbvh, clutter, tmp_path):
     assert counters["node"]["secondary"]["nodes_visited"] > counters["node_distance"]["secondary"]["nodes_visited"]
     for image in (tmp_path / "node").iterdir():
         assert image.read_bytes() == (tmp_path / "node_distance" / image.name).read_bytes(), image.name
+
+
+@pytest.mark.parametrize("scene", ["clutter", "slivers"])
+def test_cwbvh_agrees_with_embree(wbvh, scene, request):
+    path, views = request.getfixturevalue(scene)
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--arity", "8", "--traversal", "cwbvh",
+                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", *SMALL, "--json")
+    assert result.returncode == 0, result.stderr
+    variants = json.loads(result.stdout)["verify"]["variants"]
+    assert len(variants) == 4 and all(v["traversal"] == "cwbvh" for v in variants)
+    for v in variants:
+        assert v["passed"] and v["stack_overflows"] == 0, v
+        assert v["primary"]["disagreements"] == v["secondary"]["disagreements"] == 0
+        assert v["rays_issued"] == v["rays_finished"] == v["primary"]["rays"] + v["secondary"]["rays"]
+
+
+def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
+    path, views = clutter
+    docs = {}
+    for traversal in ("sorting_network", "cwbvh"):
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "8", "--traversal", traversal,
+                     *SMALL, "--repeat", "1", "--counters", "--json")
+        assert result.returncode == 0, result.stderr
+        docs[traversal] = json.loads(result.stdout)
+    doc = docs["cwbvh"]
+    trace, cwbvh = doc["trace"], doc["build"]["cwbvh"]
+    assert trace["traversal"] == "cwbvh" and trace["stack_size"] == 32
+    assert trace["nodes"]["node_size_bytes"] == cwbvh["node_size_bytes"] == 80
+    assert trace["nodes"]["bytes"] == cwbvh["node_bytes"] == 80 * cwbvh["internal_nodes"]
+    assert cwbvh["encode_ms"] >= 0 and cwbvh["slot_assignment"] == "greedy"
+    # The same tree: as many nodes, plus one per leaf that needed a node of its own.
+    stats = doc["build"]["stats"]
+    assert docs["sorting_network"]["build"]["stats"] == stats and "cwbvh" not in docs["sorting_network"]["build"]
+    assert cwbvh["internal_nodes"] == stats["internal_nodes"] + cwbvh["leaves_split_into_nodes"]
+    assert sum(size * count for size, count in enumerate(cwbvh["leaf_slot_histogram"])) == stats["triangles"]
+    for kind in ("primary", "secondary"):
+        c, reference = trace["counters"][kind], docs["sorting_network"]["trace"]["counters"][kind]
+        assert c["rays"] == reference["rays"]
+        assert c["nodes_visited"] >= c["rays"] > 0 and c["boxes_tested"] >= c["nodes_visited"]
+        assert c["triangles_tested"] > 0
+
+
+@pytest.mark.parametrize("flags, code, message", [
+    (["--arity", "4"], 1, "--traversal cwbvh with --arity 4"),
+    (["--arity", "8", "--nodes", "quantized"], 1, "--traversal cwbvh with --nodes quantized"),
+    (["--arity", "8", "--stack-entry", "node_distance"], 1, "--traversal cwbvh with --stack-entry node_distance"),
+    (["--arity", "8", "--language", "slang"], 3, "GLSL only"),
+])
+def test_cwbvh_refuses_what_it_is_not(wbvh, clutter, flags, code, message):
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--traversal", "cwbvh", *flags, *SMALL,
+                 "--repeat", "1")
+    assert result.returncode == code, result.stderr
+    assert message in result.stderr
