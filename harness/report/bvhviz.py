@@ -15,7 +15,9 @@ from harness.scenes.ply import read_ply
 from harness.scenes.preview import aim_camera, triangle_mesh, save_and_close, pyvista
 
 LEVEL = 3  # 8 boxes: enough to see the split, few enough to tell apart
-CAPTION = f"illustrative top levels: the {2 ** LEVEL} boxes of level {LEVEL} of a median split on triangle centroids"
+CAPTION = (f"illustrative top levels: the {2 ** LEVEL} boxes of level {LEVEL} of a median split on triangle centroids; "
+           "one picture per scene for every method, as the CWBVH method's tree is the 8-wide one with its children "
+           "put in octant slots")
 
 
 def level_boxes(vertices: np.ndarray, faces: np.ndarray, level: int = LEVEL) -> list[tuple[np.ndarray, np.ndarray]]:

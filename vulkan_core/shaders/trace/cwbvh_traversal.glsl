@@ -123,9 +123,13 @@ void visit_node(bool wanted) {
 // triangles, one per lane per iteration.
 void traverse_round(bool has_ray) {
   while (true) {
-    // Counting kernels do not speculate: a lane with triangles in hand
-    // tests them before it opens another node (exact regression figures).
-    const bool opening = has_ray && has_node_hits() && !(COUNTERS && triangle_group.y != 0u);
+    // A lane with triangles in hand speculates (opens another node, pushing
+    // what it finds) only while half the stack is free, so postponed groups
+    // never take the room the descent needs. Counting kernels do not
+    // speculate: a lane tests its triangles before it opens another node,
+    // so its counts are its own ray's (exact regression figures).
+    const bool speculating = !COUNTERS && stack_size + 2u <= STACK_SIZE / 2u;
+    const bool opening = has_ray && has_node_hits() && (triangle_group.y == 0u || speculating);
     if (!subgroupAny(opening)) break;
     visit_node(opening);
     if (subgroupAll(!(has_ray && has_node_hits()) || triangle_group.y != 0u)) break;
