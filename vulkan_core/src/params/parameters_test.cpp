@@ -90,6 +90,36 @@ TEST(Parameters, LaunchesOfOneViewAreBounded) {
   }
 }
 
+// The CWBVH is 8-wide, has its own nodes and stack entries, and is GLSL only
+// (Slang: exit 3, unsupported rather than wrong).
+TEST(Parameters, CwbvhNamesWhatItCannotRunWith) {
+  auto error_of_run = [](auto change) -> std::pair<std::string, ExitCode> {
+    RunParameters v;
+    v.build.arity = 8;
+    v.trace.traversal = Traversal::kCwbvh;
+    change(v);
+    try {
+      check_parameters(v);
+    } catch (const Error& e) {
+      return {e.what(), e.code()};
+    }
+    return {"", ExitCode::kOk};
+  };
+  EXPECT_EQ(error_of_run([](RunParameters&) {}).first, "");
+  EXPECT_NE(error_of_run([](RunParameters& v) { v.build.arity = 4; }).first.find("--traversal cwbvh with --arity 4"),
+            std::string::npos);
+  EXPECT_NE(error_of_run([](RunParameters& v) { v.trace.nodes = NodeFormat::kQuantized; })
+                .first.find("--traversal cwbvh with --nodes quantized"),
+            std::string::npos);
+  EXPECT_NE(error_of_run([](RunParameters& v) { v.trace.stack_entry = StackEntry::kNodeDistance; })
+                .first.find("--traversal cwbvh with --stack-entry node_distance"),
+            std::string::npos);
+  EXPECT_EQ(error_of_run([](RunParameters& v) { v.trace.language = "slang"; }).second, ExitCode::kUnsupported);
+  RunParameters sorting_network;
+  sorting_network.build.arity = 4;
+  EXPECT_NO_THROW(check_parameters(sorting_network));
+}
+
 TEST(Parameters, JsonWriterFollowsTheKeys) {
   nlohmann::ordered_json trace;
   write_parameters(trace, default_parameters(), "trace", true);

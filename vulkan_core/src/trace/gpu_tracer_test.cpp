@@ -4,10 +4,12 @@
 
 #include <cmath>
 
+#include "../../tests/procedural_meshes.h"
 #include "common/error.h"
 #include "trace/embree_scene.h"
 #include "trace/embree_tracer.h"
 #include "trace/trace_bvh.h"
+#include "trace/verify.h"
 
 namespace wbvh {
 namespace {
@@ -141,6 +143,53 @@ TEST_F(GpuTracerTest, RefusesWorkgroupsTheDeviceCannotRun) {
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ExitCode::kUnsupported);
   }
+}
+
+// Random triangles seen from inside their cloud: every primary and secondary
+// hit of the CWBVH traversal is Embree's on the same rays, in both kernel
+// modes, with the counting kernel too (it does not speculate).
+TEST_F(GpuTracerTest, CwbvhHitsAreEmbreesOnTheSameRays) {
+  Mesh mesh;
+  mesh.triangles = test::random_triangles(20000, 23);
+  mesh.bounds = {mesh.triangles[0].v0x, mesh.triangles[0].v0y, mesh.triangles[0].v0z,
+                 mesh.triangles[0].v0x, mesh.triangles[0].v0y, mesh.triangles[0].v0z};
+  for (const gpu::Triangle& t : mesh.triangles)
+    for (const float* v = &t.v0x; v < &t.v0x + 9; v += 3) {
+      mesh.bounds = {std::min(mesh.bounds.min_x, v[0]), std::min(mesh.bounds.min_y, v[1]),
+                     std::min(mesh.bounds.min_z, v[2]), std::max(mesh.bounds.max_x, v[0]),
+                     std::max(mesh.bounds.max_y, v[1]), std::max(mesh.bounds.max_z, v[2])};
+    }
+  BuildConfig build;
+  build.arity = 8;
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.cwbvh = true});
+  const EmbreeScene embree(mesh.triangles, 1);
+  const View view{"inside", {0.1f, 0.1f, 0.1f}, {0.9f, 0.8f, 0.9f}, {0, 1, 0}, 80.0f};
+  for (const KernelMode kernel : {KernelMode::kSeparated, KernelMode::kSingle})
+    for (const bool counters : {false, true}) {
+      SCOPED_TRACE(to_string(kernel) + (counters ? " kernel, counting" : " kernel"));
+      TraceConfig config;
+      config.traversal = Traversal::kCwbvh;
+      config.kernel = kernel;
+      config.counters = counters;
+      config.resolution = {24, 16};
+      config.spp = 1;
+      config.bounces = 2;
+      config.record = true;
+      GpuTracer tracer(context, pipelines, bvh.nodes(config), bvh.triangles(config), 8, ray_offset_for(mesh), config);
+      const RenderResult r = tracer.render(view);
+      EXPECT_EQ(r.stack_overflows, 0u);
+      std::uint64_t hits = 0;
+      for (std::size_t slot = 0; slot < r.rays.size(); ++slot) {
+        std::vector<RTCRayHit> reference = EmbreeScene::to_embree(r.rays[slot]);
+        embree.intersect(reference, false);
+        const HitAgreement a =
+            compare_hits(r.rays[slot], r.hits[slot], reference, bvh.triangle_ids(config), 1e-4, "launch");
+        EXPECT_EQ(a.disagreements, 0u) << a.first_disagreement;
+        for (const gpu::Hit& h : r.hits[slot]) hits += h.triangle != gpu::kInvalidIndex;
+      }
+      EXPECT_GT(hits, 24u * 16u / 2u);  // most rays hit something: the test means something
+    }
+  EXPECT_EQ(validation_message_count(), 0u);
 }
 
 // The CWBVH is 8-wide and its traversal GLSL only (Slang: exit 3).
