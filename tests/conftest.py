@@ -35,7 +35,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
                  "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
                  "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--fetch-threshold",
-                 "--persistent-workgroups", "--backend", "--stack-entry", "--build-repeat",
+                 "--persistent-workgroups", "--backend", "--stack-entry", "--traversal", "--build-repeat",
                  "--min-sample-ms"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
