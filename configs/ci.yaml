@@ -20,4 +20,5 @@ methods:
   Wide4 quantized: {arity: 4, nodes: quantized}  # 8-bit child boxes (beyond the paper)
   Wide6: {arity: 6}
   Wide8: {arity: 8}
+  Wide8 CWBVH: {arity: 8, traversal: cwbvh}  # compressed 8-wide nodes, octant-ordered children (Ylitie et al. 2017)
   Ray query: {arity: 2, backend: ray_query}  # the driver's structures and ray queries (beyond the paper; arity: every method names one, the driver ignores it)

@@ -176,7 +176,7 @@ def test_the_shipped_configs_load(tmp_path):
     assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 6 * 2
     # Staged studies: per stage scenes x methods x values; Embree (the demo's CPU reference)
     # and the driver's ray queries, which build and traverse their own, once.
-    assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (5 * 2 + 2)] * 3
-    assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * (5 * 6 + 1),
-                                                                                         5 * (5 * 9 + 1),
-                                                                                         5 * (5 * 2 + 1)]
+    assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (6 * 2 + 2)] * 3
+    assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * (6 * 6 + 1),
+                                                                                         5 * (6 * 9 + 1),
+                                                                                         5 * (6 * 2 + 1)]

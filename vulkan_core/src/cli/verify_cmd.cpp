@@ -97,9 +97,11 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json results = nlohmann::ordered_json::array();
     bool passed = true;
     std::optional<TraceBvh> bvh;
-    const bool quantized = std::any_of(variants.begin(), variants.end(), [](const RunParameters& v) {
-      return v.trace.nodes == NodeFormat::kQuantized;
-    });
+    NodeEncodings encodings;
+    for (const RunParameters& v : variants) {
+      encodings.quantized = encodings.quantized || v.trace.nodes == NodeFormat::kQuantized;
+      encodings.cwbvh = encodings.cwbvh || v.trace.traversal == Traversal::kCwbvh;
+    }
     std::optional<BuildConfig> built;
     // The driver's hits name the mesh's own triangle order.
     std::optional<RayQueryScene> driver_scene;
@@ -113,14 +115,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       const TraceConfig& config = v.trace;
       if (!ray_query && (!built || !(*built == v.build))) {
         bvh.reset();
-        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build, quantized));
+        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build,
+                                    {encodings.quantized, encodings.cwbvh && v.build.arity == gpu::kCwbvhArity}));
         built = v.build;
       }
       GpuTracer tracer = ray_query ? GpuTracer(session.context, session.pipelines, *driver_scene, ray_offset_for(mesh),
                                                config)
-                                   : GpuTracer(session.context, session.pipelines, bvh->nodes(config.nodes),
-                                               *bvh->build.bvh.triangles, v.build.arity, ray_offset_for(mesh), config);
-      const std::vector<std::uint32_t>& triangle_ids = ray_query ? mesh_order : bvh->wide.triangle_ids;
+                                   : GpuTracer(session.context, session.pipelines, bvh->nodes(config),
+                                               bvh->triangles(config), v.build.arity, ray_offset_for(mesh), config);
+      const std::vector<std::uint32_t>& triangle_ids = ray_query ? mesh_order : bvh->triangle_ids(config);
       HitAgreement primary, secondary;
       std::uint64_t issued = 0, finished = 0, overflows = 0;
       for (const View& view : views) {

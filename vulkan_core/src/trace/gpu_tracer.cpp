@@ -21,10 +21,12 @@ std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
 }
 
 // Validated, and refused before any work if the device cannot run it.
-TraceConfig checked(const Context& context, const TraceConfig& config, bool ray_query) {
+TraceConfig checked(const Context& context, const TraceConfig& config, std::uint32_t arity, bool ray_query) {
   validate(config);
   if (ray_query && config.language != "glsl")
     throw Error("--backend ray_query: the ray query kernels are GLSL only, not --language " + config.language);
+  if (!ray_query && config.traversal == Traversal::kCwbvh && arity != gpu::kCwbvhArity)
+    throw Error("--traversal cwbvh with --arity " + std::to_string(arity) + ": the CWBVH is 8-wide (use --arity 8)");
   check_workgroup_supported(context, config.workgroup);
   if (!context.capabilities().buffer_device_address || !context.capabilities().shader_int64)
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
@@ -110,7 +112,7 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
                      VkDeviceAddress nodes_address, const Buffer& triangles, std::uint32_t arity, bool ray_query,
                      float ray_offset, const TraceConfig& config)
     : context_(context),
-      config_(checked(context, config, ray_query)),
+      config_(checked(context, config, arity, ray_query)),
       nodes_(nodes),
       nodes_address_(nodes_address),
       triangles_(triangles),
@@ -134,15 +136,18 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
   // The ray query kernels take only the workgroup: the rest is the wide BVH's.
   const std::vector<std::uint32_t> traversal =
       ray_query ? stage : traversal_specialization(config_, arity, fetch_threshold_);
-  // Kernel names: trace/[slang/]{single,traverse}[_ray_query][_clock].
-  const std::string folder = config_.language == "slang" ? "trace/slang/" : "trace/";
+  // Kernel names: trace/[slang/|cwbvh_]{single,traverse}[_ray_query][_clock]
+  // (the CWBVH kernels are GLSL only).
+  const std::string kernels = config_.traversal == Traversal::kCwbvh ? "trace/cwbvh_"
+                              : config_.language == "slang"          ? "trace/slang/"
+                                                                     : "trace/";
   const std::string variant = std::string(ray_query ? "_ray_query" : "") + (shader_clock_ ? "_clock" : "");
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {
-    single_ = &pipelines.get({folder + "single" + variant, traversal, gpu::kTraceBufferCount, push});
+    single_ = &pipelines.get({kernels + "single" + variant, traversal, gpu::kTraceBufferCount, push});
   } else {
     generate_ = &pipelines.get({"trace/generate", stage, gpu::kTraceBufferCount, push});
-    traverse_ = &pipelines.get({folder + "traverse" + variant, traversal, gpu::kTraceBufferCount, push});
+    traverse_ = &pipelines.get({kernels + "traverse" + variant, traversal, gpu::kTraceBufferCount, push});
     shade_ = &pipelines.get({"trace/shade", stage, gpu::kTraceBufferCount, push});
   }
 }

@@ -4,10 +4,12 @@
 
 #include <cmath>
 
+#include "../../tests/procedural_meshes.h"
 #include "common/error.h"
 #include "trace/embree_scene.h"
 #include "trace/embree_tracer.h"
 #include "trace/trace_bvh.h"
+#include "trace/verify.h"
 
 namespace wbvh {
 namespace {
@@ -37,21 +39,27 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
   for (std::uint32_t arity : {2u, 8u}) {
     BuildConfig build;
     build.arity = arity;
-    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, /*quantized=*/true);
-    for (const auto& [kernel, nodes] : {std::pair{KernelMode::kSeparated, NodeFormat::kFull},
-                                       {KernelMode::kSingle, NodeFormat::kFull},
-                                       {KernelMode::kSeparated, NodeFormat::kQuantized},
-                                       {KernelMode::kSingle, NodeFormat::kQuantized}}) {
-      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, arity " + std::to_string(arity));
+    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.quantized = true, .cwbvh = arity == 8});
+    using K = KernelMode;
+    using N = NodeFormat;
+    using T = Traversal;
+    for (const auto& [kernel, nodes, traversal] :
+         {std::tuple{K::kSeparated, N::kFull, T::kSortingNetwork}, {K::kSingle, N::kFull, T::kSortingNetwork},
+          {K::kSeparated, N::kQuantized, T::kSortingNetwork}, {K::kSingle, N::kQuantized, T::kSortingNetwork},
+          {K::kSeparated, N::kFull, T::kCwbvh}, {K::kSingle, N::kFull, T::kCwbvh}}) {
+      if (traversal == T::kCwbvh && arity != 8) continue;
+      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, " + to_string(traversal) +
+                   ", arity " + std::to_string(arity));
       TraceConfig config;
       config.kernel = kernel;
       config.nodes = nodes;
+      config.traversal = traversal;
       config.resolution = {16, 12};
       config.spp = 2;
       config.bounces = 1;
       config.record = true;
       config.workgroup = {8, 4};
-      GpuTracer tracer(context, pipelines, bvh.nodes(nodes), *bvh.build.bvh.triangles, arity, ray_offset_for(mesh),
+      GpuTracer tracer(context, pipelines, bvh.nodes(config), bvh.triangles(config), arity, ray_offset_for(mesh),
                        config);
       const RenderResult r = tracer.render(kView);
       ASSERT_EQ(r.launches.size(), 4u);
@@ -98,7 +106,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
   BuildConfig build;
   build.arity = 2;
   build.max_leaf_size = 1;
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {});
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 1;
@@ -118,7 +126,7 @@ TEST_F(GpuTracerTest, StackOverflowIsCounted) {
 
 TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
   TraceConfig config;
   config.resolution = {8, 8};
   config.spp = 3;
@@ -134,12 +142,81 @@ TEST_F(GpuTracerTest, EmbreeBackendRendersTheSameImage) {
 
 TEST_F(GpuTracerTest, RefusesWorkgroupsTheDeviceCannotRun) {
   const Mesh mesh = squares(0);
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, false);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
   TraceConfig config;
   config.workgroup = {context.properties().limits.maxComputeWorkGroupInvocations + 1, 1};
   try {
     GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 4, 0.0f, config);
     FAIL() << "accepted an impossible workgroup";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ExitCode::kUnsupported);
+  }
+}
+
+// Random triangles seen from inside their cloud: every primary and secondary
+// hit of the CWBVH traversal is Embree's on the same rays, in both kernel
+// modes, with the counting kernel too (it does not speculate).
+TEST_F(GpuTracerTest, CwbvhHitsAreEmbreesOnTheSameRays) {
+  Mesh mesh;
+  mesh.triangles = test::random_triangles(20000, 23);
+  mesh.bounds = {mesh.triangles[0].v0x, mesh.triangles[0].v0y, mesh.triangles[0].v0z,
+                 mesh.triangles[0].v0x, mesh.triangles[0].v0y, mesh.triangles[0].v0z};
+  for (const gpu::Triangle& t : mesh.triangles)
+    for (const float* v = &t.v0x; v < &t.v0x + 9; v += 3) {
+      mesh.bounds = {std::min(mesh.bounds.min_x, v[0]), std::min(mesh.bounds.min_y, v[1]),
+                     std::min(mesh.bounds.min_z, v[2]), std::max(mesh.bounds.max_x, v[0]),
+                     std::max(mesh.bounds.max_y, v[1]), std::max(mesh.bounds.max_z, v[2])};
+    }
+  BuildConfig build;
+  build.arity = 8;
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.cwbvh = true});
+  const EmbreeScene embree(mesh.triangles, 1);
+  const View view{"inside", {0.1f, 0.1f, 0.1f}, {0.9f, 0.8f, 0.9f}, {0, 1, 0}, 80.0f};
+  for (const KernelMode kernel : {KernelMode::kSeparated, KernelMode::kSingle})
+    for (const bool counters : {false, true}) {
+      SCOPED_TRACE(to_string(kernel) + (counters ? " kernel, counting" : " kernel"));
+      TraceConfig config;
+      config.traversal = Traversal::kCwbvh;
+      config.kernel = kernel;
+      config.counters = counters;
+      config.resolution = {24, 16};
+      config.spp = 1;
+      config.bounces = 2;
+      config.record = true;
+      GpuTracer tracer(context, pipelines, bvh.nodes(config), bvh.triangles(config), 8, ray_offset_for(mesh), config);
+      const RenderResult r = tracer.render(view);
+      EXPECT_EQ(r.stack_overflows, 0u);
+      std::uint64_t hits = 0;
+      for (std::size_t slot = 0; slot < r.rays.size(); ++slot) {
+        std::vector<RTCRayHit> reference = EmbreeScene::to_embree(r.rays[slot]);
+        embree.intersect(reference, false);
+        const HitAgreement a =
+            compare_hits(r.rays[slot], r.hits[slot], reference, bvh.triangle_ids(config), 1e-4, "launch");
+        EXPECT_EQ(a.disagreements, 0u) << a.first_disagreement;
+        for (const gpu::Hit& h : r.hits[slot]) hits += h.triangle != gpu::kInvalidIndex;
+      }
+      EXPECT_GT(hits, 24u * 16u / 2u);  // most rays hit something: the test means something
+    }
+  EXPECT_EQ(validation_message_count(), 0u);
+}
+
+// The CWBVH is 8-wide and its traversal GLSL only (Slang: exit 3).
+TEST_F(GpuTracerTest, CwbvhRefusesOtherAritiesAndSlang) {
+  const Mesh mesh = squares(0);
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
+  TraceConfig config;
+  config.traversal = Traversal::kCwbvh;
+  try {
+    GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 4, 0.0f, config);
+    FAIL() << "accepted arity 4";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--arity 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("--traversal cwbvh"), std::string::npos) << e.what();
+  }
+  config.language = "slang";
+  try {
+    GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 8, 0.0f, config);
+    FAIL() << "accepted slang";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ExitCode::kUnsupported);
   }

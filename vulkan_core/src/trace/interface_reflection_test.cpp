@@ -176,7 +176,8 @@ TEST(InterfaceReflection, EveryGlslAndSlangTraceKernelIsEmbedded) {
                              "trace/single_clock", "trace/slang/traverse", "trace/slang/traverse_clock",
                              "trace/slang/single", "trace/slang/single_clock", "trace/traverse_ray_query",
                              "trace/traverse_ray_query_clock", "trace/single_ray_query",
-                             "trace/single_ray_query_clock"})
+                             "trace/single_ray_query_clock", "trace/cwbvh_traverse", "trace/cwbvh_traverse_clock",
+                             "trace/cwbvh_single", "trace/cwbvh_single_clock"})
     EXPECT_TRUE(names.count(kernel)) << kernel;
 }
 
