@@ -1,4 +1,4 @@
-# CI smoke sweep: every GLSL arity (and the quantized 4-wide nodes, and the driver's ray queries) on two small scenes, on lavapipe in well under 5 minutes.
+# CI smoke sweep: every GLSL arity (and the quantized 4-wide nodes, the CWBVH and the driver's ray queries) on two small scenes, on lavapipe in well under 5 minutes.
 name: ci
 scenes:
   - {kind: interior, triangles: 10000, seed: 1}
