@@ -1,5 +1,6 @@
 """Traversal benchmark (`make bench-trace`): MRays/s of primary and secondary
 rays for every arity, both kernel modes and both node layouts (full, quantized),
+and the CWBVH (8-wide, compressed, octant-ordered; --traversal cwbvh) in both kernel modes,
 beside Embree 3 tracing the same
 paths on the host in the same run, as ratios (each variant against an Embree run made just before it, in
 several rounds, the median ratio reported, so that a shared machine's
@@ -76,6 +77,8 @@ def main() -> None:
     parser.add_argument("--arity", default="2,4,6,8")
     parser.add_argument("--kernel", default="separated,single")
     parser.add_argument("--nodes", default="full,quantized")
+    parser.add_argument("--cwbvh", action=argparse.BooleanOptionalAction, default=True,
+                        help="also the CWBVH traversal (arity 8) in each kernel mode")
     parser.add_argument("--workgroup", default="32x2")
     parser.add_argument("--resolution", default="256x256")
     parser.add_argument("--spp", type=int, default=1)
@@ -104,18 +107,21 @@ def main() -> None:
     # The machine may be shared and its load may change during the sweep, so
     # every variant is compared with an Embree run made right before it.
     rows, embree_runs = [], []
-    variants = [(arity, kernel, nodes) for arity in args.arity.split(",") for kernel in args.kernel.split(",")
-                for nodes in args.nodes.split(",")]
-    for arity, kernel, nodes in variants:
+    variants = [(int(arity), kernel, nodes, "sorting_network") for arity in args.arity.split(",")
+                for kernel in args.kernel.split(",") for nodes in args.nodes.split(",")]
+    if args.cwbvh:
+        variants += [(8, kernel, "full", "cwbvh") for kernel in args.kernel.split(",")]
+    for arity, kernel, nodes, traversal in variants:
         pairs = []
         for _ in range(args.rounds):
             embree = run(args.wbvh, scene, {**settings, "arity": 4, "backend": "embree"}, args.timeout)["trace"]
-            doc = run(args.wbvh, scene, {**settings, "arity": int(arity), "kernel": kernel, "nodes": nodes,
-                                         "workgroup": args.workgroup}, args.timeout)
+            doc = run(args.wbvh, scene, {**settings, "arity": arity, "kernel": kernel, "nodes": nodes,
+                                         "traversal": traversal, "workgroup": args.workgroup}, args.timeout)
             pairs.append((embree, doc["trace"]))
             embree_runs.append({kind: embree[kind]["mrps"] for kind in ("primary", "secondary")})
         t = doc["trace"]
         row = {"arity": doc["build"]["arity"], "kernel": t["kernel"], "nodes": t["nodes"]["format"],
+               "traversal": t["traversal"],
                "workgroup": t["workgroup"], "stack_entry": t["stack_entry"],
                "dispatch": t["dispatch"], "timing": t["timing"], "clock": t["clock"],
                "min_sample_ms": t["min_sample_ms"], "renders_per_sample": [v["renders_per_sample"] for v in t["views"]]}
@@ -126,7 +132,7 @@ def main() -> None:
                          "ratio_to_embree": statistics.median(g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs),
                          "ratio_per_round": [g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs]}
         rows.append(row)
-        print(f"arity {arity} {kernel} {nodes}: primary {row['primary']['mrps']:.3f} "
+        print(f"arity {arity} {kernel} {nodes} {traversal}: primary {row['primary']['mrps']:.3f} "
               f"({row['primary']['ratio_to_embree']:.2f}x), secondary {row['secondary']['mrps']:.3f} "
               f"({row['secondary']['ratio_to_embree']:.2f}x) MRays/s", file=sys.stderr)
     embree_median = {kind: statistics.median(r[kind] for r in embree_runs) for kind in ("primary", "secondary")}
@@ -142,6 +148,7 @@ def main() -> None:
                    "runs": embree_runs},
         "variants": rows,
         "best": {"arity": best["arity"], "kernel": best["kernel"], "nodes": best["nodes"],
+                 "traversal": best["traversal"],
                  "primary_ratio": best["primary"]["ratio_to_embree"],
                  "secondary_ratio": best["secondary"]["ratio_to_embree"]},
     }
@@ -158,12 +165,12 @@ def main() -> None:
     print(f"Embree {summary['embree']['threads']} threads ({summary['embree']['api']}), median of its runs: primary "
           f"{embree_median['primary']:.3f}, secondary {embree_median['secondary']:.3f} MRays/s")
     print(f"ratios: median over {args.rounds} rounds of (variant / the Embree run just before it)")
-    print(f"{'arity':>5} {'kernel':>10} {'nodes':>10} {'primary':>9} {'x Embree':>9} {'secondary':>10} {'x Embree':>9}")
+    print(f"{'arity':>5} {'kernel':>10} {'nodes':>10} {'traversal':>15} {'primary':>9} {'x Embree':>9} {'secondary':>10} {'x Embree':>9}")
     for r in rows:
-        print(f"{r['arity']:>5} {r['kernel']:>10} {r['nodes']:>10} {r['primary']['mrps']:>9.3f}"
+        print(f"{r['arity']:>5} {r['kernel']:>10} {r['nodes']:>10} {r['traversal']:>15} {r['primary']['mrps']:>9.3f}"
               f" {r['primary']['ratio_to_embree']:>9.2f}"
               f" {r['secondary']['mrps']:>10.3f} {r['secondary']['ratio_to_embree']:>9.2f}")
-    print(f"best: arity {best['arity']} {best['kernel']} {best['nodes']} nodes (primary {best['primary']['ratio_to_embree']:.2f}x, "
+    print(f"best: arity {best['arity']} {best['kernel']} {best['nodes']} nodes {best['traversal']} (primary {best['primary']['ratio_to_embree']:.2f}x, "
           f"secondary {best['secondary']['ratio_to_embree']:.2f}x Embree)")
 
 
