@@ -173,7 +173,7 @@ def test_run_keys_are_stable_and_follow_the_parameters(tmp_path):
 
 def test_the_shipped_configs_load(tmp_path):
     loaded = {name: load_config(REPO / "configs" / f"{name}.yaml").config for name in ("demo", "paper")}
-    assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 6 * 2
+    assert len(expand(load_config(REPO / "configs" / "ci.yaml"))) == 7 * 2
     # Staged studies: per stage scenes x methods x values; Embree (the demo's CPU reference)
     # and the driver's ray queries, which build and traverse their own, once.
     assert [stage_count(loaded["demo"], stage) for stage in loaded["demo"].stages] == [3 * (6 * 2 + 2)] * 3
