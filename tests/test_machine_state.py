@@ -238,7 +238,7 @@ def test_a_high_load_on_a_cpu_driver_is_warned_about_with_its_threshold(tmp_path
     config = tmp_path / "cpu.yaml"
     config.write_text(SMALL.replace("Wide4: {arity: 4}", "Wide4: {arity: 4}\nsweep: {ct: [1, 2]}"))
     rows = []
-    for index, (run, load) in enumerate(zip(expand(load_config(config)), ("0.40", "3.70"))):
+    for index, (run, load) in enumerate(zip(expand(load_config(config)), ("2.10", "3.70"))):
         root = fake_root(tmp_path / str(index), cpufreq=False)
         (root / "proc" / "loadavg").write_text(f"{load} 1.0 1.0 1/300 999\n")
         state = {**record({"PATH": ""}, root)}
@@ -249,5 +249,5 @@ def test_a_high_load_on_a_cpu_driver_is_warned_about_with_its_threshold(tmp_path
         rows += flatten_run(outcome, PROVENANCE, 0.25)
     frame = pd.DataFrame(rows).assign(source="lavapipe", machine_before_cpus_usable=2, machine_after_cpus_usable=2)
     assert machine_warnings(frame) == [
-        "lavapipe: the 1-minute load average exceeded 1 per usable CPU before or after 1 of 2 runs (up to 3.7): "
+        "lavapipe: the 1-minute load average exceeded 1.5 per usable CPU before or after 1 of 2 runs (up to 3.7): "
         "other work competed for the CPUs the driver runs on."]

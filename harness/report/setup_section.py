@@ -20,8 +20,10 @@ from harness.results_query import (RUN_IDENTITY, Study, configuration_text, is_t
 UNSTABLE_LISTED = 10  # the worst; the CSV beside the report lists them all
 GAPS_LISTED = 40
 # A CPU driver's run competed for the CPUs when the 1-minute load average before or after
-# it exceeds this many runnable tasks per usable CPU (the run itself keeps at most one per CPU busy).
-HIGH_LOAD_PER_CPU = 1.0
+# it exceeds this many runnable tasks per usable CPU. The sweep itself keeps every CPU busy
+# (the demo alone read 1.76-2.11 on 2 vCPUs), so only what is well past one per CPU says
+# that other work ran beside it.
+HIGH_LOAD_PER_CPU = 1.5
 MACHINE_BEFORE, MACHINE_AFTER = "machine_before_", "machine_after_"
 
 
