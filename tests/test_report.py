@@ -218,3 +218,21 @@ def test_the_drivers_ray_queries_stand_beside_ours_without_our_statistics():
     assert ct and ct[0][-1] == "the driver's structure is opaque: no c_t"
     assert "Ray query: the driver's structure is opaque" in driver_structures_note(both)
     assert driver_structures_note(frame) == ""
+
+
+def test_table1_states_the_stack_the_core_ran():
+    """Stack bytes per ray: the core's resolved entry count where the results have it (the
+    parameter 0 means 64 in GLSL, 96 in Slang), at 4 bytes per node entry and 8 with entry
+    distances or the CWBVH's node-group entries."""
+    from types import SimpleNamespace
+
+    from harness.report.tables import _stack_bytes
+
+    def row(**values):
+        return SimpleNamespace(**{"stack_size": 0, "language": "glsl", "stack_entry": "node",
+                                  "traversal": "sorting_network", "trace_stack_size": float("nan"), **values})
+
+    assert _stack_bytes(row()) == 256
+    assert _stack_bytes(row(language="slang")) == 384
+    assert _stack_bytes(row(stack_entry="node_distance", trace_stack_size=64.0)) == 512
+    assert _stack_bytes(row(traversal="cwbvh", stack_size=32)) == 256

@@ -43,6 +43,18 @@ DRIVER_STRUCTURE = "the driver's structure is opaque"
 SETTING_NAMES = {"ct": "$c_t$", "workgroup": "workgroup", "kernel": "kernel"}
 
 
+def _stack_bytes(row) -> int:
+    """A traversal's stack per ray: its entries (trace.stack_size, the core's default
+    resolved, where the results have it; else the parameter, 0 meaning the paper's 64 in
+    GLSL and 96 in Slang) times 4-byte node entries, or 8 bytes with entry distances and
+    for the CWBVH's node-group entries."""
+    entries = getattr(row, "trace_stack_size", float("nan"))
+    if pd.isna(entries):
+        entries = row.stack_size or (96 if row.language == "slang" else 64)
+    wide_entries = row.stack_entry == "node_distance" or getattr(row, "traversal", "") == "cwbvh"
+    return int(entries) * (8 if wide_entries else 4)
+
+
 def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Registers, local and shared memory of the traversal shader per method and kernel
     mode, where the driver reports them; other workgroup sizes only where they differ.
@@ -88,7 +100,7 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
                                  Cell(f"{why} (the driver traverses: no stack of ours)", colspan=3))))
             else:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
-                                 Cell(f"{why} (the traversal stack: {4 * int(row.stack_size)} bytes by design)",
+                                 Cell(f"{why} (the traversal stack: {_stack_bytes(row)} bytes by design)",
                                       colspan=3))))
     return Table(
         "Table 1",
