@@ -3,9 +3,10 @@
 # red_autumn_forest), 8 views, 15 spp, 8 bounces, 1920x1080, c_i = 2, in three stages:
 # c_t 1..6 at each method's reference workgroup (32x2, 32x32 for Wide6), then the nine
 # workgroup sizes at each method's best c_t (Table 2's rule), then both kernel modes at the
-# best c_t and workgroup (Table 3's rule): 375 runs instead of the full product's
-# 2,700 (put the three lists under sweep: instead of stages: for that), and one run per
-# scene of the driver's ray queries, which the stages do not vary.
+# best c_t and workgroup (Table 3's rule): at most 525 runs (the dry run's count, which
+# README.md states) instead of the full product's 3,240 (put the three lists under sweep:
+# instead of stages: for that), and one run per scene of the driver's ray queries, which
+# the stages do not vary.
 name: paper
 scenes:
   - {kind: interior, triangles: 1040000, seed: 1, name: bistro_int}

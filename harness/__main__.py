@@ -149,7 +149,8 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
 def _sweep(args: argparse.Namespace) -> int:
     from harness.config import load_config
     from harness.store import StoreLocked
-    from harness.sweep import ExecutorUnavailable, SweepOptions, print_plan, run_sweep
+    from harness.runner import ExecutorUnavailable
+    from harness.sweep import SweepOptions, print_plan, run_sweep
 
     if args.scheduler and args.executor != "dask":
         error_console.print("--scheduler is for --executor dask")

@@ -60,6 +60,42 @@ class Constraint:
         return bool(_evaluate(ast.parse(self.rule, mode="eval").body, values))
 
 
+@dataclass(frozen=True)
+class Variant:
+    """A traversal variant or backend of the core's registry (src/trace/variants.json): the
+    parameter whose value selects it, the languages it has kernels in (none: a host backend,
+    or one traced by another parameter's variant, traced_by), and the values it requires."""
+
+    name: str
+    parameter: str
+    languages: tuple[str, ...]
+    requires: Mapping[str, tuple[tuple[Any, ...], str]]  # parameter -> (allowed values, why)
+    traced_by: str | None
+
+    def problems(self, values: Mapping[str, Any]) -> list[tuple[str, str]]:
+        """(parameter, message) for each value of `values` this variant cannot run with."""
+        found = []
+        for key, (allowed, why) in self.requires.items():
+            if key in values and values[key] not in allowed:
+                found.append((key, f"{self.parameter}: {self.name} requires {key} "
+                                   f"{' or '.join(map(str, allowed))} ({why}), not {values[key]}"))
+        language = values.get("language")
+        if self.languages and language is not None and language not in self.languages:
+            found.append(("language", f"{self.parameter}: {self.name} has no {language} kernels "
+                                      f"({' and '.join(self.languages)} only)"))
+        return found
+
+
+def variant_problems(values: Mapping[str, Any]) -> list[tuple[str, str]]:
+    """(parameter, message) for each value a method's backend, or the traversal variant it
+    traces with, cannot run with: the core's own rules (check_variant), at config load."""
+    backend = VARIANTS[("backend", values["backend"])]
+    problems = backend.problems(values)
+    if backend.traced_by is not None:
+        problems += VARIANTS[(backend.traced_by, values[backend.traced_by])].problems(values)
+    return problems
+
+
 def _load() -> tuple[dict[str, Parameter], tuple[Constraint, ...]]:
     table = json.loads(TABLE_FILE.read_text())
     parameters = {}
@@ -77,7 +113,18 @@ def _load() -> tuple[dict[str, Parameter], tuple[Constraint, ...]]:
     return parameters, tuple(Constraint(**constraint) for constraint in table["constraints"])
 
 
+def _load_variants() -> dict[tuple[str, str], Variant]:
+    variants = {}
+    for entry in json.loads(TABLE_FILE.read_text())["variants"]:
+        requires = {key: (tuple(rule["values"]), rule["why"]) for key, rule in entry["requires"].items()}
+        variants[(entry["parameter"], entry["name"])] = Variant(entry["name"], entry["parameter"],
+                                                                tuple(entry["languages"]), requires,
+                                                                entry["traced_by"])
+    return variants
+
+
 CORE_PARAMETERS, CONSTRAINTS = _load()
+VARIANTS = _load_variants()  # (parameter, name) -> Variant
 
 
 def wbvh_flags(values: Mapping[str, Any], command: str) -> list[str]:

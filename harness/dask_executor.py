@@ -33,9 +33,8 @@ from rich.markup import escape
 
 from harness.core_output import IMAGES, SCENE, TRACE
 from harness.hashing import sha256_file
-from harness.runner import Outcome, Status, Task, execute, find_wbvh
+from harness.runner import ExecutorUnavailable, Outcome, Status, Task, execute, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
-from harness.sweep import ExecutorUnavailable
 
 GPU = "GPU"  # the resource each worker has one of, and each run asks for
 DEVICE_ENV, CACHE_ENV = "WBVH_DEVICE", "WBVH_WORKER_CACHE"

@@ -22,7 +22,7 @@ from harness.stats import Summary, summarize
 RESULTS_FILE = "results.parquet"
 STATUS_FILE = "status.parquet"
 STUDY_FILE = "study.json"  # harness.study writes it
-PICTURES_FILE = "pictures.json"  # Figure 4's renders (harness.sweep.render_pictures): scene -> image
+PICTURES_FILE = "pictures.json"  # Figure 4's renders (harness.pictures.render_pictures): scene -> image
 # What makes a table a results table (status.parquet, say, has no device or view columns).
 RESULTS_COLUMNS = ("run_key", "binary_sha256", "finished_at", "scene", "method", DEVICE_NAME, SCENE_SHA256, "view",
                    "ray_kind", VIEW_MS, VIEW_RAYS)

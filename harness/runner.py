@@ -32,6 +32,12 @@ from harness.scenes.scene_cache import PreparedScene
 EXIT_CODE_NAMES = {0: "ok", 1: "error", 2: "usage", 3: "unsupported", 4: "check failed", 10: "fence timeout",
                    11: "device lost", 12: "out of memory"}
 EXIT_UNSUPPORTED = 3
+
+
+class ExecutorUnavailable(Exception):
+    """The executor cannot run anything (no scheduler, or no worker fit to run)."""
+
+
 STDERR_TAIL_CHARS = 2000
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 

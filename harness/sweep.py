@@ -5,72 +5,28 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
-import subprocess
-from collections import Counter
-from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, ContextManager, Iterator, Literal
+from typing import ContextManager
 
 import pandas as pd
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
 from rich.table import Table
 
-from harness.atomic_files import atomic_write
-from harness.config.runs import Run, expand, keyed
+from harness.batch import Batch, SweepOptions, SweepSummary
+from harness.config.runs import Run, expand
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig, Stage
 from harness.core_output import DEVICE_NAME
+from harness.devices import expand_on_devices, local_device_names, on_device, pinned_to, study_devices
 from harness.hashing import sha256_file
-from harness.results_query import PICTURES_FILE, RUN_IDENTITY, resolve, results_file, study_records
-from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
-from harness.scenes import DEFAULT_CACHE_DIR
-from harness.scenes.scene_cache import PreparedScene, prepare
-from harness.store import Provenance, ResultStore, flatten_run
-from harness.study import (STUDY_FILE, MixedDevices, StagePlan, choose_on_device, is_cpu_backend, method_values,
-                           plan_stage, runs_core_traversal, stage_count, stage_parameter, study_record, study_reference,
-                           write_study)
+from harness.pictures import render_pictures, study_reference_of
+from harness.results_query import RUN_IDENTITY, results_file
+from harness.runner import Executor, LocalExecutor, find_wbvh
+from harness.store import Provenance, ResultStore
+from harness.study import (MixedDevices, StagePlan, choose_on_device, plan_stage, stage_count, stage_parameter,
+                           study_record, write_study)
 
-FAILURES = (Status.FAILED, Status.TIMEOUT)
-
-
-class ExecutorUnavailable(Exception):
-    """The executor cannot run anything (no scheduler, or no worker fit to run)."""
-
-
-@dataclass(frozen=True)
-class SweepOptions:
-    wbvh: Path | None = None
-    results_dir: Path = Path("results")
-    cache_dir: Path = DEFAULT_CACHE_DIR
-    fail_fast: bool = False
-    rerun_failed: bool = False
-    executor: Literal["local", "dask"] = "local"
-    scheduler: str | None = None  # dask: tcp://HOST:PORT; None starts a LocalCluster here
-
-
-@dataclass
-class SweepSummary:
-    counts: Counter = field(default_factory=Counter)  # status (and "skipped") -> runs
-    stopped: bool = False  # by --fail-fast: later stages do not run
-    run_keys: set[str] = field(default_factory=set)  # every run of the config
-    not_done: set[str] = field(default_factory=set)  # run keys that failed or timed out with this binary, now or before
-
-    @property
-    def ok(self) -> bool:
-        return not self.not_done
-
-
-def describe(run: Run) -> str:
-    p = run.parameters
-    if is_cpu_backend(p.model_dump()):
-        return f"{run.scene.label} / {run.method}: Embree on the host CPU"
-    if not runs_core_traversal(p.model_dump()):
-        return f"{run.scene.label} / {run.method}: the driver's ray queries, {p.kernel}, wg {p.workgroup}"
-    return (f"{run.scene.label} / {run.method}: arity {p.arity}, {p.language}, {p.nodes} nodes, {p.kernel}, "
-            f"wg {p.workgroup}, ct {p.ct:g}, ci {p.ci:g}")
+__all__ = ["SweepOptions", "SweepSummary", "print_plan", "run_sweep"]
 
 
 def print_runs(runs: list[Run], console: Console) -> None:
@@ -116,7 +72,7 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
     with _open_executor(options, wbvh, console) as executor, ResultStore(options.results_dir / config.name) as store:
-        batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
+        batch = Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
         try:
             device_names = getattr(executor, "device_names", lambda: local_device_names(wbvh))
             if config.stages:
@@ -124,7 +80,7 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
             else:
                 batch.run(config.name, expand_on_devices(loaded, device_names))
             if config.pictures is not None and not summary.stopped:
-                render_pictures(loaded, batch, _study_reference(store))
+                render_pictures(loaded, batch, study_reference_of(store))
         finally:
             store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
@@ -141,70 +97,7 @@ def _open_executor(options: SweepOptions, wbvh: Path, console: Console) -> Conte
     return contextlib.nullcontext(LocalExecutor(wbvh))
 
 
-def expand_on_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[Run]:
-    """The config's runs; with `devices:`, the whole study once per device, each run pinned
-    to its device by name (its run key, and the device_selector column, tell them apart)."""
-    devices = study_devices(loaded, device_names)
-    if devices is None:
-        return expand(loaded)
-    return [run for name in devices for run in expand(pinned_to(loaded, name))]
-
-
-def study_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[str] | None:
-    """The devices a config runs on, each by its name or a substring of it: those it lists,
-    or with `devices: all` every device there is (device_names); None without devices:."""
-    devices = loaded.config.devices
-    return device_names() if devices == "all" else devices
-
-
-def local_device_names(wbvh: Path) -> list[str]:
-    """The names of the devices this machine's wbvh sees."""
-    result = subprocess.run([str(wbvh), "--json", "info"], capture_output=True, text=True, timeout=120, check=True)
-    return [device["name"] for device in json.loads(result.stdout)["devices"]]
-
-
-@dataclass(frozen=True)
-class _Batch:
-    """Runs lists of runs into one store, skipping those done before."""
-
-    store: ResultStore
-    executor: Executor
-    wbvh: Path
-    provenance: Provenance
-    options: SweepOptions
-    unstable_threshold: float
-    console: Console
-    summary: SweepSummary
-
-    def run(self, label: str, runs: list[Run]) -> list[Run]:
-        """Runs those not done before; returns the runs keyed by their prepared scenes."""
-        # A run's key covers its scene's content: every scene is prepared (or found in the
-        # cache) before the store can tell which runs are done.
-        scenes = _prepare_scenes(runs, self.options.cache_dir, self.console)
-        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in runs]
-        attempted = self.store.attempted(self.provenance.binary_sha256, self.console)
-        pending = [run for run in runs
-                   if attempted.get(run.run_key) is None
-                   or (self.options.rerun_failed and attempted[run.run_key] != Status.DONE)]
-        self.summary.counts["skipped"] += len(runs) - len(pending)
-        done = sum(attempted.get(run.run_key) == Status.DONE for run in runs)
-        failed = sum(attempted.get(run.run_key) not in (None, Status.DONE) for run in runs)
-        retry = "run again" if self.options.rerun_failed else "kept; --rerun-failed runs them again"
-        self.console.print(f"{label}: {len(runs)} runs; with this wbvh ({self.provenance.binary_sha256[:12]}) {done} "
-                           f"done before, {failed} failed before ({retry}); {len(pending)} to run")
-        try:
-            if pending:
-                _run_all(pending, {key: scene for key, (scene, *_) in scenes.items()}, self.executor, self.store,
-                         self.provenance, self.options, self.unstable_threshold, self.console, self.summary)
-        finally:
-            self.store.consolidate()  # also after a sweep that was killed before it could
-        final = self.store.attempted(self.provenance.binary_sha256)
-        self.summary.run_keys.update(run.run_key for run in runs)
-        self.summary.not_done.update(run.run_key for run in runs if final.get(run.run_key) in FAILURES)
-        return runs
-
-
-def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -> None:
+def _run_study(loaded: LoadedConfig, batch: Batch, devices: list[str] | None) -> None:
     """Each stage once the stages it uses have chosen; study.json after each (a study
     killed between stages goes on from the stored runs). With devices, the study once per
     device, each choosing from its own device's runs only; a stage's runs of every device
@@ -221,7 +114,7 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
             for device, plan in stage_plans.items():
                 plans[device].append(plan)
                 for reason in plan.waiting.values():
-                    batch.console.print(f"[yellow]stage {stage.name}{_on(device)}[/]: {escape(reason)}")
+                    batch.console.print(f"[yellow]stage {stage.name}{on_device(device)}[/]: {escape(reason)}")
             keyed = iter(batch.run(f"{config.name}, stage {stage.name} ({stage_parameter(stage)})",
                                    [run for plan in stage_plans.values() for run in plan.runs]))
             for device, plan in stage_plans.items():  # batch.run keeps the order: each device's runs, keyed
@@ -237,7 +130,7 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
             {"device": device, "device_name": device_names[device], **records[device]} for device in devices]})
 
 
-def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], chosen: dict[str | None, dict],
+def _choose(batch: Batch, stage: Stage, plans: dict[str | None, StagePlan], chosen: dict[str | None, dict],
             device_names: dict[str | None, str | None]) -> None:
     """Each device's choices of a stage (into chosen: device -> stage -> method -> value),
     each from its own runs' stored rows; device_names learns the core's name of each
@@ -247,7 +140,7 @@ def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], cho
         try:
             name, chosen[device][stage.name] = choose_on_device(plan, rows)
         except MixedDevices as error:
-            batch.console.print(f"[red]stage {stage.name}{_on(device)}[/]: {escape(str(error))}")
+            batch.console.print(f"[red]stage {stage.name}{on_device(device)}[/]: {escape(str(error))}")
             chosen[device][stage.name] = {}
             continue
         if device_names[device] is None and name is not None:
@@ -257,22 +150,11 @@ def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], cho
                 batch.console.print(f"[yellow]devices {escape(repr(twin))} and {escape(repr(device))}[/] are one "
                                     f"device ({escape(name)}): each chooses from its own runs, but the report pools "
                                     "their rows as that device's; list it once", highlight=False)
-        batch.console.print(f"stage {stage.name}{_on(device)}: best {plan.parameter} " + ", ".join(
+        batch.console.print(f"stage {stage.name}{on_device(device)}: best {plan.parameter} " + ", ".join(
             f"{method} {value}" for method, value in chosen[device][stage.name].items() if method in plan.varied))
 
 
-def pinned_to(loaded: LoadedConfig, device: str | None) -> LoadedConfig:
-    """The config pinned to one device of its devices (None: as it is, without devices:)."""
-    if device is None:
-        return loaded
-    return replace(loaded, config=loaded.config.model_copy(update={"device": device, "devices": None}))
-
-
-def _on(device: str | None) -> str:
-    return "" if device is None else f" on {escape(device)}"
-
-
-def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
+def _stored_rows(batch: Batch, runs: list[Run]) -> pd.DataFrame:
     """The stored rows of the given runs measured by this wbvh, each labelled with its
     device as `source` (as load_results does, but not pooling runs of one configuration on
     two devices of one name: each device of a study chooses from its own runs)."""
@@ -283,119 +165,3 @@ def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
     keys = {run.run_key for run in runs}
     mine = frame[frame["run_key"].isin(keys) & (frame["binary_sha256"] == batch.provenance.binary_sha256)]
     return mine.assign(source=mine[DEVICE_NAME])
-
-
-def _study_reference(store: ResultStore) -> dict[str, dict] | None:
-    """The study's best values (with devices: the first device's, as the pictures are
-    rendered here)."""
-    record = store.directory / STUDY_FILE
-    return study_reference(study_records(json.loads(record.read_text()))[0]) if record.is_file() else None
-
-
-def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, dict] | None) -> None:
-    """Figure 4: per scene one untimed `wbvh run` of the first view at the pictures' spp
-    and resolution (the config's bounces), at the method's study reference where there is
-    one; PICTURES_FILE lists them. A scene pictured before is not rendered again."""
-    config = loaded.config
-    settings = config.pictures
-    method = settings.method or next((name for name in config.methods
-                                      if method_values(config, name)["arity"] == 4
-                                      and not is_cpu_backend(method_values(config, name))), None)
-    if method is None or method not in config.methods:
-        batch.console.print(f"[red]pictures[/]: no method {settings.method or '(4-ary)'} to render with")
-        return
-    folder = batch.store.directory / "pictures"
-    index_path = batch.store.directory / PICTURES_FILE
-    index = json.loads(index_path.read_text()) if index_path.is_file() else {}
-    values = {**method_values(config, method), **((reference or {}).get(method) or {})}
-    runs = [run for run in expand(loaded) if run.method == method]
-    for run in {run.scene.label: run for run in runs}.values():
-        scene = run.scene.label
-        resolution = settings.resolution or config.resolution
-        entry = {"method": method, "spp": settings.spp, "resolution": f"{resolution[0]}x{resolution[1]}",
-                 "parameters": values}
-        if index.get(scene, {}).get("entry") == entry and resolve(index[scene].get("image")) is not None:
-            continue
-        prepared, *_ = _prepare_scenes([run], batch.options.cache_dir, batch.console)[_scene_key(run)]
-        first_view = folder / f"{scene}.views.json"
-        first_view.parent.mkdir(parents=True, exist_ok=True)
-        views = json.loads(prepared.views.read_text())
-        first_view.write_text(json.dumps({**views, "views": views["views"][:1]}))
-        task = Task(run, PreparedScene(scene, prepared.ply, first_view), folder / scene)
-        parameters = {**run.core_parameters(), **values, "spp": settings.spp, "resolution": entry["resolution"],
-                      "repeat": 1, "counters": False}
-        command = core_command(batch.wbvh, task, "run", parameters, json_output=True) + ["--image-dir",
-                                                                                          str(task.image_dir)]
-        with batch.console.status(f"rendering {scene} for Figure 4 ({settings.spp} spp, {method})"):
-            try:
-                done = subprocess.run(command, capture_output=True, text=True, timeout=run.timeout_s)
-            except subprocess.TimeoutExpired:
-                batch.console.print(f"[red]pictures[/]: {scene}: no image within {run.timeout_s:g} s")
-                continue
-        if done.returncode != 0:
-            batch.console.print(f"[red]pictures[/]: {scene}: exit {done.returncode}: "
-                                f"{escape(done.stderr.strip().splitlines()[-1] if done.stderr.strip() else '')}")
-            continue
-        index[scene] = {"entry": entry, "image": json.loads(done.stdout)["trace"]["images"][0]}
-        atomic_write(index_path, (json.dumps(index, indent=1, sort_keys=True) + "\n").encode())
-
-
-def _scene_key(run: Run) -> tuple[str, str]:
-    return run.scene.label, repr(run.views)
-
-
-def _prepare_scenes(runs: list[Run], cache_dir: Path,
-                    console: Console) -> dict[tuple[str, str], tuple[PreparedScene, str, str]]:
-    """Each scene (with its views) made once, before the first run, with the sha256 of its
-    PLY and views file."""
-    prepared: dict[tuple[str, str], tuple[PreparedScene, str, str]] = {}
-    for run in runs:
-        key = _scene_key(run)
-        if key not in prepared:
-            with console.status(f"preparing scene {run.scene.label}"):
-                scene = prepare(run.scene, run.views, cache_dir)
-                prepared[key] = (scene, sha256_file(scene.ply), sha256_file(scene.views))
-    return prepared
-
-
-def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], executor: Executor, store: ResultStore,
-             provenance: Provenance, options: SweepOptions, unstable_threshold: float, console: Console,
-             summary: SweepSummary) -> None:
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-               TextColumn("ETA"), TimeRemainingColumn())
-    with Progress(*columns, console=console) as progress:
-        bar = progress.add_task("", total=len(runs))
-
-        def tasks() -> Iterator[Task]:
-            # The executor takes the next task when it starts it: show it as the current run.
-            for run in runs:
-                progress.update(bar, description=describe(run))
-                yield Task(run, scenes[_scene_key(run)], store.directory / "images" / run.run_key)
-
-        worker_bars: dict[str, int] = {}  # runs done per Dask worker
-        ran_on = getattr(executor, "ran_on", None)  # a Dask executor's: run_key -> where it ran
-        for outcome in executor.run(tasks()):
-            placed = None if ran_on is None else ran_on.get(outcome.run.run_key)
-            # The host is the machine that ran the run: a worker's, unknown where no worker finished it.
-            ran = provenance if ran_on is None else replace(provenance, host=placed.host if placed else None)
-            rows = None
-            if outcome.status == Status.DONE:
-                try:
-                    rows = flatten_run(outcome, ran, unstable_threshold)
-                except (KeyError, TypeError, ValueError) as error:
-                    outcome = outcome.failed_instead(f"unreadable wbvh JSON: {type(error).__name__}: {error}")
-            store.record(outcome, ran, rows)
-            summary.counts[str(outcome.status)] += 1
-            progress.advance(bar)
-            if placed is not None:
-                if placed.worker not in worker_bars:
-                    worker_bars[placed.worker] = progress.add_task(f"  worker {escape(placed.worker)}", total=None)
-                progress.advance(worker_bars[placed.worker])
-            if outcome.status != Status.DONE:
-                style = "yellow" if outcome.status == Status.UNSUPPORTED else "red"
-                progress.console.print(f"[{style}]{outcome.status}[/]: {escape(describe(outcome.run))}: "
-                                       f"{escape(outcome.reason)}", highlight=False)
-            if options.fail_fast and outcome.status in FAILURES:
-                progress.console.print("stopping: --fail-fast")
-                summary.stopped = True
-                break

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from harness.core_parameters import TABLE_FILE
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -23,8 +25,8 @@ def wbvh() -> Path:
 
 
 # --- A fake `wbvh` for the harness's runner and store tests --------------------------
-# It answers `wbvh ... run ...` with a JSON document of the shape the core prints, and
-# can be told (through a plan file) to fail, exit 3, print garbage, or hang.
+# It takes the core's flags (from the parameter table), answers `wbvh ... run ...` with a
+# JSON document of the shape the core prints, and can be told (through a plan file) to fail, exit 3, print garbage, or hang.
 
 
 FAKE_WBVH_SOURCE = textwrap.dedent('''
@@ -32,14 +34,15 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     here = pathlib.Path(__file__).parent
     plan = json.loads((here / "plan.json").read_text()) if (here / "plan.json").exists() else {}
     parser = argparse.ArgumentParser()
-    for flag in ("--device", "--timeout-s", "--scene", "--views", "--arity", "--kernel", "--workgroup", "--ct",
-                 "--ci", "--builder", "--ploc-radius", "--max-leaf-size", "--stack-size", "--spp", "--bounces",
-                 "--resolution", "--repeat", "--language", "--nodes", "--image-dir", "--fetch-threshold",
-                 "--persistent-workgroups", "--backend", "--stack-entry", "--traversal", "--build-repeat",
-                 "--min-sample-ms"):
+    # The core's flags: its parameter table's (the harness's checked copy), and the others.
+    for parameter in json.loads(pathlib.Path(TABLE_FILE).read_text())["parameters"]:
+        if parameter["type"] == "flag":
+            parser.add_argument(parameter["flag"], action="store_true")
+        else:
+            parser.add_argument(parameter["flag"])
+    for flag in ("--device", "--timeout-s", "--scene", "--views", "--image-dir"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--counters", action="store_true")
     parser.add_argument("command")
     args = parser.parse_args()
     with open(here / "calls.jsonl", "a") as log:
@@ -118,6 +121,6 @@ def fake_wbvh(tmp_path: Path) -> FakeWbvh:
     folder = tmp_path / "fake_wbvh"
     folder.mkdir()
     script = folder / "wbvh"
-    script.write_text(f"#!{sys.executable}\n" + FAKE_WBVH_SOURCE)
+    script.write_text(f"#!{sys.executable}\nTABLE_FILE = {str(TABLE_FILE)!r}\n" + FAKE_WBVH_SOURCE)
     script.chmod(script.stat().st_mode | stat.S_IEXEC)
     return FakeWbvh(script)

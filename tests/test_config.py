@@ -180,3 +180,46 @@ def test_the_shipped_configs_load(tmp_path):
     assert [stage_count(loaded["paper"], stage) for stage in loaded["paper"].stages] == [5 * (6 * 6 + 1),
                                                                                          5 * (6 * 9 + 1),
                                                                                          5 * (6 * 2 + 1)]
+
+
+def test_the_readme_states_the_paper_studys_dry_run_count():
+    """README.md's count of configs/paper.yaml's runs is what `sweep --dry-run` prints."""
+    import io
+    import re
+
+    from rich.console import Console
+
+    from harness.sweep import print_plan
+
+    out = io.StringIO()
+    print_plan(load_config(REPO / "configs" / "paper.yaml"), Console(file=out, width=400))
+    printed = re.search(r"study: at most (\d+) runs", out.getvalue())
+    stated = re.search(r"configs/paper\.yaml --dry-run +# each stage's runs \(at most (\d+) in all\)",
+                       (REPO / "README.md").read_text())
+    assert printed and stated and stated[1] == printed[1]
+    assert f"at most {printed[1]} runs" in (REPO / "configs" / "paper.yaml").read_text()
+
+
+@pytest.mark.parametrize("lines, expected", [
+    ("methods:\n  Wide4 CWBVH: {arity: 4, traversal: cwbvh}\n",
+     "x.yaml:7: methods.Wide4 CWBVH.arity: traversal: cwbvh requires arity 8 (the CWBVH is 8-wide), not 4"),
+    ("methods:\n  CWBVH: {arity: 8, traversal: cwbvh, language: slang}\n",
+     "x.yaml:7: methods.CWBVH.language: traversal: cwbvh has no slang kernels (glsl only)"),
+    ("methods:\n  CWBVH: {arity: 8, traversal: cwbvh, nodes: quantized}\n",
+     "x.yaml:7: methods.CWBVH.nodes: traversal: cwbvh requires nodes full"),
+    ("defaults: {language: slang}\nmethods:\n  Ray query: {arity: 2, backend: ray_query}\n",
+     "x.yaml:6: defaults.language: backend: ray_query has no slang kernels (glsl only)"),
+    ("methods:\n  CWBVH: {arity: 8, traversal: cwbvh}\nsweep:\n  arity: [4, 8]\n",
+     "x.yaml:9: sweep.arity[0]: method 'CWBVH': traversal: cwbvh requires arity 8 (the CWBVH is 8-wide), not 4"),
+])
+def test_a_method_the_cores_variants_cannot_run_is_refused_at_its_key(tmp_path, lines, expected):
+    base = VALID[: VALID.index("methods:")]
+    found = problems_of(tmp_path, base + lines)
+    assert any(expected in problem for problem in found), found
+
+
+def test_the_variants_rules_allow_what_the_core_runs(tmp_path):
+    base = VALID[: VALID.index("methods:")]
+    lines = ("methods:\n  CWBVH: {arity: 8, traversal: cwbvh}\n  Shared: {arity: 4, traversal: shared_stack}\n"
+             "  Slang: {arity: 4, language: slang}\n  Embree: {arity: 2, backend: embree, language: slang}\n")
+    assert load_config(write(tmp_path, base + lines)).config.methods["CWBVH"].traversal == "cwbvh"

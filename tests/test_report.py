@@ -221,18 +221,21 @@ def test_the_drivers_ray_queries_stand_beside_ours_without_our_statistics():
 
 
 def test_table1_states_the_stack_the_core_ran():
-    """Stack bytes per ray: the core's resolved entry count where the results have it (the
-    parameter 0 means 64 in GLSL, 96 in Slang), at 4 bytes per node entry and 8 with entry
-    distances or the CWBVH's node-group entries."""
+    """Stack bytes per ray as the run's JSON records them (trace.stack_bytes, the core's
+    registry: 32 x 8 bytes for the CWBVH, not the 64 x 8 a restated default would give),
+    and nothing made up for results that lack them."""
     from types import SimpleNamespace
 
-    from harness.report.tables import _stack_bytes
+    from harness.report.tables import _stack_bytes, _stack_text
 
     def row(**values):
         return SimpleNamespace(**{"stack_size": 0, "language": "glsl", "stack_entry": "node",
-                                  "traversal": "sorting_network", "trace_stack_size": float("nan"), **values})
+                                  "traversal": "sorting_network", "trace_stack_size": float("nan"),
+                                  "trace_stack_bytes": float("nan"), "trace_stack_memory": "local", **values})
 
-    assert _stack_bytes(row()) == 256
-    assert _stack_bytes(row(language="slang")) == 384
-    assert _stack_bytes(row(stack_entry="node_distance", trace_stack_size=64.0)) == 512
-    assert _stack_bytes(row(traversal="cwbvh", stack_size=32)) == 256
+    assert _stack_bytes(row(traversal="cwbvh", trace_stack_size=32.0, trace_stack_bytes=256.0)) == 256
+    assert _stack_bytes(row(trace_stack_bytes=512.0)) == 512
+    assert _stack_bytes(row(trace_stack_size=64.0)) is None
+    assert _stack_text(row()) == "the traversal stack: not recorded by this core"
+    assert _stack_text(row(trace_stack_bytes=4096.0, trace_stack_memory="shared")) == (
+        "the traversal stack: 4096 bytes per ray in shared memory")

@@ -93,7 +93,8 @@ SMALL = ["--resolution", "40x30", "--spp", "1", "--bounces", "3"]
 def test_every_variant_agrees_with_embree(wbvh, scene, request):
     path, views = request.getfixturevalue(scene)
     result = run(wbvh, "verify", "--scene", path, "--views", views, "--arity", "2,4,6,8",
-                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", *SMALL, "--json")
+                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", "--traversal", "sorting_network,cwbvh",
+                 *SMALL, "--json")
     assert result.returncode == 0, result.stderr
     doc = json.loads(result.stdout)["verify"]
     assert doc["passed"] and doc["tolerance"] == 1e-4
@@ -341,7 +342,9 @@ def test_ray_query_refuses_what_it_cannot_do(wbvh, clutter):
     path, views = clutter
     common = ["--scene", path, "--views", views, "--resolution", "8x8", "--spp", "1", "--bounces", "0"]
     slang = run(wbvh, "run", *common, "--backend", "ray_query", "--language", "slang")
-    assert slang.returncode == 1 and "GLSL only" in slang.stderr
+    # No Slang kernels (the registry's ray_query has GLSL only): unsupported, as the CWBVH's Slang.
+    assert slang.returncode == 3 and "--backend ray_query with --language slang" in slang.stderr
+    assert "GLSL only" in slang.stderr
     embree = run(wbvh, "verify", *common, "--backend", "embree")
     assert embree.returncode == 1 and "compare Embree with itself" in embree.stderr
 
@@ -379,6 +382,46 @@ def test_cwbvh_agrees_with_embree(wbvh, scene, request):
         assert v["rays_issued"] == v["rays_finished"] == v["primary"]["rays"] + v["secondary"]["rays"]
 
 
+@pytest.mark.parametrize("scene", ["clutter", "slivers"])
+def test_shared_stack_agrees_with_embree(wbvh, scene, request):
+    """The variant added through the registry alone: its stack in workgroup memory, by lane
+    (two workgroup sizes: 64 and 32 lanes interleaved), every node layout and entry kind."""
+    path, views = request.getfixturevalue(scene)
+    result = run(wbvh, "verify", "--scene", path, "--views", views, "--arity", "2,8", "--traversal", "shared_stack",
+                 "--kernel", "separated,single", "--workgroup", "32x2,8x4", *SMALL, "--json")
+    assert result.returncode == 0, result.stderr
+    variants = json.loads(result.stdout)["verify"]["variants"]
+    assert len(variants) == 2 * 2 * 2 * 2 * 2 and {v["traversal"] for v in variants} == {"shared_stack"}
+    for v in variants:
+        assert v["passed"] and v["stack_overflows"] == 0, v
+        assert v["primary"]["disagreements"] == v["secondary"]["disagreements"] == 0
+
+
+def test_shared_stack_counts_what_the_sorting_network_counts(wbvh, clutter):
+    """Only where the stack lives differs: the same nodes, boxes and triangles, ray for ray;
+    the run reports the stack it ran (48 entries of 4 bytes in shared memory)."""
+    path, views = clutter
+    docs = {}
+    for traversal in ("sorting_network", "shared_stack"):
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--traversal", traversal,
+                     *SMALL, "--repeat", "1", "--counters", "--json")
+        assert result.returncode == 0, result.stderr
+        docs[traversal] = json.loads(result.stdout)["trace"]
+    assert docs["shared_stack"]["counters"] == docs["sorting_network"]["counters"]
+    assert (docs["shared_stack"]["stack_size"], docs["shared_stack"]["stack_bytes"],
+            docs["shared_stack"]["stack_memory"]) == (48, 192, "shared")
+    assert (docs["sorting_network"]["stack_size"], docs["sorting_network"]["stack_bytes"],
+            docs["sorting_network"]["stack_memory"]) == (64, 256, "local")
+
+
+def test_shared_stack_beyond_the_devices_shared_memory_is_unsupported(wbvh, clutter):
+    path, views = clutter
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--traversal", "shared_stack",
+                 "--stack-size", "1024", "--stack-entry", "node_distance", *SMALL, "--repeat", "1")
+    assert result.returncode == 3, result.stderr
+    assert "bytes of shared memory" in result.stderr and "--stack-size" in result.stderr
+
+
 def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
     path, views = clutter
     docs = {}
@@ -390,6 +433,7 @@ def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
     doc = docs["cwbvh"]
     trace, cwbvh = doc["trace"], doc["build"]["cwbvh"]
     assert trace["traversal"] == "cwbvh" and trace["stack_size"] == 32
+    assert trace["stack_bytes"] == 32 * 8 and trace["stack_memory"] == "local"  # the registry's, not 64 x 8
     assert trace["nodes"]["node_size_bytes"] == cwbvh["node_size_bytes"] == 80
     assert trace["nodes"]["bytes"] == cwbvh["node_bytes"] == 80 * cwbvh["internal_nodes"]
     assert cwbvh["encode_ms"] >= 0 and cwbvh["slot_assignment"] == "greedy"

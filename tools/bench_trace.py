@@ -1,11 +1,13 @@
 """Traversal benchmark (`make bench-trace`): MRays/s of primary and secondary
-rays for every arity, both kernel modes and both node layouts (full, quantized),
-and the CWBVH (8-wide, compressed, octant-ordered; --traversal cwbvh) in both kernel modes,
-beside Embree 3 tracing the same
-paths on the host in the same run, as ratios (each variant against an Embree run made just before it, in
-several rounds, the median ratio reported, so that a shared machine's
-changing load cancels). Not a test: it
-prints figures (and, with --json, one JSON document).
+rays for every traversal variant of the core's registry (sorting_network,
+cwbvh, shared_stack, ...: `wbvh params --json`), arity, kernel mode and node
+layout (full, quantized) that can run together (the registry's rules: the
+CWBVH at arity 8 with full nodes), beside Embree 3 tracing the same paths on
+the host in the same run, as ratios: in each of several rounds every variant
+runs once, each right after an Embree run, and the median over the rounds of
+(variant / that Embree run) is reported, so that a shared machine's changing
+load cancels and no variant's samples are all taken at one time. Not a test:
+it prints figures (and, with --json, one JSON document).
 
 The `wbvh run` flags come from the core's parameter table (harness.core_parameters),
 every parameter the script does not choose at the harness's default, as a sweep's run
@@ -31,7 +33,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from harness.config.schema import BUILTIN_DEFAULTS, Config, render_settings  # noqa: E402  (the harness is not installed)
-from harness.core_parameters import parse_extent, wbvh_flags  # noqa: E402
+from harness.core_parameters import CORE_PARAMETERS, parse_extent, variant_problems, wbvh_flags  # noqa: E402
 from wbvh_json import wbvh_json  # noqa: E402  (beside this script)
 
 
@@ -77,8 +79,8 @@ def main() -> None:
     parser.add_argument("--arity", default="2,4,6,8")
     parser.add_argument("--kernel", default="separated,single")
     parser.add_argument("--nodes", default="full,quantized")
-    parser.add_argument("--cwbvh", action=argparse.BooleanOptionalAction, default=True,
-                        help="also the CWBVH traversal (arity 8) in each kernel mode")
+    parser.add_argument("--traversal", default=",".join(CORE_PARAMETERS["traversal"].choices),
+                        help="traversal variants (default: all of the core's; each at the values its rules allow)")
     parser.add_argument("--workgroup", default="32x2")
     parser.add_argument("--resolution", default="256x256")
     parser.add_argument("--spp", type=int, default=1)
@@ -105,36 +107,45 @@ def main() -> None:
                                args.build_repeat)
 
     # The machine may be shared and its load may change during the sweep, so
-    # every variant is compared with an Embree run made right before it.
-    rows, embree_runs = [], []
-    variants = [(int(arity), kernel, nodes, "sorting_network") for arity in args.arity.split(",")
-                for kernel in args.kernel.split(",") for nodes in args.nodes.split(",")]
-    if args.cwbvh:
-        variants += [(8, kernel, "full", "cwbvh") for kernel in args.kernel.split(",")]
-    for arity, kernel, nodes, traversal in variants:
-        pairs = []
-        for _ in range(args.rounds):
+    # every variant is compared with an Embree run made right before it, and
+    # the rounds go over all variants in turn.
+    embree_runs = []
+    combinations = [{**BUILTIN_DEFAULTS, "arity": int(arity), "kernel": kernel, "nodes": nodes, "traversal": traversal}
+                    for traversal in args.traversal.split(",") for arity in args.arity.split(",")
+                    for kernel in args.kernel.split(",") for nodes in args.nodes.split(",")]
+    variants = [(v["arity"], v["kernel"], v["nodes"], v["traversal"]) for v in combinations if not variant_problems(v)]
+    pairs: dict[tuple, list] = {variant: [] for variant in variants}
+    docs = {}
+    for round_index in range(args.rounds):
+        for variant in variants:
+            arity, kernel, nodes, traversal = variant
             embree = run(args.wbvh, scene, {**settings, "arity": 4, "backend": "embree"}, args.timeout)["trace"]
             doc = run(args.wbvh, scene, {**settings, "arity": arity, "kernel": kernel, "nodes": nodes,
                                          "traversal": traversal, "workgroup": args.workgroup}, args.timeout)
-            pairs.append((embree, doc["trace"]))
+            pairs[variant].append((embree, doc["trace"]))
+            docs[variant] = doc
             embree_runs.append({kind: embree[kind]["mrps"] for kind in ("primary", "secondary")})
+            print(f"round {round_index + 1}: arity {arity} {kernel} {nodes} {traversal}: primary "
+                  f"{doc['trace']['primary']['mrps']:.3f} (Embree {embree['primary']['mrps']:.3f}), secondary "
+                  f"{doc['trace']['secondary']['mrps']:.3f} (Embree {embree['secondary']['mrps']:.3f}) MRays/s",
+                  file=sys.stderr)
+    rows = []
+    for variant in variants:
+        doc = docs[variant]
         t = doc["trace"]
         row = {"arity": doc["build"]["arity"], "kernel": t["kernel"], "nodes": t["nodes"]["format"],
-               "traversal": t["traversal"],
+               "traversal": t["traversal"], "stack_bytes": t["stack_bytes"], "stack_memory": t["stack_memory"],
                "workgroup": t["workgroup"], "stack_entry": t["stack_entry"],
                "dispatch": t["dispatch"], "timing": t["timing"], "clock": t["clock"],
                "min_sample_ms": t["min_sample_ms"], "renders_per_sample": [v["renders_per_sample"] for v in t["views"]]}
         for kind in ("primary", "secondary"):
             row[kind] = {"rays": t[kind]["rays"],
-                         "mrps": statistics.median(g[kind]["mrps"] for _, g in pairs),
-                         "embree_mrps": statistics.median(e[kind]["mrps"] for e, _ in pairs),
-                         "ratio_to_embree": statistics.median(g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs),
-                         "ratio_per_round": [g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs]}
+                         "mrps": statistics.median(g[kind]["mrps"] for _, g in pairs[variant]),
+                         "embree_mrps": statistics.median(e[kind]["mrps"] for e, _ in pairs[variant]),
+                         "ratio_to_embree": statistics.median(g[kind]["mrps"] / e[kind]["mrps"]
+                                                              for e, g in pairs[variant]),
+                         "ratio_per_round": [g[kind]["mrps"] / e[kind]["mrps"] for e, g in pairs[variant]]}
         rows.append(row)
-        print(f"arity {arity} {kernel} {nodes} {traversal}: primary {row['primary']['mrps']:.3f} "
-              f"({row['primary']['ratio_to_embree']:.2f}x), secondary {row['secondary']['mrps']:.3f} "
-              f"({row['secondary']['ratio_to_embree']:.2f}x) MRays/s", file=sys.stderr)
     embree_median = {kind: statistics.median(r[kind] for r in embree_runs) for kind in ("primary", "secondary")}
     best = max(rows, key=lambda r: r["primary"]["ratio_to_embree"] + r["secondary"]["ratio_to_embree"])
     summary = {
@@ -164,7 +175,7 @@ def main() -> None:
           f"builds: median of {args.build_repeat} warm ones")
     print(f"Embree {summary['embree']['threads']} threads ({summary['embree']['api']}), median of its runs: primary "
           f"{embree_median['primary']:.3f}, secondary {embree_median['secondary']:.3f} MRays/s")
-    print(f"ratios: median over {args.rounds} rounds of (variant / the Embree run just before it)")
+    print(f"ratios: median over {args.rounds} interleaved rounds of (variant / the Embree run just before it)")
     print(f"{'arity':>5} {'kernel':>10} {'nodes':>10} {'traversal':>15} {'primary':>9} {'x Embree':>9} {'secondary':>10} {'x Embree':>9}")
     for r in rows:
         print(f"{r['arity']:>5} {r['kernel']:>10} {r['nodes']:>10} {r['traversal']:>15} {r['primary']['mrps']:>9.3f}"

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 from harness.config.runs import expand
 from harness.config.schema import Config, LoadedConfig, semantic_problems
 from harness.config.source import ConfigError, located, pydantic_problems, read_source
+from harness.config.stages import stage_problems
 from harness.hashing import sha256_file
 
 __all__ = ["ConfigError", "LoadedConfig", "expand", "load_config"]
@@ -54,8 +55,6 @@ def load_config(path: Path) -> LoadedConfig:
         problems += pydantic_problems(error, data, source, Config)
         config = None
     if config is not None:
-        from harness.study import stage_problems  # the study reads results: it imports this package
-
         problems += semantic_problems(config, data) + stage_problems(config)
     if problems:
         raise ConfigError(located(path, problems, source))

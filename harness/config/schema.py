@@ -31,7 +31,7 @@ from pydantic import (
 )
 
 from harness.config.source import Problem, did_you_mean
-from harness.core_parameters import CONSTRAINTS, CORE_PARAMETERS, Parameter, parse_extent
+from harness.core_parameters import CONSTRAINTS, CORE_PARAMETERS, Parameter, parse_extent, variant_problems
 from harness.scenes.kinds import kinds
 from harness.scenes.registry_meshes import REGISTRY_MESHES
 from harness.scenes.views import DEFAULT_FOV_Y_DEG
@@ -320,6 +320,30 @@ def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitio
             "min_sample_ms": min_sample_ms, "build_repeat": build_repeat}
 
 
+def _impossible_methods(config: Config) -> list[Problem]:
+    """A method the core's variant registry cannot run (`traversal: cwbvh` at arity 4, with
+    Slang): named at the key that sets the value, the method's, the defaults' or a sweep or
+    zip axis value's."""
+    problems: list[Problem] = []
+    defaults = config.defaults.model_dump(exclude_none=True)
+    axes = [(block, axis, values) for block, model in (("sweep", config.sweep), ("zip", config.zip))
+            for axis, values in model.model_dump(exclude_none=True).items()]
+    for method, overrides in config.methods.items():
+        own = overrides.model_dump(exclude_none=True)
+        values = {**BUILTIN_DEFAULTS, **defaults, **own}
+        for key, message in variant_problems(values):
+            where = ("methods", method, key) if key in own else ("defaults", key) if key in defaults else (
+                "methods", method)
+            problems.append(Problem(where, message))
+        own_problems = variant_problems(values)
+        for block, axis, axis_values in axes:
+            for index, value in enumerate(axis_values):
+                problems += [Problem((block, axis, index), f"method {method!r}: {message}")
+                             for found in variant_problems({**values, axis: value}) if found not in own_problems
+                             for message in (found[1],)]
+    return problems
+
+
 @dataclass(frozen=True)
 class LoadedConfig:
     config: Config
@@ -337,6 +361,7 @@ def semantic_problems(config: Config, data: dict[str, Any] | None = None) -> lis
         for method, overrides in config.methods.items():
             if overrides.arity is None:
                 problems.append(Problem(("methods", method), f"missing key 'arity' ({arities}; here or in defaults)"))
+    problems += _impossible_methods(config)
     settings = config.render_settings()
     for constraint in CONSTRAINTS:
         if not constraint.holds(settings):

@@ -43,16 +43,18 @@ DRIVER_STRUCTURE = "the driver's structure is opaque"
 SETTING_NAMES = {"ct": "$c_t$", "workgroup": "workgroup", "kernel": "kernel"}
 
 
-def _stack_bytes(row) -> int:
-    """A traversal's stack per ray: its entries (trace.stack_size, the core's default
-    resolved, where the results have it; else the parameter, 0 meaning the paper's 64 in
-    GLSL and 96 in Slang) times 4-byte node entries, or 8 bytes with entry distances and
-    for the CWBVH's node-group entries."""
-    entries = getattr(row, "trace_stack_size", float("nan"))
-    if pd.isna(entries):
-        entries = row.stack_size or (96 if row.language == "slang" else 64)
-    wide_entries = row.stack_entry == "node_distance" or getattr(row, "traversal", "") == "cwbvh"
-    return int(entries) * (8 if wide_entries else 4)
+def _stack_bytes(row) -> int | None:
+    """A traversal's stack per ray as the core ran it (trace.stack_bytes: its entries times
+    the entry size of its variant, from the core's registry); None for results of a core
+    that did not record it."""
+    stack = getattr(row, "trace_stack_bytes", float("nan"))
+    return None if pd.isna(stack) else int(stack)
+
+
+def _stack_text(row) -> str:
+    stack = _stack_bytes(row)
+    return "the traversal stack: not recorded by this core" if stack is None else (
+        f"the traversal stack: {stack} bytes per ray in {row.trace_stack_memory} memory")
 
 
 def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
@@ -100,8 +102,7 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
                                  Cell(f"{why} (the driver traverses: no stack of ours)", colspan=3))))
             else:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
-                                 Cell(f"{why} (the traversal stack: {_stack_bytes(row)} bytes by design)",
-                                      colspan=3))))
+                                 Cell(f"{why} ({_stack_text(row)})", colspan=3))))
     return Table(
         "Table 1",
         "Shader usage of registers, local and shared memory of the traversal shader, gathered via the "

@@ -1,7 +1,10 @@
 // Ray scheduler of the traversal: persistent threads (Aila & Laine 2009)
 // fetch the rays of a launch in subgroup batches and run the while-while
-// traversal (traversal.glsl) on them, then write the hits and the launch's
-// counters; clock.glsl brackets the launch.
+// traversal on them, then write the hits and the launch's counters;
+// clock.glsl brackets the launch. The traversal is the variant's
+// (traversal.glsl, cwbvh_traversal.glsl, ...), included before this file by
+// the generated traversal_variant.glsl: start_traversal, traverse_round,
+// traversal_finished and the lane's closest hit, overflow flag and counters.
 //
 // Each lane owns one ray. The loop that fetches rays is subgroup-uniform:
 // when fewer than FETCH_THRESHOLD lanes are busy, one lane takes a batch of
@@ -10,11 +13,6 @@
 #define WBVH_TRACE_SCHEDULER_GLSL
 
 #include "trace/clock.glsl"
-#ifdef WBVH_CWBVH  // the cwbvh_* kernels: the compressed wide BVH's traversal
-#include "trace/cwbvh_traversal.glsl"
-#else
-#include "trace/traversal.glsl"
-#endif
 
 // Traces every ray of launch `slot`; called by all invocations of the
 // dispatch in uniform control flow.

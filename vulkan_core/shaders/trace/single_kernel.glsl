@@ -8,8 +8,8 @@
 // GPUs", OOPSLA 2016) admits the workgroups that arrive while its poll is
 // open; the others exit at once. All work is spread over the participants
 // by their dense ids, never by gl_WorkGroupID.
-// Included by single.comp and, with the shader clock, single_clock.comp; with
-// WBVH_RAY_QUERY (single_ray_query*.comp) the driver traverses.
+// Included by the generated stubs of every variant, with and without the
+// shader clock (CMakeLists.txt, src/trace/variants.json).
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_KHR_shader_subgroup_vote : require
@@ -17,11 +17,7 @@
 #extension GL_EXT_control_flow_attributes : require
 #define TRACE_COHERENT coherent
 #include "trace/path.glsl"
-#ifdef WBVH_RAY_QUERY
-#include "trace/ray_query.glsl"  // the driver's traversal (--backend ray_query)
-#else
-#include "trace/scheduler.glsl"
-#endif
+#include "traversal_variant.glsl"  // the variant's trace_launch (traverse_kernel.glsl)
 
 shared uint participant;   // this workgroup's dense id, or kDiscoveryPollClosed
 shared uint participants;  // workgroups admitted by the poll

@@ -34,8 +34,17 @@ uint stack_size;
 // of two 4-byte ones. With kStackEntryNode (the paper's) an entry is the
 // reference alone. The array the specialization does not use is dead code.
 const bool kStackDistances = STACK_ENTRY == kStackEntryNodeDistance;
+// Where the entries live: the lane's own arrays, unless a variant's file
+// included before this one defines the stack_* accessors over other memory
+// (traversal_shared_stack.glsl).
+#ifndef WBVH_TRACE_STACK_STORAGE
 uint64_t stack_pairs[STACK_SIZE];
 uint stack_refs[STACK_SIZE];
+void stack_store_pair(uint i, uint64_t entry) { stack_pairs[i] = entry; }
+uint64_t stack_load_pair(uint i) { return stack_pairs[i]; }
+void stack_store_ref(uint i, uint ref) { stack_refs[i] = ref; }
+uint stack_load_ref(uint i) { return stack_refs[i]; }
+#endif
 bool stack_overflowed;
 uint visited_nodes, tested_boxes, tested_triangles;
 
@@ -58,9 +67,9 @@ bool is_leaf(uint ref) { return ref >= kLeafFlag && ref != kInvalidIndex; }
 void push(uint ref, float entry) {
   if (stack_size < STACK_SIZE) {
     if (kStackDistances)
-      stack_pairs[stack_size] = packUint2x32(uvec2(ref, floatBitsToUint(entry)));
+      stack_store_pair(stack_size, packUint2x32(uvec2(ref, floatBitsToUint(entry))));
     else
-      stack_refs[stack_size] = ref;
+      stack_store_ref(stack_size, ref);
     ++stack_size;
   } else {
     stack_overflowed = true;  // reported by the host as an error, never ignored
@@ -74,14 +83,14 @@ void pop_next() {
   if (!kStackDistances) {
     if (stack_size > 0u) {
       --stack_size;
-      node = stack_refs[stack_size];
+      node = stack_load_ref(stack_size);
       node_entry = ray_tmin;
     }
     return;
   }
   while (stack_size > 0u) {
     --stack_size;
-    const uvec2 top = unpackUint2x32(stack_pairs[stack_size]);
+    const uvec2 top = unpackUint2x32(stack_load_pair(stack_size));
     if (uintBitsToFloat(top.y) <= closest_t) {
       node = top.x;
       node_entry = uintBitsToFloat(top.y);

@@ -112,8 +112,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       driver_scene.emplace(build_ray_query_timed(session.context, mesh.triangles, parameters.build_repeat));
       gpu_tracer.emplace(session.context, session.pipelines, *driver_scene->scene, ray_offset_for(mesh), config);
     } else {
-      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build,
-                                  {config.nodes == NodeFormat::kQuantized, config.traversal == Traversal::kCwbvh},
+      bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, build, encodings_for(config),
                                   parameters.build_repeat));
       // Timed renders run the kernel without counters; counters come from one
       // more render per view by a counting kernel without speculation, whose
@@ -194,6 +193,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
       trace["stack_size"] = effective_stack_size(config);
+      trace["stack_bytes"] = effective_stack_size(config) * stack_entry_bytes(config);
+      trace["stack_memory"] = find_variant("traversal", config.traversal).stack->memory;
       trace["nodes"]["node_size_bytes"] = bvh->node_size_bytes(config);
       trace["nodes"]["bytes"] = bvh->nodes(config).bytes();
       trace["intersection"] = intersection_json();
@@ -218,7 +219,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       if (bvh) {
         doc["build"] = build_json(parameters, bvh->build, bvh->stats);
         add_build_timing_json(doc["build"], bvh->build.stage_ms, bvh->timing);
-        if (bvh->cwbvh) doc["build"]["cwbvh"] = to_json(*bvh->cwbvh);
+        for (const auto& [encoder, encoded] : bvh->encoded) doc["build"][encoder] = encoded.json;
       }
       if (driver_scene) doc["build"] = ray_query_build_json(*driver_scene);
       doc["trace"] = trace;

@@ -97,11 +97,6 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     nlohmann::ordered_json results = nlohmann::ordered_json::array();
     bool passed = true;
     std::optional<TraceBvh> bvh;
-    NodeEncodings encodings;
-    for (const RunParameters& v : variants) {
-      encodings.quantized = encodings.quantized || v.trace.nodes == NodeFormat::kQuantized;
-      encodings.cwbvh = encodings.cwbvh || v.trace.traversal == Traversal::kCwbvh;
-    }
     std::optional<BuildConfig> built;
     // The driver's hits name the mesh's own triangle order.
     std::optional<RayQueryScene> driver_scene;
@@ -114,9 +109,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     for (const RunParameters& v : variants) {
       const TraceConfig& config = v.trace;
       if (!ray_query && (!built || !(*built == v.build))) {
+        // Every encoding the variants over this BVH read.
+        NodeEncodings encodings;
+        for (const RunParameters& w : variants)
+          if (w.build == v.build) encodings.add(w.trace);
         bvh.reset();
-        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build,
-                                    {encodings.quantized, encodings.cwbvh && v.build.arity == gpu::kCwbvhArity}));
+        bvh.emplace(build_trace_bvh(session.context, session.pipelines, mesh, v.build, encodings));
         built = v.build;
       }
       GpuTracer tracer = ray_query ? GpuTracer(session.context, session.pipelines, *driver_scene, ray_offset_for(mesh),

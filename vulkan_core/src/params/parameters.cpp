@@ -1,5 +1,6 @@
 #include "params/parameters.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -73,6 +74,13 @@ Parameter choice(std::string name, std::string flag, ParameterStage stage, std::
   return p;
 }
 
+// A choice parameter's values: the enumeration's names (trace_config.h).
+template <typename E, std::size_t N>
+std::vector<Value> names(const EnumName<E> (&all)[N]) {
+  const std::vector<std::string> text = enum_names(all);
+  return {text.begin(), text.end()};
+}
+
 std::vector<Parameter> make_table() {
   using S = ParameterStage;
   const std::vector<std::string> build_commands{"build", "run", "verify"}, trace_commands{"run", "verify"};
@@ -106,7 +114,7 @@ std::vector<Parameter> make_table() {
   const std::size_t first_trace = t.size();
   auto& kernel = t.emplace_back(choice("kernel", "--kernel", S::kTrace,
                                        "Kernel mode: a dispatch per stage (separated) or one persistent dispatch (single)",
-                                       {"separated", "single"}));
+                                       names(kKernelModeNames)));
   kernel.verify_axis = true;
   kernel.get = [](const RunParameters& v) { return Value(to_string(v.trace.kernel)); };
   kernel.put = [](RunParameters& v, const Value& x) { v.trace.kernel = kernel_mode_from_string(x.get<std::string>()); };
@@ -125,26 +133,28 @@ std::vector<Parameter> make_table() {
 
   auto& nodes = t.emplace_back(choice("nodes", "--nodes", S::kTrace,
                                       "Child boxes the traversal reads: float (full) or 8-bit (quantized)",
-                                      {"full", "quantized"}));
+                                      names(kNodeFormatNames)));
   nodes.specialization_constants = {gpu::kSpecQuantized};
   nodes.verify_axis = true;
   nodes.json_key = "trace.nodes.format";
   nodes.get = [](const RunParameters& v) { return Value(to_string(v.trace.nodes)); };
   nodes.put = [](RunParameters& v, const Value& x) { v.trace.nodes = node_format_from_string(x.get<std::string>()); };
 
-  // Selects the kernels (trace/cwbvh_* for cwbvh), not a specialization constant.
-  auto& traversal = t.emplace_back(choice("traversal", "--traversal", S::kTrace,
-                                          "How the traversal walks the BVH: the paper's sorting network over the wide "
-                                          "nodes (sorting_network) or the compressed 8-wide BVH with octant-ordered "
-                                          "children of Ylitie et al. 2017 (cwbvh; arity 8, GLSL)",
-                                          {"sorting_network", "cwbvh"}));
+  // Selects the kernels (trace/variants.json), not a specialization constant.
+  std::string traversal_help = "How the traversal walks the BVH:";
+  for (const Variant& v : variants())
+    if (v.parameter == "traversal")
+      traversal_help += " " + v.name + " (" + v.help + "; " + v.languages_text() + ")" + ";";
+  traversal_help.back() = '.';
+  auto& traversal = t.emplace_back(
+      choice("traversal", "--traversal", S::kTrace, traversal_help, variant_names("traversal")));
   traversal.verify_axis = true;
-  traversal.get = [](const RunParameters& v) { return Value(to_string(v.trace.traversal)); };
-  traversal.put = [](RunParameters& v, const Value& x) { v.trace.traversal = traversal_from_string(x.get<std::string>()); };
+  traversal.get = [](const RunParameters& v) { return Value(v.trace.traversal); };
+  traversal.put = [](RunParameters& v, const Value& x) { v.trace.traversal = x.get<std::string>(); };
 
   auto& stack = t.emplace_back(integer("stack_size", "--stack-size", S::kTrace,
-                                       "Traversal stack entries per ray, overflow is an error (0: the paper's 64 in "
-                                       "GLSL, 96 in Slang)",
+                                       "Traversal stack entries per ray, overflow is an error (0: the traversal "
+                                       "variant's default, the paper's 64 in GLSL and 96 in Slang for sorting_network)",
                                        0, 1024, [](auto& v) -> auto& { return v.trace.stack_size; }));
   stack.specialization_constants = {gpu::kSpecStackSize};
   stack.json_key = "trace.stack_size_requested";  // trace.stack_size: the one used
@@ -152,7 +162,7 @@ std::vector<Parameter> make_table() {
   auto& entry = t.emplace_back(choice("stack_entry", "--stack-entry", S::kTrace,
                                       "What a stack entry holds: the node reference (4 bytes, the paper's) or the "
                                       "reference and its entry distance (8 bytes, culled at pop)",
-                                      {"node", "node_distance"}));
+                                      names(kStackEntryNames)));
   entry.specialization_constants = {gpu::kSpecStackEntry};
   entry.verify_axis = true;
   entry.get = [](const RunParameters& v) { return Value(to_string(v.trace.stack_entry)); };
@@ -185,11 +195,11 @@ std::vector<Parameter> make_table() {
     p.ray_query = p.name == "kernel" || p.name == "workgroup" || p.name == "language" ||
                   p.name == "persistent_workgroups";
 
-  auto& backend = t.emplace_back(choice("backend", "--backend", S::kTrace,
-                                        "Who traces: the Vulkan kernels (gpu), Embree 3 on the host with the same rays "
-                                        "(embree), or the driver's acceleration structures and ray queries in the "
-                                        "same path tracer (ray_query)",
-                                        {"gpu", "embree", "ray_query"}));
+  std::string backend_help = "Who traces:";
+  for (const Variant& v : variants())
+    if (v.parameter == "backend") backend_help += " " + v.name + " (" + v.help + ");";
+  backend_help.back() = '.';
+  auto& backend = t.emplace_back(choice("backend", "--backend", S::kTrace, backend_help, variant_names("backend")));
   backend.commands = {"run", "verify"};
   backend.json_key = "trace.backend";
   backend.get = [](const RunParameters& v) { return Value(v.backend); };
@@ -389,19 +399,29 @@ void check_parameters(const RunParameters& values) {
     throw Error("--spp " + std::to_string(t.spp) + " with --bounces " + std::to_string(t.bounces) + ": spp x (bounces + 1) = " +
                 std::to_string(std::uint64_t{t.spp} * (t.bounces + 1)) + " launches, at most " +
                 std::to_string(kMaxLaunches));
-  if (t.traversal == Traversal::kCwbvh) {
-    const std::string with = "--traversal cwbvh with ";
-    if (values.build.arity != gpu::kCwbvhArity)
-      throw Error(with + "--arity " + std::to_string(values.build.arity) + ": the CWBVH is 8-wide (use --arity 8)");
-    if (t.nodes != NodeFormat::kFull)
-      throw Error(with + "--nodes " + to_string(t.nodes) +
-                  ": the CWBVH reads its own 80-byte nodes (8-bit boxes by design); leave --nodes full");
-    if (t.stack_entry != StackEntry::kNode)
-      throw Error(with + "--stack-entry " + to_string(t.stack_entry) +
-                  ": its stack entries are node and triangle groups; leave --stack-entry node");
-    if (t.language != "glsl")
-      throw Error(with + "--language " + t.language + ": the CWBVH traversal is GLSL only", ExitCode::kUnsupported);
+  const Variant& backend = find_variant("backend", values.backend);
+  check_variant(backend, values);
+  if (backend.traced_by) check_variant(tracing_variant(values), values);
+}
+
+const Variant& tracing_variant(const RunParameters& values) {
+  const Variant& backend = find_variant("backend", values.backend);
+  if (!backend.traced_by) return backend;
+  return find_variant(*backend.traced_by, find_parameter(*backend.traced_by).get(values).get<std::string>());
+}
+
+void check_variant(const Variant& variant, const RunParameters& values) {
+  const std::string with = "--" + variant.parameter + " " + variant.name + " with ";
+  for (const auto& [name, rule] : variant.required) {
+    const Parameter& p = find_parameter(name);
+    const Value value = p.get(values);
+    if (std::find(rule.values.begin(), rule.values.end(), value) != rule.values.end()) continue;
+    std::string allowed;
+    for (const Value& a : rule.values) allowed += (allowed.empty() ? "" : " or ") + parameter_text(p, a);
+    throw Error(with + p.flag + " " + parameter_text(p, value) + ": " + rule.why + " (use " + p.flag + " " + allowed +
+                ")");
   }
+  if (variant.kernel) variant.kernel_name(values.trace.language, "traverse", false);  // refuses a language without
 }
 
 nlohmann::ordered_json parameter_table_json() {
@@ -430,6 +450,7 @@ nlohmann::ordered_json parameter_table_json() {
     list.push_back(j);
   }
   return {{"parameters", list},
+          {"variants", variants_json()},
           {"constraints",
            {{{"name", "launches"},
              {"rule", "spp * (bounces + 1) <= " + std::to_string(kMaxLaunches)},

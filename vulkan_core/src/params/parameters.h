@@ -14,6 +14,7 @@
 
 #include "bvh/config.h"
 #include "trace/trace_config.h"
+#include "trace/variants.h"
 
 namespace wbvh {
 
@@ -74,8 +75,15 @@ std::string choices_text(const Parameter& parameter);
 // A value's text form, the inverse of parse_parameter.
 std::string parameter_text(const Parameter& parameter, const ParameterValue& value);
 // Checks every parameter of `values` against the table and the rules that
-// tie several together (spp x (bounces + 1)); throws wbvh::Error.
+// tie several together (spp x (bounces + 1); the backend's and the traversal
+// variant's requirements, trace/variants.json); throws wbvh::Error.
 void check_parameters(const RunParameters& values);
+// A variant's requirements on `values` and that it has kernels in their
+// language (else ExitCode::kUnsupported); throws wbvh::Error naming the flags.
+void check_variant(const Variant& variant, const RunParameters& values);
+// The variant whose kernels trace `values`: the backend's, or for a backend
+// traced by another parameter's variant (gpu: --traversal) that one's.
+const Variant& tracing_variant(const RunParameters& values);
 
 // The table as `wbvh params --json` prints it (docs/json.md).
 nlohmann::ordered_json parameter_table_json();

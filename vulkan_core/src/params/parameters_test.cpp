@@ -98,7 +98,7 @@ TEST(Parameters, CwbvhNamesWhatItCannotRunWith) {
   auto error_of_run = [](auto change) -> std::pair<std::string, ExitCode> {
     RunParameters v;
     v.build.arity = 8;
-    v.trace.traversal = Traversal::kCwbvh;
+    v.trace.traversal = "cwbvh";
     change(v);
     try {
       check_parameters(v);

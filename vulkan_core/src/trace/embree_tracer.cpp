@@ -1,5 +1,7 @@
 #include "trace/embree_tracer.h"
 
+#include "bvh/config.h"
+
 #include <cmath>
 #include <limits>
 
@@ -68,7 +70,7 @@ void set_ray(RTCRayHit& e, Vec3 origin, Vec3 dir) {
 EmbreeTracer::EmbreeTracer(const EmbreeScene& scene, std::span<const gpu::Triangle> triangles, float ray_offset,
                            const TraceConfig& config)
     : scene_(scene), triangles_(triangles), ray_offset_(ray_offset), config_(config) {
-  validate(config_);
+  validate(config_, BuildConfig{}.arity, "embree");  // Embree builds its own BVH
 }
 
 RenderResult EmbreeTracer::render(const View& view, std::uint32_t samples) const {

@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "device/commands.h"
 #include "device/timestamps.h"
+#include "params/parameters.h"
 #include "trace/camera.h"
 #include "trace/ray_query_scene.h"
 
@@ -20,13 +21,36 @@ std::uint32_t ceil_div(std::uint64_t items, std::uint64_t per_group) {
   return static_cast<std::uint32_t>((items + per_group - 1) / per_group);
 }
 
+// Single kernel: its own workgroup memory besides a shared stack (participant
+// and participants, trace/single_kernel.glsl).
+constexpr std::uint64_t kSingleKernelSharedBytes = 8;
+
+RunParameters run_parameters(const TraceConfig& config, std::uint32_t arity, bool ray_query) {
+  RunParameters values;
+  values.trace = config;
+  values.build.arity = ray_query ? BuildConfig{}.arity : arity;  // the driver's structure has none
+  values.backend = ray_query ? "ray_query" : "gpu";
+  return values;
+}
+
 // Validated, and refused before any work if the device cannot run it.
 TraceConfig checked(const Context& context, const TraceConfig& config, std::uint32_t arity, bool ray_query) {
-  validate(config);
-  if (ray_query && config.language != "glsl")
-    throw Error("--backend ray_query: the ray query kernels are GLSL only, not --language " + config.language);
-  if (!ray_query && config.traversal == Traversal::kCwbvh && arity != gpu::kCwbvhArity)
-    throw Error("--traversal cwbvh with --arity " + std::to_string(arity) + ": the CWBVH is 8-wide (use --arity 8)");
+  const RunParameters values = run_parameters(config, arity, ray_query);
+  check_parameters(values);
+  const Variant& variant = tracing_variant(values);
+  if (variant.stack && variant.stack->memory == "shared") {
+    const std::uint64_t bytes = std::uint64_t{effective_stack_size(config)} * stack_entry_bytes(config) *
+                                    config.workgroup.area() +
+                                (config.kernel == KernelMode::kSingle ? kSingleKernelSharedBytes : 0);
+    const std::uint32_t limit = context.properties().limits.maxComputeSharedMemorySize;
+    if (bytes > limit)
+      throw Error("--" + variant.parameter + " " + variant.name + ": a stack of " + std::to_string(effective_stack_size(config)) +
+                      " entries of " + std::to_string(stack_entry_bytes(config)) + " bytes for each of the " +
+                      std::to_string(config.workgroup.area()) + " lanes of a workgroup needs " +
+                      std::to_string(bytes) + " bytes of shared memory; " + context.properties().deviceName +
+                      " has " + std::to_string(limit) + " (take a smaller --stack-size or --workgroup)",
+                  ExitCode::kUnsupported);
+  }
   check_workgroup_supported(context, config.workgroup);
   if (!context.capabilities().buffer_device_address || !context.capabilities().shader_int64)
     throw Error(std::string("the trace kernels read the BVH through buffer device addresses in 64-bit words; ") +
@@ -136,18 +160,15 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
   // The ray query kernels take only the workgroup: the rest is the wide BVH's.
   const std::vector<std::uint32_t> traversal =
       ray_query ? stage : traversal_specialization(config_, arity, fetch_threshold_);
-  // Kernel names: trace/[slang/|cwbvh_]{single,traverse}[_ray_query][_clock]
-  // (the CWBVH kernels are GLSL only).
-  const std::string kernels = config_.traversal == Traversal::kCwbvh ? "trace/cwbvh_"
-                              : config_.language == "slang"          ? "trace/slang/"
-                                                                     : "trace/";
-  const std::string variant = std::string(ray_query ? "_ray_query" : "") + (shader_clock_ ? "_clock" : "");
+  // The variant's kernels (trace/variants.json), with the shader clock where the device has one.
+  const Variant& variant = tracing_variant(run_parameters(config_, arity, ray_query));
+  auto kernel = [&](const char* stage) { return variant.kernel_name(config_.language, stage, shader_clock_); };
   const std::uint32_t push = sizeof(gpu::TracePush);
   if (config_.kernel == KernelMode::kSingle) {
-    single_ = &pipelines.get({kernels + "single" + variant, traversal, gpu::kTraceBufferCount, push});
+    single_ = &pipelines.get({kernel("single"), traversal, gpu::kTraceBufferCount, push});
   } else {
     generate_ = &pipelines.get({"trace/generate", stage, gpu::kTraceBufferCount, push});
-    traverse_ = &pipelines.get({kernels + "traverse" + variant, traversal, gpu::kTraceBufferCount, push});
+    traverse_ = &pipelines.get({kernel("traverse"), traversal, gpu::kTraceBufferCount, push});
     shade_ = &pipelines.get({"trace/shade", stage, gpu::kTraceBufferCount, push});
   }
 }

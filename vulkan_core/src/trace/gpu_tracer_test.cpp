@@ -39,17 +39,19 @@ TEST_F(GpuTracerTest, PrimaryHitsAreAnalyticAndBouncesLeaveThePlane) {
   for (std::uint32_t arity : {2u, 8u}) {
     BuildConfig build;
     build.arity = arity;
-    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.quantized = true, .cwbvh = arity == 8});
+    const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build,
+                                         {.quantized = true, .encoders = arity == 8 ? std::set<std::string>{"cwbvh"}
+                                                                       : std::set<std::string>{}});
     using K = KernelMode;
     using N = NodeFormat;
-    using T = Traversal;
     for (const auto& [kernel, nodes, traversal] :
-         {std::tuple{K::kSeparated, N::kFull, T::kSortingNetwork}, {K::kSingle, N::kFull, T::kSortingNetwork},
-          {K::kSeparated, N::kQuantized, T::kSortingNetwork}, {K::kSingle, N::kQuantized, T::kSortingNetwork},
-          {K::kSeparated, N::kFull, T::kCwbvh}, {K::kSingle, N::kFull, T::kCwbvh}}) {
-      if (traversal == T::kCwbvh && arity != 8) continue;
-      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, " + to_string(traversal) +
-                   ", arity " + std::to_string(arity));
+         {std::tuple{K::kSeparated, N::kFull, "sorting_network"}, {K::kSingle, N::kFull, "sorting_network"},
+          {K::kSeparated, N::kQuantized, "sorting_network"}, {K::kSingle, N::kQuantized, "sorting_network"},
+          {K::kSeparated, N::kFull, "shared_stack"}, {K::kSingle, N::kQuantized, "shared_stack"},
+          {K::kSeparated, N::kFull, "cwbvh"}, {K::kSingle, N::kFull, "cwbvh"}}) {
+      if (std::string(traversal) == "cwbvh" && arity != 8) continue;
+      SCOPED_TRACE(to_string(kernel) + " kernel, " + to_string(nodes) + " nodes, " + traversal + ", arity " +
+                   std::to_string(arity));
       TraceConfig config;
       config.kernel = kernel;
       config.nodes = nodes;
@@ -169,14 +171,14 @@ TEST_F(GpuTracerTest, CwbvhHitsAreEmbreesOnTheSameRays) {
     }
   BuildConfig build;
   build.arity = 8;
-  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.cwbvh = true});
+  const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, build, {.encoders = {"cwbvh"}});
   const EmbreeScene embree(mesh.triangles, 1);
   const View view{"inside", {0.1f, 0.1f, 0.1f}, {0.9f, 0.8f, 0.9f}, {0, 1, 0}, 80.0f};
   for (const KernelMode kernel : {KernelMode::kSeparated, KernelMode::kSingle})
     for (const bool counters : {false, true}) {
       SCOPED_TRACE(to_string(kernel) + (counters ? " kernel, counting" : " kernel"));
       TraceConfig config;
-      config.traversal = Traversal::kCwbvh;
+      config.traversal = "cwbvh";
       config.kernel = kernel;
       config.counters = counters;
       config.resolution = {24, 16};
@@ -205,7 +207,7 @@ TEST_F(GpuTracerTest, CwbvhRefusesOtherAritiesAndSlang) {
   const Mesh mesh = squares(0);
   const TraceBvh bvh = build_trace_bvh(context, pipelines, mesh, {}, {});
   TraceConfig config;
-  config.traversal = Traversal::kCwbvh;
+  config.traversal = "cwbvh";
   try {
     GpuTracer tracer(context, pipelines, *bvh.build.bvh.nodes, *bvh.build.bvh.triangles, 4, 0.0f, config);
     FAIL() << "accepted arity 4";

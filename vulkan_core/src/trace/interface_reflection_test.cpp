@@ -169,16 +169,13 @@ bool traverses(std::string_view name) {
   return name.find("traverse") != std::string_view::npos || name.find("single") != std::string_view::npos;
 }
 
-TEST(InterfaceReflection, EveryGlslAndSlangTraceKernelIsEmbedded) {
+// The stage kernels; every variant's traversal kernels are the registry's
+// (Variants.EveryDeclaredKernelIsEmbeddedAndNoOther).
+TEST(InterfaceReflection, TheStageKernelsAreEmbedded) {
   std::set<std::string> names;
   for (const auto& s : trace_kernels()) names.emplace(s.name);
-  for (const char* kernel : {"trace/generate", "trace/shade", "trace/traverse", "trace/traverse_clock", "trace/single",
-                             "trace/single_clock", "trace/slang/traverse", "trace/slang/traverse_clock",
-                             "trace/slang/single", "trace/slang/single_clock", "trace/traverse_ray_query",
-                             "trace/traverse_ray_query_clock", "trace/single_ray_query",
-                             "trace/single_ray_query_clock", "trace/cwbvh_traverse", "trace/cwbvh_traverse_clock",
-                             "trace/cwbvh_single", "trace/cwbvh_single_clock"})
-    EXPECT_TRUE(names.count(kernel)) << kernel;
+  for (const char* kernel : {"trace/generate", "trace/shade"}) EXPECT_TRUE(names.count(kernel)) << kernel;
+  EXPECT_GT(names.size(), 16u);
 }
 
 TEST(InterfaceReflection, BindingsAreTheHeaders) {

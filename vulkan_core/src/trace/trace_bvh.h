@@ -1,5 +1,10 @@
 #pragma once
+#include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "bvh/bvh.h"
 #include "bvh/config.h"
@@ -8,23 +13,31 @@
 #include "device/buffer.h"
 #include "device/context.h"
 #include "device/pipeline.h"
-#include "nodes/cwbvh.h"
 #include "scene/mesh.h"
 #include "trace/trace_config.h"
 
 namespace wbvh {
 
+// Nodes a traversal variant reads in place of the build's own, encoded on the
+// host from the downloaded wide BVH by its encoder (trace/variants.json
+// "encoder"), with the triangles in the order its hits index.
+struct EncodedNodes {
+  Buffer nodes, triangles;
+  std::vector<std::uint32_t> triangle_ids;  // the original index of each of `triangles`
+  std::uint32_t node_size_bytes = 0;
+  nlohmann::ordered_json json;  // its statistics and encode time: the build JSON's build.ENCODER
+};
+
 // The BVH a trace runs on, built on the device and left in its buffers; the
 // downloaded copy gives the statistics, maps triangle ids for verify and is
-// encoded into the quantized nodes or the CWBVH when a trace reads those.
+// encoded into the quantized nodes or a variant's encoding when a trace reads those.
 struct TraceBvh {
   DeviceBuildResult build;  // stage_ms: medians of the warm builds
   BuildTiming timing;
   WideBvh wide;
   BvhStats stats;
   std::optional<Buffer> quantized_nodes;
-  std::optional<Cwbvh> cwbvh;  // with its own triangle order
-  std::optional<Buffer> cwbvh_nodes, cwbvh_triangles;
+  std::map<std::string, EncodedNodes> encoded;  // by encoder name
 
   // What the traversal of `config` reads: nodes, triangles (in the order
   // its hits index), the original index of each of those triangles.
@@ -32,19 +45,26 @@ struct TraceBvh {
   const Buffer& triangles(const TraceConfig& config) const;
   const std::vector<std::uint32_t>& triangle_ids(const TraceConfig& config) const;
   std::uint32_t node_size_bytes(const TraceConfig& config) const;
+
+ private:
+  const EncodedNodes* encoding(const TraceConfig& config) const;  // null: the build's nodes
 };
 
-// The node encodings a trace needs beside the build's own nodes.
+// The node encodings traces need beside the build's own nodes.
 struct NodeEncodings {
   bool quantized = false;
-  bool cwbvh = false;
+  std::set<std::string> encoders;  // of trace/variants.json
+  void add(const TraceConfig& config);  // what the traversal of `config` reads
 };
+NodeEncodings encodings_for(const TraceConfig& config);
+// Whether trace_bvh.cpp has the encoder `name` (every variant's must exist).
+bool has_encoder(const std::string& name);
 
 // Builds on the device, timed as build_timed with `warm_builds` (0: the
 // one cold build); then encodes and uploads the nodes `encodings` asks for
 // (on the host: passes over the downloaded nodes, outside the build's times).
 TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config,
-                         NodeEncodings encodings, std::uint32_t warm_builds = 0);
+                         const NodeEncodings& encodings, std::uint32_t warm_builds = 0);
 
 // How far secondary rays start off the surface for this scene.
 float ray_offset_for(const Mesh& mesh);

@@ -9,44 +9,38 @@
 
 namespace wbvh {
 
-std::string to_string(KernelMode mode) { return mode == KernelMode::kSingle ? "single" : "separated"; }
-
+std::string to_string(KernelMode mode) { return enum_name(kKernelModeNames, mode); }
 KernelMode kernel_mode_from_string(const std::string& name) {
-  if (name == "separated") return KernelMode::kSeparated;
-  if (name == "single") return KernelMode::kSingle;
-  throw Error("unknown kernel mode " + name);
+  return enum_value(kKernelModeNames, name, "kernel mode");
 }
 
-std::string to_string(NodeFormat format) { return format == NodeFormat::kQuantized ? "quantized" : "full"; }
-
+std::string to_string(NodeFormat format) { return enum_name(kNodeFormatNames, format); }
 NodeFormat node_format_from_string(const std::string& name) {
-  if (name == "full") return NodeFormat::kFull;
-  if (name == "quantized") return NodeFormat::kQuantized;
-  throw Error("unknown node format " + name);
+  return enum_value(kNodeFormatNames, name, "node format");
 }
 
-std::string to_string(StackEntry entry) { return entry == StackEntry::kNodeDistance ? "node_distance" : "node"; }
-
+std::string to_string(StackEntry entry) { return enum_name(kStackEntryNames, entry); }
 StackEntry stack_entry_from_string(const std::string& name) {
-  if (name == "node") return StackEntry::kNode;
-  if (name == "node_distance") return StackEntry::kNodeDistance;
-  throw Error("unknown stack entry " + name);
-}
-
-std::string to_string(Traversal traversal) { return traversal == Traversal::kCwbvh ? "cwbvh" : "sorting_network"; }
-
-Traversal traversal_from_string(const std::string& name) {
-  if (name == "sorting_network") return Traversal::kSortingNetwork;
-  if (name == "cwbvh") return Traversal::kCwbvh;
-  throw Error("unknown traversal " + name);
+  return enum_value(kStackEntryNames, name, "stack entry");
 }
 
 std::uint32_t effective_stack_size(const TraceConfig& config) {
   if (config.stack_size != 0) return config.stack_size;
-  // CWBVH entries are node or triangle groups of 8 bytes, at most about one
-  // per tree level: 32 of them are the sorting network's 256 bytes per ray.
-  if (config.traversal == Traversal::kCwbvh) return 32;
-  return config.language == "slang" ? 96 : 64;  // the paper's (Table 1's caption)
+  const Variant& variant = find_variant("traversal", config.traversal);
+  const auto entries = variant.stack->default_entries.find(config.language);
+  if (entries == variant.stack->default_entries.end())
+    throw Error("--traversal " + config.traversal + " with --language " + config.language + ": the " +
+                    config.traversal + " kernels are " + variant.languages_text() + " only",
+                ExitCode::kUnsupported);
+  return entries->second;
+}
+
+std::uint32_t stack_entry_bytes(const TraceConfig& config) {
+  const Variant& variant = find_variant("traversal", config.traversal);
+  const auto bytes = variant.stack->entry_bytes.find(to_string(config.stack_entry));
+  if (bytes == variant.stack->entry_bytes.end())
+    throw Error("internal: --traversal " + config.traversal + " has no stack entry " + to_string(config.stack_entry));
+  return bytes->second;
 }
 
 Extent2 parse_extent(const std::string& text, const std::string& flag) {
@@ -62,10 +56,11 @@ Extent2 parse_extent(const std::string& text, const std::string& flag) {
   return e;
 }
 
-void validate(const TraceConfig& config) {
+void validate(const TraceConfig& config, std::uint32_t arity, const std::string& backend) {
   RunParameters values;
   values.trace = config;
-  if (config.traversal == Traversal::kCwbvh) values.build.arity = gpu::kCwbvhArity;  // the build's to check
+  values.build.arity = arity;
+  values.backend = backend;
   check_parameters(values);
 }
 

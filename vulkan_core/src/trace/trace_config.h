@@ -1,35 +1,61 @@
 #pragma once
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "common/error.h"
 
 #include "device/context.h"
+#include "trace/variants.h"
 
 namespace wbvh {
+
+// An enumeration's names, declared once beside it: to_string, the
+// *_from_string parsers and the parameter table's choices all read them.
+template <typename E>
+struct EnumName {
+  E value;
+  const char* name;
+};
+template <typename E, std::size_t N>
+std::vector<std::string> enum_names(const EnumName<E> (&names)[N]) {
+  std::vector<std::string> result;
+  for (const EnumName<E>& n : names) result.emplace_back(n.name);
+  return result;
+}
+template <typename E, std::size_t N>
+std::string enum_name(const EnumName<E> (&names)[N], E value) {
+  for (const EnumName<E>& n : names)
+    if (n.value == value) return n.name;
+  return "";
+}
+// Throws wbvh::Error ("unknown WHAT NAME") for a name not in `names`.
+template <typename E, std::size_t N>
+E enum_value(const EnumName<E> (&names)[N], const std::string& name, const char* what);
 
 // separated: one dispatch per stage per bounce (generate, traverse, shade);
 // single: one persistent dispatch runs every stage of a view.
 enum class KernelMode { kSeparated, kSingle };
+inline constexpr EnumName<KernelMode> kKernelModeNames[] = {{KernelMode::kSeparated, "separated"},
+                                                            {KernelMode::kSingle, "single"}};
 std::string to_string(KernelMode mode);
 KernelMode kernel_mode_from_string(const std::string& name);  // throws wbvh::Error
 
 // How the traversal reads the BVH: full (the build's layout, float child
 // boxes) or quantized (8-bit child boxes, nodes/quantize.h).
 enum class NodeFormat { kFull, kQuantized };
+inline constexpr EnumName<NodeFormat> kNodeFormatNames[] = {{NodeFormat::kFull, "full"},
+                                                            {NodeFormat::kQuantized, "quantized"}};
 std::string to_string(NodeFormat format);
 NodeFormat node_format_from_string(const std::string& name);  // throws wbvh::Error
 
 // What a traversal stack entry holds: the node reference (the paper's 4
 // bytes), or the reference and its box's entry distance (8 bytes, culled at pop).
 enum class StackEntry { kNode, kNodeDistance };
+inline constexpr EnumName<StackEntry> kStackEntryNames[] = {{StackEntry::kNode, "node"},
+                                                            {StackEntry::kNodeDistance, "node_distance"}};
 std::string to_string(StackEntry entry);
 StackEntry stack_entry_from_string(const std::string& name);  // throws wbvh::Error
-
-// How the traversal walks the BVH: the paper's sorting network over the
-// wide nodes (any arity), or the compressed 8-wide BVH of Ylitie et al. 2017
-// with octant-ordered children (nodes/cwbvh.h, shaders/trace/cwbvh_traversal.glsl).
-enum class Traversal { kSortingNetwork, kCwbvh };
-std::string to_string(Traversal traversal);
-Traversal traversal_from_string(const std::string& name);  // throws wbvh::Error
 
 struct Extent2 {
   std::uint32_t x = 0, y = 0;
@@ -54,19 +80,22 @@ struct TraceConfig {
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
   std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant
-  Traversal traversal = Traversal::kSortingNetwork;  // selects the kernels
+  std::string traversal = "sorting_network";  // a traversal variant (trace/variants.json): its kernels
 
   std::uint32_t launches() const { return spp * (bounces + 1); }
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
 };
 
-// Traversal stack entries per ray: stack_size, or the paper's for the language.
+// Traversal stack entries per ray: stack_size, or the traversal variant's
+// default for the language (trace/variants.json).
 std::uint32_t effective_stack_size(const TraceConfig& config);
+// Bytes of one stack entry of the config's traversal variant.
+std::uint32_t stack_entry_bytes(const TraceConfig& config);
 
-// Checks the config against the parameter table (params/parameters.h);
-// throws wbvh::Error naming the flag. The traversal's arity is the build's
-// to check (check_parameters on a whole RunParameters; GpuTracer).
-void validate(const TraceConfig& config);
+// Checks the config, traced by `backend` over a BVH of `arity`, against the
+// parameter table and the variants' rules (params/parameters.h); throws
+// wbvh::Error naming the flag.
+void validate(const TraceConfig& config, std::uint32_t arity, const std::string& backend);
 
 // Refuses (ExitCode::kUnsupported) a workgroup the device cannot launch.
 void check_workgroup_supported(const Context& context, Extent2 workgroup);
@@ -74,6 +103,13 @@ void check_workgroup_supported(const Context& context, Extent2 workgroup);
 // The paper fetches rays when fewer than 20 of 32 lanes are busy; the same
 // fraction of the device's subgroup (at least 1), unless the user chose.
 std::uint32_t effective_fetch_threshold(const TraceConfig& config, std::uint32_t subgroup_size);
+
+template <typename E, std::size_t N>
+E enum_value(const EnumName<E> (&names)[N], const std::string& name, const char* what) {
+  for (const EnumName<E>& n : names)
+    if (name == n.name) return n.value;
+  throw Error(std::string("unknown ") + what + " " + name);
+}
 
 // Constants of the path tracer both backends share.
 inline constexpr float kAlbedo = 0.7f;

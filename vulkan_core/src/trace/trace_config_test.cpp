@@ -38,13 +38,13 @@ TEST(TraceConfig, KernelModesAndLimits) {
   EXPECT_EQ(to_string(kernel_mode_from_string("separated")), "separated");
   EXPECT_THROW(kernel_mode_from_string("fused"), Error);
   TraceConfig c;
-  EXPECT_NO_THROW(validate(c));
+  EXPECT_NO_THROW(validate(c, 4, "gpu"));
   EXPECT_EQ(c.launches(), 15u * 9u);
   c.stack_size = 1025;
-  EXPECT_THROW(validate(c), Error);
+  EXPECT_THROW(validate(c, 4, "gpu"), Error);
   c = {};
   c.spp = 0;
-  EXPECT_THROW(validate(c), Error);
+  EXPECT_THROW(validate(c, 4, "gpu"), Error);
 }
 
 }  // namespace

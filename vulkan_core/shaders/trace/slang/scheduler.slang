@@ -1,6 +1,6 @@
 // Ray scheduler in Slang, the twin of trace/scheduler.glsl: persistent
 // threads fetch the rays of a launch in subgroup batches and run the
-// while-while traversal (traversal.slang) on them, then write the hits and
+// while-while traversal (the variant's) on them, then write the hits and
 // the launch's counters; the clock type (clock.slang) brackets the launch.
 //
 // Each lane owns one ray. The loop that fetches rays is subgroup-uniform:
@@ -8,7 +8,9 @@
 // ray indices with a single atomic add for all idle lanes. The ARITY
 // specialization constant picks the instantiation of trace_launch when the
 // pipeline is created (trace_launch_any_arity).
-__exported import traversal;
+// The variant's traversal (traversal.slang, ...): generated in the variant's
+// own search path (CMakeLists.txt, src/trace/variants.json).
+__exported import traversal_variant;
 __exported import clock;
 
 // Traces every ray of launch `slot`; called by all invocations of the

@@ -60,7 +60,7 @@ void device_barrier(uint local_index) {
   DeviceMemoryBarrierWithGroupSync();
 }
 
-void run_single_kernel<Clock : IShaderClock>(uint local_index) {
+void single_kernel_main<Clock : IShaderClock>(uint local_index) {
   if (!join_discovered_workgroups(local_index)) return;
   const uint invocation = participant * kWorkgroupInvocations + local_index;
   const uint invocations = participants * kWorkgroupInvocations;

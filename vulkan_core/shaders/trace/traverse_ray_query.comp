@@ -1,4 +1,0 @@
-#version 460
-#extension GL_GOOGLE_include_directive : require
-#define WBVH_RAY_QUERY 1
-#include "trace/traverse_kernel.glsl"
