@@ -170,11 +170,13 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def add_report_command(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("report", help="a PDF of the paper's tables and figures from results (runs nothing)")
+    parser = commands.add_parser("report", help="the paper's tables and figures from results, as a PDF and an "
+                                                "interactive HTML page (runs nothing)")
     parser.add_argument("results", nargs="+", type=Path,
                         help="results.parquet files or results/<sweep> folders (several devices: side by side)")
-    parser.add_argument("-o", "--output", type=Path, required=True,
-                        help="the PDF, e.g. reports/NAME.pdf (sources in reports/generated/NAME/)")
+    parser.add_argument("-o", "--output", type=Path, required=True, action="append",
+                        help="reports/NAME.pdf (sources in reports/generated/NAME/) or reports/NAME.html (one "
+                             "self-contained page); repeat for both, made from the same numbers")
     parser.set_defaults(handler=_report)
 
 
@@ -183,11 +185,12 @@ def _report(args: argparse.Namespace) -> int:
 
     try:
         with console.status("writing the report"):
-            output = build_report(args.results, args.output)
+            outputs = build_report(args.results, args.output)
     except (FileNotFoundError, ValueError) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES
-    console.print(str(output))
+    for output in outputs:
+        console.print(str(output))
     return EXIT_OK
 
 

@@ -49,3 +49,18 @@ def summarize(samples: Sequence[float], unstable_threshold: float = DEFAULT_UNST
     else:
         spread = float((values.max() - values.min()) / abs(median))
     return Summary(int(values.size), median, ci_low, ci_high, spread, spread > unstable_threshold)
+
+
+def ratio_interval(samples: Sequence[float], reference: Sequence[float]) -> tuple[float, float]:
+    """A percentile-bootstrap 95% interval of median(samples) / median(reference), each
+    resampled on its own (the runs were timed apart, so their repetitions are not
+    paired); (nan, nan) when either has no samples."""
+    values, base = np.asarray(samples, dtype=np.float64), np.asarray(reference, dtype=np.float64)
+    if values.size == 0 or base.size == 0:
+        return float("nan"), float("nan")
+    rng = np.random.Generator(np.random.PCG64(BOOTSTRAP_SEED))
+    ratios = (np.median(rng.choice(values, size=(BOOTSTRAP_RESAMPLES, values.size)), axis=1)
+              / np.median(rng.choice(base, size=(BOOTSTRAP_RESAMPLES, base.size)), axis=1))
+    tail = (1 - CONFIDENCE) / 2 * 100
+    low, high = np.percentile(ratios, [tail, 100 - tail])
+    return float(low), float(high)

@@ -12,27 +12,15 @@ import pandas as pd
 import pypdf
 import pytest
 
-from harness.report.document import build_report, driver_structures_note, generated_dir, typst_pictures
+from harness.report.contents import driver_structures_note, generated_dir
+from harness.report.document import build_report, typst_pictures
 from harness.report.render import scene_renders
 from harness.report.setup_section import gaps_table
 from harness.report.tables import table1_resources, table2_ct, table3_workgroups, table4_kernel_modes, table5_results
 from harness.results_query import Study, load_results, method_order, reference_method
+from tests.report_inputs import FIXTURE, LLVMPIPE, second_device
 
 REPO = Path(__file__).resolve().parent.parent
-FIXTURE = REPO / "tests" / "fixtures" / "results"
-LLVMPIPE = "llvmpipe (LLVM 15.0.6, 256 bits)"
-
-
-def second_device(folder: Path) -> Path:
-    """The fixture as measured by a CPU driver: 100 times slower, no pipeline statistics,
-    no images."""
-    frame = pd.read_parquet(FIXTURE / "results.parquet")
-    frame = frame.assign(device_name=LLVMPIPE, device_driver="llvmpipe", device_type="cpu", pipeline_available=False,
-                         image_path=None, ms=[np.asarray(ms) * 100 for ms in frame["ms"]])
-    frame = frame.drop(columns=[c for c in frame.columns if c.startswith("pipeline_pipelines_")])
-    folder.mkdir()
-    frame.to_parquet(folder / "results.parquet", index=False)
-    return folder
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +39,7 @@ def report(tmp_path_factory):
             return popen(command, *args, **kwargs)
 
         patch.setattr(subprocess, "Popen", no_core)
-        pdf = build_report([FIXTURE, llvmpipe], folder / "both.pdf")
+        [pdf] = build_report([FIXTURE, llvmpipe], [folder / "both.pdf"])
     source = (generated_dir(pdf) / "main.typ").read_text()
     text = " ".join(" ".join(page.extract_text() for page in pypdf.PdfReader(pdf).pages).split())
     return source, text, generated_dir(pdf)

@@ -16,7 +16,8 @@ import pandas as pd
 import pytest
 
 from harness.config import ConfigError, load_config
-from harness.report.document import build_report, generated_dir
+from harness.report.contents import generated_dir
+from harness.report.document import build_report
 from harness.report.paper import paper_workgroups
 from harness.results_query import load_results, run_throughput
 from harness.study import best_value, pick_best
@@ -187,7 +188,7 @@ def test_the_later_stages_run_at_the_earlier_stages_best(study):
 def test_the_studys_report_has_our_row_in_every_table(study, tmp_path, monkeypatch):
     results, _, _ = study
     monkeypatch.chdir(REPO)
-    pdf = build_report([results], tmp_path / "study.pdf")
+    [pdf] = build_report([results], [tmp_path / "study.pdf"])
     source = (generated_dir(pdf) / "main.typ").read_text()
     device = load_results([results])["device_name"].iloc[0]
     for number in range(1, 6):

@@ -12,6 +12,7 @@ APT_PACKAGES=(
   glslang-tools spirv-tools spirv-headers
   libembree-dev nlohmann-json3-dev libcli11-dev libgtest-dev libssl-dev
   poppler-utils libegl1 libosmesa6
+  chromium chromium-driver
 )
 # From bookworm-backports: Debian 12's own Mesa 22.3 lavapipe silently cuts
 # long loops (see shared notes); Mesa 25 does not.

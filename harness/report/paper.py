@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pandas as pd
 
+PAPER = "Cezner, Wide Bounding Volume Hierarchies for Ray Tracing (CTU Prague, 2025)"
 PAPER_SOURCE = "paper (RTX 4070 Ti)"
 REFERENCE_DIR = Path(__file__).parent / "paper_reference"
 
