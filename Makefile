@@ -59,13 +59,15 @@ FUZZ_SECONDS ?= 60
 fuzz:
 	FUZZ_SECONDS=$(FUZZ_SECONDS) JOBS=$(JOBS) bash vulkan_core/fuzz/run.sh
 
-# The demo study (configs/demo.yaml) on the default device and its report; writes only
-# ignored paths (results/, scenes/cache/, reports/demo.pdf, reports/generated/).
+# The demo study (configs/demo.yaml) on the default device and its report, as the PDF and
+# the interactive page; writes only ignored paths (results/, scenes/cache/, reports/demo.pdf,
+# reports/demo.html, reports/generated/).
 demo: install
 	$(MAKE) --no-print-directory build BUILD_TARGET=wbvh
 	$(PYTHON) -m harness sweep configs/demo.yaml --wbvh $(WBVH)
-	$(PYTHON) -m harness report results/demo -o reports/demo.pdf
+	$(PYTHON) -m harness report results/demo -o reports/demo.pdf -o reports/demo.html
 	@echo "report: $(CURDIR)/reports/demo.pdf"
+	@echo "interactive report (opens from disk): $(CURDIR)/reports/demo.html"
 
 # The two pictures the README shows, from the demo's report (commit them on purpose).
 readme-images: demo
@@ -73,7 +75,8 @@ readme-images: demo
 	cp reports/generated/demo/figure5.png docs/images/demo_figure5.png
 	cp "$$(ls reports/generated/demo/renders/*.png | head -n 1)" docs/images/demo_render.png
 
-# Regenerates a report from existing results only (RESULTS=results/<sweep>...).
+# Regenerates a report from existing results only (RESULTS=results/<sweep>...; REPORT
+# ends in .pdf or .html).
 RESULTS ?= results/demo
 REPORT ?= reports/report.pdf
 report:

@@ -119,12 +119,12 @@ def figure5_relative_mrps(data: pd.DataFrame, frame: pd.DataFrame, out_dir: Path
                     plot.plot(x, [ours["paper_rel"].get(key, np.nan) for key in keys], "D", color="black",
                               markersize=3)
                 plot.axhline(1.0, color="black", linewidth=0.8)
-                plot.set_xticks(range(len(scenes)), scenes, rotation=15, fontsize=6)
-                on_cpu = methods is cpu and bool(cpu)
-                plot.set_title(f"{kind} rays, {'CPU (own scale)' if on_cpu else source}", fontsize=7)
+                plot.set_xticks(range(len(scenes)), scenes, rotation=30, ha="right", rotation_mode="anchor",
+                                fontsize=6)
+                plot.set_title(f"{kind} rays" + ("\nCPU, own scale" if methods is cpu else ""), fontsize=7)
                 plot.tick_params(axis="y", labelsize=7)
                 if column == 0:
-                    plot.set_ylabel(f"MRps relative to {reference_method(frame)}", fontsize=7)
+                    plot.set_ylabel(f"{source}\nMRps relative to {reference_method(frame)}", fontsize=7)
             gpu_axes = [axes[row][c] for c, (_, methods) in enumerate(panels) if methods is device]
             for plot in gpu_axes[1:]:
                 plot.sharey(gpu_axes[0])
