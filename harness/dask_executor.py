@@ -162,7 +162,7 @@ def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[Worke
 
 def _failure(task: Task, reason: str) -> Outcome:
     return Outcome(task.run, Status.FAILED, None, reason, "", None, 0.0,
-                   datetime.now(timezone.utc).isoformat(timespec="seconds"))
+                   datetime.now(timezone.utc).isoformat(timespec="milliseconds"))
 
 
 class DaskExecutor:

@@ -17,6 +17,7 @@ from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
+from harness.record_order import in_recording_order, stamped
 from harness.stats import Summary, summarize
 
 RESULTS_FILE = "results.parquet"
@@ -61,7 +62,7 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
                              f"{RESULTS_FILE} or its results/<sweep> folder")
         if frame.empty:
             raise ValueError(f"{file}: the results table has no rows")
-        frames.append(frame)
+        frames.append(stamped(frame))
     if not frames:
         raise ValueError("no results tables given")
     frame = pd.concat(frames, ignore_index=True)
@@ -90,7 +91,7 @@ def latest_runs(frame: pd.DataFrame) -> pd.DataFrame:
     sweep on the same device) counts with its latest run only; a table given twice, once."""
     run = ["source", "run_key", "binary_sha256"]
     frame = frame.drop_duplicates([*run, "view", "ray_kind"])
-    latest = frame.drop_duplicates(run).sort_values("finished_at").drop_duplicates(list(RUN_IDENTITY), keep="last")
+    latest = in_recording_order(frame.drop_duplicates(run)).drop_duplicates(list(RUN_IDENTITY), keep="last")
     return frame.merge(latest[run], on=run)
 
 

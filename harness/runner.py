@@ -59,7 +59,7 @@ class Outcome:
     stderr_tail: str
     document: dict[str, Any] | None  # the parsed JSON of a done run
     wall_s: float
-    finished_at: str  # ISO 8601, UTC
+    finished_at: str  # ISO 8601, UTC, in milliseconds (the store's recorded_ns orders runs)
     # ISO 8601, UTC, in milliseconds (the order of runs within a second, across stages);
     # None: not known (a Dask run that no worker finished).
     started_at: str | None = None
@@ -191,7 +191,7 @@ def _outcome(task: Task, status: Status, code: int | None, reason: str, stderr: 
              started: tuple[float, str]) -> Outcome:
     """started: the run's start, monotonic and as started_at."""
     return Outcome(task.run, status, code, reason, (stderr or "")[-STDERR_TAIL_CHARS:], document,
-                   round(time.monotonic() - started[0], 3), datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                   round(time.monotonic() - started[0], 3), datetime.now(timezone.utc).isoformat(timespec="milliseconds"),
                    started[1])
 
 

@@ -12,7 +12,8 @@ Each part is written atomically, the status last: a sweep killed at any moment l
 the run in flight, and a run counts as done only when its rows are complete and readable
 (a done run whose run part is gone or unreadable is run again, with a warning). Runs are
 keyed by (run_key, sha256 of the wbvh binary): a new core build measures again. One sweep
-at a time writes a directory: it holds an exclusive lock file.
+at a time writes a directory: it holds an exclusive lock file. Each run's rows and status
+carry `recorded_ns`, which orders the runs of a key (harness.record_order).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
+from harness.record_order import RECORDED_NS, in_recording_order, latest_stamp, stamped
 from harness.results_query import run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
@@ -208,6 +210,7 @@ class ResultStore:
                                               "since": time.strftime("%Y-%m-%d %H:%M:%S")}).encode())
         self.runs_dir.mkdir(exist_ok=True)
         self.status_dir.mkdir(exist_ok=True)
+        self._last_recorded_ns = latest_stamp(_read_parts(sorted(self.status_dir.glob("*.parquet"))))
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -244,18 +247,21 @@ class ResultStore:
         return dict(zip(mine["run_key"], mine["status"]))
 
     def record(self, outcome: Outcome, provenance: Provenance, rows: list[dict[str, Any]] | None) -> None:
-        """Stores a finished run: its rows first (when done), then its status."""
+        """Stores a finished run: its rows first (when done), then its status, both stamped
+        later than any run recorded here before (the lock makes this the only writer)."""
         key, binary = outcome.run.run_key, provenance.binary_sha256
+        self._last_recorded_ns = max(time.time_ns(), self._last_recorded_ns + 1)
+        stamp = {RECORDED_NS: self._last_recorded_ns}
         if rows is not None:
-            _write_part(self._part(self.runs_dir, key, binary), rows)
-        _write_part(self._part(self.status_dir, key, binary), [status_row(outcome, provenance)])
+            _write_part(self._part(self.runs_dir, key, binary), [{**row, **stamp} for row in rows])
+        _write_part(self._part(self.status_dir, key, binary), [{**status_row(outcome, provenance), **stamp}])
 
     def consolidate(self) -> None:
         """Rebuilds results.parquet (the rows of every done run) and status.parquet."""
         statuses = self.statuses()
         if statuses.empty:
             return
-        done = statuses[statuses["status"] == str(Status.DONE)].sort_values("finished_at", kind="stable")
+        done = in_recording_order(statuses[statuses["status"] == str(Status.DONE)])
         latest = done.drop_duplicates("run_key", keep="last")
         parts = [self._part(self.runs_dir, key, binary)
                  for key, binary in zip(latest["run_key"], latest["binary_sha256"])]
@@ -289,7 +295,7 @@ def _readable(path: Path, warn: Callable[[str], None]) -> bool:
 
 
 def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
-    frames = [pd.read_parquet(path) for path in paths if _readable(path, warn)]
+    frames = [stamped(pd.read_parquet(path)) for path in paths if _readable(path, warn)]
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True)

@@ -28,7 +28,7 @@ from harness.sweep import SweepOptions, expand_on_devices, run_sweep
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "tests" / "fixtures" / "dask_sweep.yaml"  # configs/ci.yaml's methods, one small scene
 # What differs between two sweeps of the same runs: the timings, when they ran, where images went.
-TIMED = ("ms", "mrps", "spread", "unstable", "started_at", "finished_at", "wall_s", "image_path",
+TIMED = ("ms", "mrps", "spread", "unstable", "started_at", "finished_at", "recorded_ns", "wall_s", "image_path",
          "machine_", "pipeline_compile")  # the machine's state around it; compile times
 
 

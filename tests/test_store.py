@@ -11,6 +11,8 @@ import pytest
 
 from harness.config import expand, load_config
 from harness.config.runs import keyed
+from harness.record_order import in_recording_order
+from harness.results_query import load_results
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 from harness.store import Provenance, ResultStore, StoreLocked, flatten_run, mesa_version
@@ -162,3 +164,59 @@ def test_a_steady_run_is_stable_and_a_noisy_one_is_flagged():
 def test_the_sweep_flags_runs_over_the_threshold(tmp_path):
     rows = flatten_run(outcome(runs(tmp_path)[0], doc=document(ms=(1.0, 2.0, 1.1))), PROVENANCE, 0.25)
     assert all(row["unstable"] for row in rows)
+
+
+def _two_binaries_of_one_key(tmp_path: Path, later: str):
+    """Two runs of one key by two core binaries ("a..." and "b..."), both finished within
+    the same second, `later` recorded second; the key's results as consolidated."""
+    run = runs(tmp_path)[0]
+    directory = tmp_path / later / "results" / "store"
+    with ResultStore(directory) as store:
+        for binary in sorted("ab", key=lambda b: b == later):
+            provenance = Provenance(binary * 64, "0123abc", False, "c" * 64, "testhost")
+            store.record(outcome(run), provenance, flatten_run(outcome(run), provenance, 0.25))
+        store.consolidate()
+    return directory, pd.read_parquet(directory / "results.parquet")
+
+
+def test_the_latest_run_of_a_key_is_the_one_recorded_last_whatever_the_file_order(tmp_path):
+    # Both orders: the status files are read in name order ("a..." before "b..."), so file
+    # order decided one of the two before runs were stamped.
+    for later in "ab":
+        directory, results = _two_binaries_of_one_key(tmp_path, later)
+        assert set(results["binary_sha256"]) == {later * 64}, later
+        assert load_results([directory])["binary_sha256"].unique().tolist() == [later * 64]
+
+
+def test_two_tables_of_one_device_keep_the_run_recorded_last_in_either_order(tmp_path):
+    a_later, _ = _two_binaries_of_one_key(tmp_path, "a")
+    b_later, _ = _two_binaries_of_one_key(tmp_path, "b")
+    # b_later's store recorded its runs after a_later's: in whichever order the tables come.
+    for tables in ([a_later, b_later], [b_later, a_later]):
+        assert load_results(tables)["binary_sha256"].unique().tolist() == ["b" * 64]
+
+
+def test_stamps_increase_within_a_store_even_when_the_clock_does_not(tmp_path, monkeypatch):
+    run = runs(tmp_path)[0]
+    directory = tmp_path / "results" / "store"
+    monkeypatch.setattr("harness.store.time.time_ns", lambda: 1_000)  # a clock stuck (or set back)
+    for _ in range(2):  # the second store opening continues after the first one's stamps
+        with ResultStore(directory) as store:
+            for binary in "ab":
+                provenance = Provenance(binary * 64, "0123abc", False, "c" * 64, "testhost")
+                store.record(outcome(run), provenance, None)
+    stamps = pd.read_parquet(directory / "status" / f"{run.run_key}-{'b' * 16}.parquet")["recorded_ns"]
+    assert stamps.tolist() == [1_000 + 3]
+
+
+def test_runs_of_a_store_from_before_the_stamps_order_by_their_times_then_their_binary(tmp_path):
+    old = pd.DataFrame({"run_key": ["k", "k", "k"], "binary_sha256": ["b" * 64, "a" * 64, "c" * 64],
+                        "finished_at": ["2026-12-13T10:00:00+00:00"] * 2 + ["2026-12-13T09:59:59+00:00"],
+                        "started_at": ["2026-12-13T09:59:58.100+00:00"] * 2 + ["2026-12-13T09:59:58.500+00:00"]})
+    for frame in (old, old.iloc[::-1]):
+        assert in_recording_order(frame)["binary_sha256"].str[0].tolist() == ["c", "a", "b"]
+    # A stamped run recorded into the old store afterwards is later than all of them.
+    new = pd.DataFrame({"run_key": ["k"], "binary_sha256": ["0" * 64], "recorded_ns": [1_797_159_600_000_000_000],
+                        "finished_at": ["2026-12-13T09:00:00.000+00:00"], "started_at": [None]})
+    mixed = pd.concat([new, old], ignore_index=True)
+    assert in_recording_order(mixed)["binary_sha256"].str[0].tolist()[-1] == "0"
