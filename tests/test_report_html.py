@@ -21,7 +21,7 @@ import pytest
 from harness.report.contents import generated_dir, report_contents
 from harness.report.document import write_pdf
 from harness.report.html_page import figure5_sources, write_html
-from harness.report.table_model import Cell, Row, ratio
+from harness.report.table_model import Cell, Row, Table, ratio
 from tests.report_inputs import EMBREE_SPEEDUP, FIXTURE, LLVMPIPE, second_device, with_embree_and_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -97,19 +97,19 @@ def typst_tables(source: str) -> dict[str, list[str]]:
 def test_every_table_of_the_pdf_is_in_the_page_with_the_same_cells(reports):
     """The page's cells, with a merged column's repeats dropped as the PDF spans them,
     are the strings the PDF's Typst source holds, table for table."""
-    _, pdf, page = reports
+    contents, pdf, page = reports
+    merged = {table.title: table.merged for table in vars(contents).values() if isinstance(table, Table)}
     typst = typst_tables((generated_dir(pdf) / "main.typ").read_text())
     parser = PageTables()
     parser.feed(page.read_text())
     assert set(typst) == {"Setup", "Scenes", "Compile and build times", "Unstable runs", "Gaps", "Table 5",
                           "Table 2", "Table 3", "Table 4", "Table 1"}
-    merged = {"Compile and build times": 2, "Table 5": 2, "Table 2": 1, "Table 3": 2, "Table 4": 1, "Table 1": 2}
     for title, strings in typst.items():
         header, rows = parser.tables[title]
         shown = list(header)
         for index, row in enumerate(rows):
             for column, text in enumerate(row):
-                spanned = column < merged.get(title, 0) and index and rows[index - 1][:column + 1] == row[:column + 1]
+                spanned = column < merged[title] and index and rows[index - 1][:column + 1] == row[:column + 1]
                 if not spanned:
                     shown.append(text)
         assert shown == strings, title

@@ -53,11 +53,6 @@ class ReportContents:
     study_choices: Table
     study_runs: Table
 
-    def paper_tables(self) -> list[Table]:
-        """Every table of the PDF, in its order."""
-        return [self.setup, self.scenes, self.compile_times, self.unstable, self.gaps, self.table5, self.table2,
-                self.table3, self.table4, self.table1]
-
 
 def generated_dir(output: Path) -> Path:
     """reports/NAME.pdf (or .html) -> reports/generated/NAME/."""
