@@ -238,7 +238,7 @@ def visible_rows(driver, anchor: str) -> list[list[str]]:
         ".map(row => Array.from(row.cells).map(cell => cell.textContent))", anchor)
 
 
-def test_the_page_renders_without_console_errors_or_network(loaded):
+def test_the_page_renders_without_console_errors_or_network(loaded, reports):
     errors = [entry for entry in loaded.get_log("browser") if entry["level"] in ("SEVERE", "WARNING")]
     assert not errors, errors
     fetched = loaded.execute_script("return performance.getEntriesByType('resource').map(entry => entry.name)"
@@ -250,6 +250,15 @@ def test_the_page_renders_without_console_errors_or_network(loaded):
         """)
     # Per ray kind a panel of the device's methods, and on the fixture GPU one of its CPU reference.
     assert len(drawn) == 2 * 2 + 2 and all(bars == rows > 0 for _, bars, rows in drawn), drawn
+    # The bars the browser holds are the report's Figure 5 data, bar for bar.
+    shown = loaded.execute_script("""
+        return [...Bokeh.documents[0].all_models].filter(model => (model.name || "").endsWith(" bars"))
+          .flatMap(model => { const data = model.data_source.data;
+                              return data.rel.map((rel, i) => [data.source[i], data.scene[i], data.method[i],
+                                                               data.ray_kind[i], rel, data.rel_low[i]]); });""")
+    figure5 = reports[0].figure5
+    assert sorted(map(tuple, shown)) == sorted(figure5[["source", "scene", "method", "ray_kind", "rel",
+                                                        "rel_low"]].itertuples(index=False, name=None))
     loaded.set_window_size(1400, loaded.execute_script("return document.body.scrollHeight"))
     keep_screenshot(loaded, "html-report-page.png")
     loaded.set_window_size(1400, 1000)
