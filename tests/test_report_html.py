@@ -16,12 +16,14 @@ import time
 from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from harness.report.contents import generated_dir, report_contents
 from harness.report.document import write_pdf
 from harness.report.html_page import figure5_sources, write_html
 from harness.report.table_model import Cell, Row, Table, ratio
+from harness.stats import ratio_interval
 from tests.report_inputs import EMBREE_SPEEDUP, FIXTURE, LLVMPIPE, second_device, with_embree_and_study
 
 REPO = Path(__file__).resolve().parent.parent
@@ -141,6 +143,16 @@ def test_figure5s_bars_are_table5s_ratios_with_intervals_and_embree_on_its_own(r
     text = page.read_text()
     assert "figure5 Fixture GPU (synthetic numbers) primary cpu" in text
     assert "figure5 Fixture GPU (synthetic numbers) primary device" in text
+
+
+def test_a_ratios_interval_holds_the_ratio_of_medians_within_the_samples_extremes():
+    samples, reference = [110.0, 121.0, 115.0, 118.0], [100.0, 104.0, 98.0]
+    low, high = ratio_interval(samples, reference)
+    assert min(samples) / max(reference) <= low <= np.median(samples) / np.median(reference) <= high
+    assert high <= max(samples) / min(reference)
+    assert ratio_interval(samples, reference) == (low, high)  # a fixed bootstrap seed
+    assert ratio_interval([6.0, 6.0], [1.0, 1.0, 1.0]) == (6.0, 6.0)
+    assert all(np.isnan(ratio_interval([1.0], [])))
 
 
 def logical_cell(row: Row, column: int) -> Cell:
