@@ -22,8 +22,8 @@ from harness.report.study_section import study_choices_table, study_runs_table
 from harness.report.table_model import Table
 from harness.report.tables import (DRIVER_BACKEND, DRIVER_STRUCTURE, table1_resources, table2_ct, table3_workgroups,
                                    table4_kernel_modes, table5_results)
-from harness.results_query import (Study, load_pictures, load_results, load_statuses, load_studies, reference_method,
-                                   resolve, scene_order, sources)
+from harness.results_query import (load_pictures, load_results, load_statuses, load_studies, reference_method, resolve,
+                                   scene_order, sources)
 
 
 @dataclass(frozen=True)
