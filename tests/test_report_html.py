@@ -116,9 +116,9 @@ def test_every_table_of_the_pdf_is_in_the_page_with_the_same_cells(reports):
                     shown.append(text)
         assert shown == strings, title
     assert len(parser.tables["Table 5"][1]) > 20  # the study's methods, Embree and the paper's, on both devices
-    assert any("study" in name.lower() for name in parser.tables)  # the page's own: the study's choices and runs
-    choices = parser.tables["Study"][1]
+    choices = parser.tables["Study"][1]  # the page's own tables: the study's choices and the runs behind them
     assert {row[0] for row in choices} == {FIXTURE_GPU} and {row[1] for row in choices} == {"ct"}
+    assert len(parser.tables["Study runs"][1]) == 5 * 2 * 6  # methods x scenes x c_t values
 
 
 def test_figure5s_bars_are_table5s_ratios_with_intervals_and_embree_on_its_own(reports):
