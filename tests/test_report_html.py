@@ -236,11 +236,13 @@ def wait_for(driver, script: str, *arguments, timeout_s: float = 20):
     raise AssertionError(f"not within {timeout_s} s: {script}")
 
 
-def keep_screenshot(driver, name: str) -> Path:
+def keep_screenshot(driver, name: str, capsys) -> Path:
+    """Saves a screenshot under ARTIFACTS and prints its path past pytest's capture."""
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     path = ARTIFACTS / name
     driver.save_screenshot(str(path))
-    print(f"screenshot: {path}")
+    with capsys.disabled():
+        print(f"\nscreenshot: {path}")
     return path
 
 
@@ -250,7 +252,7 @@ def visible_rows(driver, anchor: str) -> list[list[str]]:
         ".map(row => Array.from(row.cells).map(cell => cell.textContent))", anchor)
 
 
-def test_the_page_renders_without_console_errors_or_network(loaded, reports):
+def test_the_page_renders_without_console_errors_or_network(loaded, reports, capsys):
     errors = [entry for entry in loaded.get_log("browser") if entry["level"] in ("SEVERE", "WARNING")]
     assert not errors, errors
     fetched = loaded.execute_script("return performance.getEntriesByType('resource').map(entry => entry.name)"
@@ -272,11 +274,11 @@ def test_the_page_renders_without_console_errors_or_network(loaded, reports):
     assert sorted(map(tuple, shown)) == sorted(figure5[["source", "scene", "method", "ray_kind", "rel",
                                                         "rel_low"]].itertuples(index=False, name=None))
     loaded.set_window_size(1400, loaded.execute_script("return document.body.scrollHeight"))
-    keep_screenshot(loaded, "html-report-page.png")
+    keep_screenshot(loaded, "html-report-page.png", capsys)
     loaded.set_window_size(1400, 1000)
 
 
-def test_a_table_sorts_by_a_column_and_filters_by_method_and_text(loaded):
+def test_a_table_sorts_by_a_column_and_filters_by_method_and_text(loaded, capsys):
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
@@ -298,7 +300,7 @@ def test_a_table_sorts_by_a_column_and_filters_by_method_and_text(loaded):
     rows = visible_rows(loaded, "table5")
     assert [row[:3] for row in rows] == [["san_miguel (619 tris)", "Wide4", "paper (RTX 4070 Ti)"]]
     assert loaded.find_element(By.CSS_SELECTOR, "#table5 .shown").text.startswith("1 of ")
-    keep_screenshot(loaded, "html-report-filtered-table.png")
+    keep_screenshot(loaded, "html-report-filtered-table.png", capsys)
     search.clear()
     search.send_keys(" ")  # clear() sends no input event
     Select(loaded.find_element(By.CSS_SELECTOR, "#table5 select[aria-label='Method']")).select_by_value("")
@@ -317,7 +319,7 @@ def test_a_device_toggle_hides_its_rows_column_and_figure(loaded):
     assert LLVMPIPE in {row[2] for row in visible_rows(loaded, "table5")}
 
 
-def test_a_hover_over_a_bar_shows_its_runs_details(loaded):
+def test_a_hover_over_a_bar_shows_its_runs_details(loaded, capsys):
     """The pointer moved over Wide4's primary bar on san_miguel (the bar's screen position
     from BokehJS's view of it): the tooltip names the run's parameters, samples and
     stability."""
@@ -351,4 +353,4 @@ def test_a_hover_over_a_bar_shows_its_runs_details(loaded):
     assert "stable: the samples' range is" in tooltip and "threshold 25%" in tooltip
     # At the study's c_t for Wide4, the fixture's best (Table 2's bold 1.00).
     assert "parameters: arity 4, ct 3, ci 2, kernel separated, workgroup 32x2, language glsl, backend gpu" in tooltip
-    keep_screenshot(loaded, "html-report-figure5-hover.png")
+    keep_screenshot(loaded, "html-report-figure5-hover.png", capsys)
