@@ -39,3 +39,16 @@ def test_the_walk_finds_a_cycle_through_a_lazy_import_and_a_package(tmp_path):
     (package / "other.py").write_text("from harness.top import f\n")
     (package / "sub" / "__init__.py").write_text("from harness import other\n")
     assert tool.cycles(tool.graph(tmp_path)) == [["harness.other", "harness.sub", "harness.top"]]
+
+
+def test_the_cores_stage_graph_gains_no_cycle():
+    """The core's src/ folders (tools/include_graph.py): the cycles left are the ones the
+    CMake split per stage has to cut first (bvh/bvh.h's WideBvh from nodes/, validate() of the
+    build and trace configs calling the parameter table); none may be added."""
+    spec = importlib.util.spec_from_file_location("include_graph", TOOL.with_name("include_graph.py"))
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    edges = tool.graph()
+    assert {"scene", "bvh", "nodes", "trace", "measure", "params", "cli"} <= set(edges)
+    assert "trace" in edges["cli"] and "scene" not in edges["common"]
+    assert set(tool.cycles(edges)) <= {("bvh", "nodes"), ("bvh", "params"), ("params", "trace")}

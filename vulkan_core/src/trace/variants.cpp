@@ -20,6 +20,8 @@ std::vector<Variant> parse() {
     variant.parameter = v.at("parameter").get<std::string>();
     variant.help = v.at("help").get<std::string>();
     if (!v.at("kernel").is_null()) variant.kernel = v.at("kernel").get<std::string>();
+    if (variant.kernel && variant.kernel->find("{stage}") == std::string::npos)
+      throw Error("internal: trace/variants.json: " + variant.name + "'s kernel pattern lacks {stage}");
     variant.kernels = v.at("kernels").get<std::map<std::string, std::string>>();
     variant.scheduler = v.at("scheduler").get<bool>();
     if (v.contains("traced_by")) variant.traced_by = v.at("traced_by").get<std::string>();
