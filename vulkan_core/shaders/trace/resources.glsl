@@ -15,7 +15,14 @@
 
 layout(local_size_x_id = kSpecWorkgroupX, local_size_y_id = kSpecWorkgroupY, local_size_z = 1) in;
 layout(constant_id = kSpecArity) const uint ARITY = 4;                      // 2, 4, 6 or 8
-layout(constant_id = kSpecStackSize) const uint STACK_SIZE = 64;            // traversal stack entries per ray
+// The default is the registry's entries for the kernel's variant and language
+// (CMake defines it from src/trace/variants.json; the host specializes it
+// anyway); the kernels without a stack of ours (generate, shade, the driver's
+// ray queries) get 1.
+#ifndef WBVH_STACK_SIZE_DEFAULT
+#define WBVH_STACK_SIZE_DEFAULT 1
+#endif
+layout(constant_id = kSpecStackSize) const uint STACK_SIZE = WBVH_STACK_SIZE_DEFAULT;  // traversal stack entries per ray
 layout(constant_id = kSpecCounters) const bool COUNTERS = false;            // count nodes, boxes, triangles
 layout(constant_id = kSpecFetchThreshold) const uint FETCH_THRESHOLD = 20;  // refill below this many busy lanes
 layout(constant_id = kSpecQuantized) const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)

@@ -21,6 +21,7 @@
 
 #include "common/layout.h"
 #include "device/embedded_shaders.h"
+#include "trace/variants.h"
 
 namespace wbvh {
 namespace {
@@ -36,6 +37,7 @@ struct Reflection {
   std::map<std::uint32_t, std::uint32_t> variable_type;                // variable -> pointer type
   std::map<std::uint32_t, std::uint32_t> variable_storage;             // variable -> storage class
   std::map<std::uint32_t, std::vector<std::uint32_t>> composites;      // OpSpecConstantComposite constituents
+  std::map<std::uint32_t, std::uint32_t> spec_defaults;                 // OpSpecConstant: its default (first word)
 
   std::optional<std::uint32_t> decoration(std::uint32_t id, spv::Decoration d) const {
     const auto i = decorations.find(id);
@@ -83,6 +85,7 @@ spv_result_t read_instruction(void* user, const spv_parsed_instruction_t* in) {
       r.variable_storage[w[2]] = w[3];
       break;
     case spv::OpSpecConstantComposite: r.composites[w[2]].assign(w + 3, w + in->num_words); break;
+    case spv::OpSpecConstant: r.spec_defaults[w[2]] = w[3]; break;
     default: break;
   }
   return SPV_SUCCESS;
@@ -125,6 +128,7 @@ std::string lowercase(std::string s) {
 struct KernelInterface {
   std::map<std::string, std::uint32_t> bindings;  // buffer name -> binding
   std::map<std::string, std::uint32_t> spec_ids;  // constant name -> SpecId
+  std::map<std::string, std::uint32_t> spec_defaults;  // constant name -> default (32-bit scalars)
   std::optional<std::uint32_t> workgroup_x_id, workgroup_y_id;
   std::optional<std::uint32_t> push_constant_bytes;
 };
@@ -154,6 +158,7 @@ KernelInterface interface_of(const EmbeddedShader& shader) {
     }
     const auto spec_id = r.decoration(id, spv::DecorationSpecId);
     if (spec_id && !r.name(id).empty()) k.spec_ids[r.name(id)] = *spec_id;
+    if (spec_id && !r.name(id).empty() && r.spec_defaults.count(id)) k.spec_defaults[r.name(id)] = r.spec_defaults.at(id);
   }
   return k;
 }
@@ -218,6 +223,27 @@ TEST(InterfaceReflection, SpecializationIdsAreTheHeaders) {
     if (traverses(shader.name))
       for (const auto& [name, id] : kSpecByName) EXPECT_TRUE(k.spec_ids.count(name)) << shader.name << ": " << name;
   }
+}
+
+// The kernels' own default stack size is the registry's for their variant and
+// language (one source: src/trace/variants.json), though the host specializes it.
+TEST(InterfaceReflection, StackSizeDefaultsAreTheRegistrys) {
+  std::size_t checked = 0;
+  for (const Variant& v : variants()) {
+    if (!v.kernel || !v.stack) continue;
+    for (const auto& [language, file] : v.kernels)
+      for (const std::string stage : {"traverse", "single"}) {
+        const std::string name = v.kernel_name(language, stage, false);
+        for (const auto& shader : trace_kernels()) {
+          if (shader.name != name) continue;
+          const KernelInterface k = interface_of(shader);
+          ASSERT_TRUE(k.spec_defaults.count("STACK_SIZE")) << name;
+          EXPECT_EQ(k.spec_defaults.at("STACK_SIZE"), v.stack->default_entries.at(language)) << name;
+          ++checked;
+        }
+      }
+  }
+  EXPECT_EQ(checked, 2u * 4u);  // sorting_network in two languages, cwbvh, shared_stack
 }
 
 TEST(InterfaceReflection, PushConstantsAreTracePush) {

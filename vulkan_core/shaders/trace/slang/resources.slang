@@ -14,7 +14,11 @@
 [vk::constant_id(kSpecArity)] const uint ARITY = 4;                      // 2, 4, 6 or 8
 // The paper's Slang kernel used 96 entries (its GLSL kernel 64): the default
 // when the host does not specialize it. The host passes --stack-size.
-[vk::constant_id(kSpecStackSize)] const uint STACK_SIZE = 96;            // traversal stack entries per ray
+// The registry's default entries for the kernel's variant (resources.glsl).
+#ifndef WBVH_STACK_SIZE_DEFAULT
+#define WBVH_STACK_SIZE_DEFAULT 1
+#endif
+[vk::constant_id(kSpecStackSize)] const uint STACK_SIZE = WBVH_STACK_SIZE_DEFAULT;  // traversal stack entries per ray
 [vk::constant_id(kSpecCounters)] const bool COUNTERS = false;            // count nodes, boxes, triangles
 [vk::constant_id(kSpecFetchThreshold)] const uint FETCH_THRESHOLD = 20;  // refill a subgroup below this many busy lanes
 [vk::constant_id(kSpecQuantized)] const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
