@@ -15,6 +15,7 @@
 #include "device/info.h"
 #include "measure/pipeline_stats.h"
 #include "measure/ray_timing.h"
+#include "measure/sampling.h"
 #include "scene/ply.h"
 #include "scene/views.h"
 #include "trace/embree_tracer.h"
@@ -125,7 +126,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
         counting_tracer.emplace(session.context, session.pipelines, bvh->nodes(config), bvh->triangles(config),
                                 build.arity, ray_offset_for(mesh), config);
     }
-    auto render = [&](const View& view, std::uint32_t samples) {
+    const RenderFunction render = [&](const View& view, std::uint32_t samples) {
       return embree ? embree_tracer->render(view, samples) : gpu_tracer->render(view, samples);
     };
     // One clock for both kernel modes: the shader clock where the device has
@@ -140,26 +141,14 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     std::vector<std::vector<RenderSummary>> summaries, counted;
     nlohmann::ordered_json view_list = nlohmann::ordered_json::array(), images = nlohmann::ordered_json::array();
     bool repeatable = true;
+    const RenderCheck check = [&config](const RenderResult& result, const RenderSummary& summary, const View& view) {
+      check_render(result, summary, view, config);
+    };
     for (const View& view : views) {
-      // A sample renders the view as often as it takes to last min_sample_ms,
-      // judged by one untimed render of it; every sample renders it as often.
-      const RenderResult probe = render(view, 0);
-      const RenderSummary probed = summarize(probe, config.bounces, timing);
-      check_render(probe, probed, view, config);
-      const std::uint32_t renders = renders_per_sample(probed, min_sample_ms);
-      std::vector<RenderSummary>& reps = summaries.emplace_back();
-      std::vector<float> first_image;
-      for (std::uint32_t r = 0; r < config.repeat; ++r) {
-        RenderSummary& sample = reps.emplace_back();
-        for (std::uint32_t i = 0; i < renders; ++i) {
-          RenderResult result = render(view, 0);
-          const RenderSummary one = summarize(result, config.bounces, timing);
-          check_render(result, one, view, config);
-          accumulate(sample, one);
-          if (first_image.empty()) first_image = std::move(result.image);
-          else repeatable = repeatable && result.image == first_image;
-        }
-      }
+      ViewSamples sampled = sample_view(render, check, view, config.repeat, config.bounces, timing, min_sample_ms);
+      const std::vector<RenderSummary>& reps = summaries.emplace_back(std::move(sampled.samples));
+      const std::vector<float>& first_image = sampled.first_image;
+      repeatable = repeatable && sampled.images_identical;
       if (counting_tracer) {
         const RenderResult result = counting_tracer->render(view, 0);
         counted.push_back({summarize(result, config.bounces, timing)});
