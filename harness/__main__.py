@@ -148,6 +148,7 @@ def add_sweep_command(commands: argparse._SubParsersAction) -> None:
 
 def _sweep(args: argparse.Namespace) -> int:
     from harness.config import load_config
+    from harness.preflight import CoreUnusable
     from harness.store import StoreLocked
     from harness.sweep import ExecutorUnavailable, SweepOptions, print_plan, run_sweep
 
@@ -163,7 +164,7 @@ def _sweep(args: argparse.Namespace) -> int:
                            scheduler=args.scheduler)
     try:
         summary = run_sweep(loaded, options, console)
-    except (StoreLocked, FileNotFoundError, ExecutorUnavailable, NotADirectoryError) as error:
+    except (StoreLocked, FileNotFoundError, ExecutorUnavailable, NotADirectoryError, CoreUnusable) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES
     return EXIT_OK if summary.ok else EXIT_FAILURES
@@ -200,6 +201,9 @@ def add_regress_command(commands: argparse._SubParsersAction) -> None:
                         help="replace the baseline with these results instead (deliberately: make baseline)")
     parser.add_argument("--wbvh", type=Path, help="the core binary that measured the results, to measure a speed "
                                                   "drop again (default: $WBVH, build/wbvh, PATH)")
+    parser.add_argument("--compare-anyway", action="store_true",
+                        help="compare although the config, scenes, views or environment differ from the baseline's "
+                             "(they are listed first; without this the check fails as not comparable)")
     parser.set_defaults(handler=_regress)
 
 
@@ -210,7 +214,7 @@ def _regress(args: argparse.Namespace) -> int:
         if args.write_baseline:
             console.print(f"{args.baseline}: baseline written, {write_baseline(args.results, args.baseline)} rows")
             return EXIT_OK
-        regression = check(args.results, args.baseline, CoreRemeasurer(args.wbvh, console))
+        regression = check(args.results, args.baseline, CoreRemeasurer(args.wbvh, console), args.compare_anyway)
     except (FileNotFoundError, ValueError) as error:
         error_console.print(str(error), markup=False)
         return EXIT_FAILURES

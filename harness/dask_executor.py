@@ -5,8 +5,10 @@ timed. Outcomes come back to the driver as they finish; the driver alone writes 
 A worker runs its own `wbvh` ($WBVH, build/wbvh or PATH where it started) on its own
 device ($WBVH_DEVICE, an index or name substring, else the core's choice), and keeps the
 scene files the driver ships it by sha256 in $WBVH_WORKER_CACHE. Before the first run the
-driver checks every worker: one whose wbvh differs from the driver's, or reads another
-JSON schema, is refused and runs nothing.
+driver checks every worker: one whose wbvh differs from the driver's, reads another
+JSON schema, or runs with other values of the variables that change what a run measures
+(machine_state.RESULT_ENVIRONMENT, which the driver's run keys cover), is refused and runs
+nothing.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ from rich.markup import escape
 
 from harness.core_output import IMAGES, SCENE, TRACE
 from harness.hashing import sha256_file
+from harness.machine_state import environment_text, result_environment
+from harness.preflight import Device
 from harness.runner import Outcome, Status, Task, execute, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.sweep import ExecutorUnavailable
@@ -57,6 +61,7 @@ class WorkerInfo:
     schema_version: int
     device_index: int
     device_name: str
+    environment: dict[str, str | None]  # the variables that change what a run measures (RESULT_ENVIRONMENT)
 
 
 def _core_json(wbvh: Path, *arguments: str) -> dict[str, Any]:
@@ -79,7 +84,7 @@ def describe_worker() -> dict[str, Any]:
     info = _core_json(wbvh, *(["--device", selector] if selector else []), "--json", "info")
     device = info["devices"][info["selected_device"]]
     return {"wbvh": str(wbvh), "binary_sha256": binary_sha256, "schema_version": schema_version,
-            "device_index": device["index"], "device_name": device["name"]}
+            "device_index": device["index"], "device_name": device["name"], "environment": result_environment()}
 
 
 @dataclass(frozen=True)
@@ -234,6 +239,11 @@ class DaskExecutor:
             elif worker.schema_version != schema_version:
                 self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): its wbvh writes JSON schema "
                                    f"version {worker.schema_version}, the driver's {schema_version}", highlight=False)
+            elif worker.environment != result_environment():
+                # The run keys are the driver's, and cover these variables: a worker must run in the same.
+                self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): it runs with "
+                                   f"{environment_text(worker.environment)}, the driver with "
+                                   f"{environment_text(result_environment())}", highlight=False)
             else:
                 self.workers.append(worker)
         if not self.workers:
@@ -241,9 +251,9 @@ class DaskExecutor:
         self.console.print(f"{len(self.workers)} Dask workers: " + ", ".join(
             f"{w.name} ({w.device_name})" for w in self.workers), highlight=False)
 
-    def device_names(self) -> list[str]:
+    def devices(self) -> list[Device]:
         """The devices of the checked workers, each once."""
-        return list(dict.fromkeys(worker.device_name for worker in self.workers))
+        return list(dict.fromkeys(Device(worker.device_index, worker.device_name) for worker in self.workers))
 
     def _workers_for(self, device: int | str | None) -> list[str]:
         """The addresses of the checked workers that may run a run pinned to device: those

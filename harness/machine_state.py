@@ -22,6 +22,10 @@ from pathlib import Path
 from typing import Any, Mapping
 
 MACHINE = "machine"  # the run document's block (the harness's own, beside the core's)
+# Environment variables that change what a run measures (lavapipe's threads and vector width):
+# part of a run's key where set, and of "the same run" in the results (ENVIRONMENT_COLUMNS).
+RESULT_ENVIRONMENT = ("LP_NUM_THREADS", "LP_NATIVE_VECTOR_WIDTH")
+ENVIRONMENT_COLUMNS = tuple(f"{MACHINE}_before_{name.lower()}" for name in RESULT_ENVIRONMENT)
 TOOL_TIMEOUT_S = 20.0
 # nvidia-smi --query-gpu fields, in the order of our keys; the clocks-event reasons were
 # named clocks_throttle_reasons before driver 535 (the older name is tried when the newer fails).
@@ -141,9 +145,19 @@ def cpu_state(environment: Mapping[str, str], root: Path) -> dict[str, Any]:
         "cpu_mhz": mhz, "cpu_mhz_source": mhz_source,
         "load_1m": load_1m, "load_5m": load_5m, "load_15m": load_15m,
         "cpu_count": os.cpu_count(), "cpus_usable": len(os.sched_getaffinity(0)),
-        "lp_num_threads": environment.get("LP_NUM_THREADS"),
-        "lp_native_vector_width": environment.get("LP_NATIVE_VECTOR_WIDTH"),
+        **{name.lower(): environment.get(name) for name in RESULT_ENVIRONMENT},
     }
+
+
+def result_environment(environment: Mapping[str, str] | None = None) -> dict[str, str | None]:
+    """The values (None: unset) of the variables that change what a run measures."""
+    environment = os.environ if environment is None else environment
+    return {name: environment.get(name) for name in RESULT_ENVIRONMENT}
+
+
+def environment_text(environment: Mapping[str, str | None]) -> str:
+    """'LP_NUM_THREADS=4, LP_NATIVE_VECTOR_WIDTH=unset'."""
+    return ", ".join(f"{name}={'unset' if value is None else value}" for name, value in environment.items())
 
 
 def _read(path: Path) -> str | None:

@@ -51,10 +51,11 @@ from rich.table import Table
 from harness.atomic_files import atomic_write
 from harness.config.runs import Run, keyed
 from harness.config.schema import METHOD_PARAMETERS, Config, MethodParameters
-from harness.core_output import BUILD_STATS, COUNTERS_OF_KIND, DEVICE_NAME, VIEW_RAYS
+from harness.core_output import BUILD_STATS, COUNTERS_OF_KIND, DEVICE_NAME, SCENE_SHA256, VIEW_RAYS
 from harness.hashing import sha256_file
-from harness.results_query import (CONFIGURATION, configuration_text, load_results, pooled_mrps, reference_method,
-                                   resolve, varied_parameters)
+from harness.machine_state import ENVIRONMENT_COLUMNS, RESULT_ENVIRONMENT, environment_text, result_environment
+from harness.results_query import (CONFIGURATION, MEASUREMENT, VIEWS_SHA256, configuration_text, load_results,
+                                   pooled_mrps, reference_method, resolve, varied_parameters)
 from harness.runner import Status, Task, execute, find_wbvh
 from harness.scenes.scene_cache import PreparedScene
 from harness.stats import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED
@@ -87,7 +88,9 @@ SPEED_COLUMNS = (*SPEED_KEY, "where", "baseline", "now", "p", "dropped", "remeas
 
 @dataclass
 class Regression:
-    """failures: what moved (where, figure, baseline -> now); notes: what was not compared
+    """differences: how the results' inputs differ from the baseline's (then, unless
+    compared anyway, nothing else is compared and the check fails as not comparable);
+    failures: what moved (where, figure, baseline -> now); notes: what was not compared
     and why; speed: every speed comparison (SPEED_COLUMNS: where, baseline and now relative
     speeds, p, whether that is a drop; for a drop measured again the re-measured relative
     speed, each round's ratio and the verdict; failed)."""
@@ -95,44 +98,79 @@ class Regression:
     failures: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     speed: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=SPEED_COLUMNS))
+    differences: list[str] = field(default_factory=list)  # of the inputs (input_differences), said first
+    compared: bool = True  # False: the inputs differ and nothing was compared
 
     @property
     def passed(self) -> bool:
-        return not self.failures
+        return self.compared and not self.failures
 
 
-def check(results: Path, baseline: Path, remeasure: Remeasure | None = None) -> Regression:
+def check(results: Path, baseline: Path, remeasure: Remeasure | None = None, anyway: bool = False) -> Regression:
     """Compares a results table (file or results/<sweep> folder) with a baseline file."""
     if not Path(baseline).is_file():
         raise FileNotFoundError(f"no baseline at {baseline}: write one with --write-baseline (make baseline)")
-    return compare(load_results([results]), load_results([baseline]), remeasure)
+    return compare(load_results([results]), load_results([baseline]), remeasure, anyway)
 
 
-# What a config sets for all of its runs: results of a config that differs in any of these
-# are not a measurement of the baseline's runs.
-CONFIG_KEYS = ("sweep", "resolution", "spp", "bounces", "repetitions")
+# What a config sets for all of its runs, and the environment they ran in: results that differ
+# in any of these are not a measurement of the baseline's runs.
+CONFIG_KEYS = ("sweep", "resolution", "spp", "bounces", *MEASUREMENT)
 
 
-def config_differences(results: pd.DataFrame, baseline: pd.DataFrame) -> list[str]:
-    """'KEY: baseline VALUES, results VALUES' for each config key whose values differ."""
-    differences = []
+def input_differences(results: pd.DataFrame, baseline: pd.DataFrame) -> tuple[list[str], list[str]]:
+    """(differences, notes): 'WHAT: baseline VALUES, results VALUES' for each config key,
+    method parameter, scene mesh and set of views that differ; notes for what the
+    baseline does not record. Method parameters are compared where the config files
+    differ (config_sha256): of one config file, a value only one side has is a missing
+    or new run, which the comparison names."""
+    differences, notes = [], []
+
+    def differ(what: str, old: pd.Series, new: pd.Series) -> None:
+        before, now = (sorted({_short(value) for value in values}) for values in (old, new))
+        if before != now:
+            differences.append(f"{what}: baseline {', '.join(before)}, results {', '.join(now)}")
+
     for key in CONFIG_KEYS:
-        if key in results and key in baseline:
-            old, new = (sorted(map(str, frame[key].dropna().unique())) for frame in (baseline, results))
-            if old != new:
-                differences.append(f"{key}: baseline {', '.join(old)}, results {', '.join(new)}")
-    return differences
+        differ(key, baseline[key], results[key])
+    configs = [sorted(set(frame["config_sha256"].dropna())) if "config_sha256" in frame else [] for frame in
+               (baseline, results)]
+    if configs[0] != configs[1]:
+        for method in sorted(set(baseline["method"]) | set(results["method"])):
+            old, new = baseline[baseline["method"] == method], results[results["method"] == method]
+            if old.empty or new.empty:
+                differences.append(f"method {method}: in the {'results' if old.empty else 'baseline'} only")
+                continue
+            for parameter in METHOD_PARAMETERS:
+                differ(f"method {method} {parameter}", old[parameter], new[parameter])
+    for scene in sorted(set(baseline["scene"]) & set(results["scene"])):
+        old, new = baseline[baseline["scene"] == scene], results[results["scene"] == scene]
+        differ(f"scene {scene} mesh ({SCENE_SHA256})", old[SCENE_SHA256], new[SCENE_SHA256])
+        if old[VIEWS_SHA256].isna().all():
+            notes.append(f"scene {scene}: the baseline does not record its views ({VIEWS_SHA256}; written before "
+                         "they were recorded): views not compared")
+        else:
+            differ(f"scene {scene} views ({VIEWS_SHA256})", old[VIEWS_SHA256], new[VIEWS_SHA256])
+    return differences, notes
 
 
-def compare(results: pd.DataFrame, baseline: pd.DataFrame, remeasure: Remeasure | None = None) -> Regression:
-    """Raises ValueError where the results come from another config than the baseline's.
-    remeasure measures each speed drop again (`harness regress` gives CoreRemeasurer); with
-    none, the first measurement decides."""
-    differences = config_differences(results, baseline)
-    if differences:
-        raise ValueError("the results and the baseline come from different configs (" + "; ".join(differences)
-                         + "): regress a sweep of the baseline's config")
-    regression = Regression()
+def _short(value: object) -> str:
+    if _missing(value):
+        return "unset"
+    text = _show(value)
+    return text[:12] if len(text) == 64 else text
+
+
+def compare(results: pd.DataFrame, baseline: pd.DataFrame, remeasure: Remeasure | None = None,
+            anyway: bool = False) -> Regression:
+    """The inputs first (input_differences): where they differ, the results do not
+    measure the baseline's runs, and nothing else is compared unless anyway. remeasure
+    measures each speed drop again (`harness regress` gives CoreRemeasurer); with none,
+    the first measurement decides."""
+    differences, notes = input_differences(results, baseline)
+    regression = Regression(differences=differences, notes=notes, compared=anyway or not differences)
+    if not regression.compared:
+        return regression
     where = _describer(baseline)
     _missing_rows(results, baseline, where, regression)
     for pattern, key in EXACT:
@@ -159,8 +197,17 @@ def write_baseline(results: Path, baseline: Path) -> int:
 
 
 def print_regression(regression: Regression, console: Console) -> None:
-    """The speed comparisons as a table, the re-measured drops as another, then notes and
-    failures, then the verdict."""
+    """What differs in the inputs first; the speed comparisons as a table, the re-measured
+    drops as another, then notes and failures, then the verdict."""
+    for difference in regression.differences:
+        console.print(f"INPUT CHANGED {difference}", markup=False, highlight=False, style="yellow")
+    if not regression.compared:
+        for note in regression.notes:
+            console.print(f"note: {note}", markup=False, highlight=False)
+        console.print(f"not comparable: {len(regression.differences)} input difference(s) from the baseline, so a "
+                      "changed figure could not be blamed on the core; regress a sweep of the baseline's config and "
+                      "inputs, or --compare-anyway", style="bold red")
+        return
     speed = regression.speed
     if not speed.empty:
         table = Table(title="MRays/s relative to Binary: baseline and now")
@@ -188,6 +235,9 @@ def print_regression(regression: Regression, console: Console) -> None:
         console.print(f"note: {note}", markup=False, highlight=False)
     for failure in regression.failures:
         console.print(f"FAIL {failure}", markup=False, highlight=False, style="red")
+    if regression.differences:
+        console.print(f"compared although {len(regression.differences)} input(s) differ from the baseline's "
+                      "(--compare-anyway): a change above may be theirs, not the core's", style="yellow")
     if regression.passed:
         console.print("regression check passed")
     else:
@@ -430,6 +480,11 @@ class CoreRemeasurer:
         ply = resolve(row["scene_path"])
         if ply is None:
             raise RemeasureError(f"the scene file {row['scene_path']} is gone")
+        recorded = {name: None if _missing(row[column]) else str(row[column])
+                    for name, column in zip(RESULT_ENVIRONMENT, ENVIRONMENT_COLUMNS)}
+        if recorded != result_environment():
+            raise RemeasureError(f"{row['method']} was measured with {environment_text(recorded)}, this process has "
+                                 f"{environment_text(result_environment())}")
         run = _run_of(row)
         ply_sha256 = sha256_file(ply)
         for views in sorted(ply.parent.glob(f"{ply.stem}-views-*.views.json")):

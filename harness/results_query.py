@@ -7,16 +7,18 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
-from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS
+from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS, Config
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
+from harness.machine_state import ENVIRONMENT_COLUMNS
 from harness.stats import Summary, summarize
 
 RESULTS_FILE = "results.parquet"
@@ -28,8 +30,14 @@ RESULTS_COLUMNS = ("run_key", "binary_sha256", "finished_at", "scene", "method",
                    "ray_kind", VIEW_MS, VIEW_RAYS)
 RENDER_SETTINGS = ("resolution", "spp", "bounces")
 CONFIGURATION = (*METHOD_PARAMETERS, *RENDER_SETTINGS)
-# One run of one source: the same configuration measured again is the same run.
-RUN_IDENTITY = ("source", "scene", "method", *CONFIGURATION)
+VIEWS_SHA256 = "views_sha256"  # the content of the views file a run traced (None: not recorded, older results)
+# How a run measured, one value each for all the runs of a config: its repetitions, warm builds and
+# sample length, and the environment that sets a CPU driver's threads (None: unset).
+MEASUREMENT = ("repetitions", "build_repeat", "min_sample_ms", *ENVIRONMENT_COLUMNS)
+# Results from before build_repeat and min_sample_ms were columns ran at the configs' defaults.
+MEASUREMENT_DEFAULTS = {name: Config.model_fields[name].default for name in ("build_repeat", "min_sample_ms")}
+# One run of one source: the same configuration of the same inputs measured again is the same run.
+RUN_IDENTITY = ("source", "scene", VIEWS_SHA256, "method", *CONFIGURATION, *MEASUREMENT)
 PAPER_REFERENCE_METHOD = "Binary"
 CPU_BACKEND = "embree"
 CORE_BACKEND = "gpu"  # the core's own BVH and kernels; "ray_query": the driver's structures in the same path tracer
@@ -43,35 +51,93 @@ def results_file(path: Path) -> Path:
 
 def load_results(paths: Iterable[Path]) -> pd.DataFrame:
     """The rows of every results table, labelled with their device as `source` (tables of
-    one device pool into one source), each configuration at its latest run. A scene label
-    that names meshes of different content (a config's scene edited under the same name)
-    is refused: its rows would mix both meshes."""
+    one device pool into one source), each configuration at its latest run. Refused, as
+    their rows would compare different inputs in one table: a scene label that names
+    meshes of different content (a config's scene edited under the same name), a scene
+    traced from different camera views, and a device measured in different ways
+    (MEASUREMENT: repetitions, warm builds, sample length, driver threads)."""
     frames = []
     for path in paths:
         file = results_file(path)
-        if not file.is_file():
-            raise FileNotFoundError(f"{path}: no results table ({RESULTS_FILE}) there")
-        try:
-            frame = pd.read_parquet(file)
-        except (OSError, ValueError, pa.ArrowException) as error:
-            raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
-        missing = [column for column in RESULTS_COLUMNS if column not in frame.columns]
-        if missing:
-            raise ValueError(f"{file}: not a results table (no column {', '.join(missing)}); give a sweep's "
-                             f"{RESULTS_FILE} or its results/<sweep> folder")
-        if frame.empty:
-            raise ValueError(f"{file}: the results table has no rows")
-        frames.append(frame)
+        frame = read_results_table(file)
+        frames.append(frame.assign(**{TABLE: str(file)}))
     if not frames:
         raise ValueError("no results tables given")
     frame = pd.concat(frames, ignore_index=True)
-    _refuse_mixed_scenes(frame)
-    # Rows written before a parameter existed (a missing column, or empty cells where a
-    # sweep added new rows to an old table) ran with its default.
-    for parameter, default in BUILTIN_DEFAULTS.items():
-        frame[parameter] = frame[parameter].fillna(default) if parameter in frame.columns else default
+    # Rows written before a parameter or a measurement setting was recorded (a missing
+    # column, or empty cells where a sweep added new rows to an old table) ran with its
+    # default; their views and environment are not known.
+    for column, default in {**BUILTIN_DEFAULTS, **MEASUREMENT_DEFAULTS}.items():
+        frame[column] = frame[column].fillna(default) if column in frame.columns else default
+    for column in (VIEWS_SHA256, *ENVIRONMENT_COLUMNS):
+        frame[column] = frame[column].astype(object).where(frame[column].notna(), None) \
+            if column in frame.columns else None
     frame["source"] = frame[DEVICE_NAME]
-    return latest_runs(frame)
+    _refuse_mixed_scenes(frame)
+    _refuse_mixed(frame, ["scene"], [VIEWS_SHA256], "camera views",
+                  "trace it again with the same views, or report each set of views on its own")
+    _refuse_mixed(frame, ["source"], list(MEASUREMENT), "measurement settings",
+                  "sweep again with the same settings, or report each on its own")
+    return latest_runs(frame.drop(columns=[TABLE]))
+
+
+TABLE = "results_table"  # which table a row came from, while load_results checks them
+
+
+def read_results_table(file: Path) -> pd.DataFrame:
+    """A results table, refused in one line naming the file where it is not one: not
+    there, unreadable, without a results table's columns, or without rows (then saying
+    what the runs beside it in status.parquet are, where there are any)."""
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: no such file: no results table there")
+    try:
+        frame = pd.read_parquet(file)
+    except (OSError, ValueError, pa.ArrowException) as error:
+        raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
+    missing = [column for column in RESULTS_COLUMNS if column not in frame.columns]
+    if missing:
+        raise ValueError(f"{file}: not a results table (no column {', '.join(missing)}); give a sweep's "
+                         f"{RESULTS_FILE} or its results/<sweep> folder")
+    if frame.empty:
+        raise ValueError(f"{file}: the results table has no rows: {_no_done_runs(file.parent / STATUS_FILE)}")
+    return frame
+
+
+def _no_done_runs(status_file: Path) -> str:
+    """What the status table beside an empty results table says: no run is done, and how
+    each attempted run ended."""
+    try:
+        statuses = read_status_table(status_file)
+    except (FileNotFoundError, ValueError):
+        return "no run of it is done"
+    if statuses.empty:
+        return "no run of it is done"
+    counts = statuses["status"].value_counts()
+    ended = ", ".join(f"{count} {status}" for status, count in counts.items())
+    return f"none of its {len(statuses)} attempted runs is done ({ended}; {status_file} gives each one's reason)"
+
+
+def _refuse_mixed(frame: pd.DataFrame, within: list[str], columns: list[str], what: str, remedy: str) -> None:
+    """Refuses rows that share the within columns but not the columns' values, naming the
+    first two sets of values and the tables they came from."""
+    for key, rows in frame.groupby(within, sort=False, dropna=False):
+        variants = rows.drop_duplicates(columns)
+        if len(variants) > 1:
+            shown = [", ".join(f"{column} {_short(row[column])}" for column in columns
+                               if len(set(map(str, variants[column]))) > 1) + f" in {row[TABLE]}"
+                     for _, row in variants.head(2).iterrows()]
+            label = ", ".join(f"{name} {value!r}" for name, value in zip(within, key if isinstance(key, tuple) else (key,)))
+            raise ValueError(f"{label} has runs of {len(variants)} different {what} ({'; '.join(shown)}): one table "
+                             f"would compare them as equal; {remedy}")
+
+
+def _short(value: object) -> str:
+    """A value as a refusal names it: hashes by their first 12 digits, None (unset, or not
+    recorded) as none."""
+    if value is None or (isinstance(value, float) and np.isnan(value)):
+        return "none"
+    text = str(value)
+    return text[:12] if len(text) == 64 and all(c in "0123456789abcdef" for c in text) else text
 
 
 def _refuse_mixed_scenes(frame: pd.DataFrame) -> None:
@@ -280,12 +346,82 @@ def load_studies(paths: Iterable[Path]) -> list[Study]:
     for path in paths:
         record = _folder(path) / STUDY_FILE
         if record.is_file():
-            for study in study_records(json.loads(record.read_text())):
-                device = study["device_name"] if "device_name" in study else \
-                    pd.read_parquet(results_file(path), columns=[DEVICE_NAME])[DEVICE_NAME].iloc[0]
+            for study in study_records(read_study_file(record)):
+                device = study["device_name"] if "device_name" in study else _first_device(results_file(path))
                 if device is not None:  # None: a device none of whose runs is done yet
                     studies.append(Study(study, device))
     return studies
+
+
+def _first_device(results: Path) -> str | None:
+    names = pd.read_parquet(results, columns=[DEVICE_NAME])[DEVICE_NAME]
+    return None if names.empty else names.iloc[0]
+
+
+class _StudyModel(BaseModel):
+    model_config = ConfigDict(extra="allow", strict=True)
+
+
+class _StageRun(_StudyModel):
+    run_key: str | None
+    method: str
+    scene: str
+    status: str
+
+
+class _StageRecord(_StudyModel):
+    name: str
+    parameter: str
+    rule: str
+    values: list[Any]
+    using: list[str]
+    varied: list[str]
+    held: dict[str, dict[str, Any]]
+    chosen: dict[str, Any]
+    waiting: dict[str, str]
+    runs: list[_StageRun]
+
+    @model_validator(mode="after")
+    def _runs_name_their_value(self) -> "_StageRecord":
+        for index, run in enumerate(self.runs):
+            if self.parameter not in (run.model_extra or {}):
+                raise ValueError(f"runs.{index} has no value of the stage's parameter {self.parameter!r}")
+        return self
+
+
+class _StudyRecord(_StudyModel):
+    stages: list[_StageRecord]
+    reference: dict[str, dict[str, Any]]
+    reference_from: dict[str, dict[str, str]] = {}
+
+
+class _DeviceStudy(_StudyRecord):
+    device: str
+    device_name: str | None
+
+
+class _DeviceStudies(_StudyModel):
+    devices: list[_DeviceStudy]
+
+
+def read_study_file(file: Path) -> dict:
+    """A study.json as harness.study writes it; anything else (not JSON, not of its shape)
+    refused in one line naming the file and the first thing wrong."""
+    try:
+        document = json.loads(file.read_bytes())
+    except OSError as error:
+        raise ValueError(f"{file}: cannot be read ({error.strerror})") from None
+    except ValueError as error:  # JSON syntax, or bytes that are no text
+        raise ValueError(f"{file}: not JSON ({error}); the sweep of its config writes it again") from None
+    model = _DeviceStudies if isinstance(document, dict) and "devices" in document else _StudyRecord
+    try:
+        model.model_validate(document)
+    except ValidationError as error:
+        first = error.errors()[0]
+        where = ".".join(str(part) for part in first["loc"]) or "(top level)"
+        raise ValueError(f"{file}: not a study record ({where}: {first['msg']}); the sweep of its config writes it "
+                         "again") from None
+    return document
 
 
 def study_records(document: dict) -> list[dict]:
@@ -305,18 +441,51 @@ def load_pictures(paths: Iterable[Path]) -> dict[str, Path]:
     for path in paths:
         index = _folder(path) / PICTURES_FILE
         if index.is_file():
-            for scene, entry in json.loads(index.read_text()).items():
+            for scene, entry in read_pictures_file(index).items():
                 image = resolve(entry.get("image"))
                 if image is not None:
                     pictures.setdefault(scene, image)
     return pictures
 
 
+def read_pictures_file(file: Path) -> dict[str, dict]:
+    """A pictures.json (harness.sweep.render_pictures: scene -> {entry, image}); anything
+    else refused in one line naming the file."""
+    try:
+        document = json.loads(file.read_bytes())
+    except (OSError, ValueError) as error:
+        raise ValueError(f"{file}: not JSON ({error}); the sweep of its config writes it again") from None
+    if not (isinstance(document, dict) and all(isinstance(entry, dict) and isinstance(entry.get("image"), str)
+                                               for entry in document.values())):
+        raise ValueError(f"{file}: not a pictures index (scene -> {{entry, image}}); the sweep of its config writes "
+                         "it again")
+    return document
+
+
+STATUS_COLUMNS = ("run_key", "binary_sha256", "status", "reason")  # what makes a table a status table
+
+
+def read_status_table(file: Path) -> pd.DataFrame:
+    """A status table (one row per attempted run), refused in one line naming the file
+    where it is not one."""
+    if not file.is_file():
+        raise FileNotFoundError(f"{file}: no status table there")
+    try:
+        frame = pd.read_parquet(file)
+    except (OSError, ValueError, pa.ArrowException) as error:
+        raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
+    missing = [column for column in STATUS_COLUMNS if column not in frame.columns]
+    if missing and not frame.empty:
+        raise ValueError(f"{file}: not a status table (no column {', '.join(missing)})")
+    return frame
+
+
 def load_statuses(paths: Iterable[Path]) -> pd.DataFrame:
     """Every attempted run's status (status.parquet) of the given results folders."""
-    frames = [pd.read_parquet(_folder(path) / STATUS_FILE) for path in paths
+    frames = [read_status_table(_folder(path) / STATUS_FILE) for path in paths
               if (_folder(path) / STATUS_FILE).is_file()]
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["status", "reason"])
+    frames = [frame for frame in frames if not frame.empty]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=list(STATUS_COLUMNS))
 
 
 def is_true(value: object) -> bool:

@@ -40,7 +40,7 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
-from harness.results_query import run_stability
+from harness.results_query import RESULTS_COLUMNS, STATUS_COLUMNS, run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 
@@ -227,10 +227,11 @@ class ResultStore:
     def statuses(self, warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
         """Every readable status part; the done runs among them only where their run part
         is readable too (the others count as never run)."""
-        table = _read_parts(sorted(self.status_dir.glob("*.parquet")), warn)
+        table = _read_parts(sorted(self.status_dir.glob("*.parquet")), warn, STATUS_COLUMNS)
         if table.empty:
             return table
-        readable = [status != str(Status.DONE) or _readable(self._part(self.runs_dir, key, binary), warn)
+        readable = [status != str(Status.DONE) or _readable(self._part(self.runs_dir, key, binary), warn,
+                                                            RESULTS_COLUMNS)
                     for key, binary, status in zip(table["run_key"], table["binary_sha256"], table["status"])]
         return table[readable].reset_index(drop=True)
 
@@ -251,7 +252,8 @@ class ResultStore:
         _write_part(self._part(self.status_dir, key, binary), [status_row(outcome, provenance)])
 
     def consolidate(self) -> None:
-        """Rebuilds results.parquet (the rows of every done run) and status.parquet."""
+        """Rebuilds results.parquet (the rows of every done run; with none done, a table of
+        no rows that has the columns a reader checks) and status.parquet."""
         statuses = self.statuses()
         if statuses.empty:
             return
@@ -259,7 +261,9 @@ class ResultStore:
         latest = done.drop_duplicates("run_key", keep="last")
         parts = [self._part(self.runs_dir, key, binary)
                  for key, binary in zip(latest["run_key"], latest["binary_sha256"])]
-        _write_table(self.directory / "results.parquet", _read_parts(parts))
+        results = _read_parts(parts)
+        _write_table(self.directory / "results.parquet", results if not results.empty else
+                     pd.DataFrame({column: pd.Series(dtype=object) for column in RESULTS_COLUMNS}))
         _write_table(self.directory / "status.parquet", statuses)
 
 
@@ -275,21 +279,36 @@ def _write_table(path: Path, table: pd.DataFrame) -> None:
     atomic_write(path, buffer.getvalue())
 
 
-def _readable(path: Path, warn: Callable[[str], None]) -> bool:
-    """Whether a part can be read (a killed copy, a truncated or deleted file cannot)."""
+def _readable(path: Path, warn: Callable[[str], None], required: tuple[str, ...] = ()) -> bool:
+    """Whether a part can be read (a killed copy, a truncated or deleted file cannot) and
+    has the required columns (a foreign file has not)."""
     if not path.is_file():
         warn(f"{path}: the run file of a done run is missing; the run counts as not run")
         return False
     try:
-        pq.read_metadata(path)  # a truncated file has lost its footer
+        names = pq.read_schema(path).names  # a truncated file has lost its footer
     except (OSError, pa.ArrowException) as error:
         warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
+        return False
+    missing = [column for column in required if column not in names]
+    if missing:
+        warn(f"{path}: not a part of this store (no column {', '.join(missing)}); left out, the run counts as not run")
         return False
     return True
 
 
-def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
-    frames = [pd.read_parquet(path) for path in paths if _readable(path, warn)]
+def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore,
+                required: tuple[str, ...] = ()) -> pd.DataFrame:
+    """The readable parts; one without the required columns (a foreign file) is left out,
+    with a warning."""
+    frames = []
+    for path in paths:
+        if not _readable(path, warn, required):
+            continue
+        try:
+            frames.append(pd.read_parquet(path))
+        except (OSError, ValueError, pa.ArrowException) as error:  # a footer intact over damaged pages
+            warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True)

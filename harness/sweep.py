@@ -24,8 +24,10 @@ from harness.config.runs import Run, expand, keyed
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig, Stage
 from harness.core_output import DEVICE_NAME
 from harness.hashing import sha256_file
-from harness.results_query import PICTURES_FILE, RUN_IDENTITY, resolve, results_file, study_records
-from harness.runner import Executor, LocalExecutor, Status, Task, core_command, find_wbvh
+from harness.preflight import check_core_table, device_problems, local_devices, refuse
+from harness.results_query import (PICTURES_FILE, RUN_IDENTITY, read_pictures_file, read_study_file, resolve,
+                                   results_file, study_records)
+from harness.runner import Executor, LocalExecutor, Outcome, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
 from harness.store import Provenance, ResultStore, flatten_run
@@ -113,20 +115,32 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     order (stages:); then Figure 4's pictures where the config asks for them."""
     config = loaded.config
     wbvh = find_wbvh(options.wbvh)
+    check_core_table(wbvh)
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
-    with _open_executor(options, wbvh, console) as executor, ResultStore(options.results_dir / config.name) as store:
-        batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
-        try:
-            device_names = getattr(executor, "device_names", lambda: local_device_names(wbvh))
-            if config.stages:
-                _run_study(loaded, batch, study_devices(loaded, device_names))
-            else:
-                batch.run(config.name, expand_on_devices(loaded, device_names))
-            if config.pictures is not None and not summary.stopped:
-                render_pictures(loaded, batch, _study_reference(store))
-        finally:
-            store.consolidate()  # also after a sweep that was killed before it could
+    with _open_executor(options, wbvh, console) as executor:
+        # The devices the runs may use, known before the first run: the checked workers', else this machine's.
+        devices = getattr(executor, "devices", None)
+        if devices is not None:
+            device_list, where = devices(), "the checked Dask workers' devices"
+        else:
+            selects = config.device is not None or config.devices is not None
+            device_list, where = (local_devices(wbvh) if selects else []), "the devices here (wbvh info)"
+        problems = device_problems(loaded, device_list, where)
+        if problems:
+            raise refuse(loaded, problems)
+        names = list(dict.fromkeys(device.name for device in device_list))
+        with ResultStore(options.results_dir / config.name) as store:
+            batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
+            try:
+                if config.stages:
+                    _run_study(loaded, batch, study_devices(loaded, names))
+                else:
+                    batch.run(config.name, *batch.prepare(expand_on_devices(loaded, names)))
+                if config.pictures is not None and not summary.stopped:
+                    render_pictures(loaded, batch, _study_reference(store, console))
+            finally:
+                store.consolidate()  # also after a sweep that was killed before it could
     console.print(", ".join(f"{count} {status}" for status, count in sorted(summary.counts.items()) if count))
     if summary.not_done:
         console.print(f"{len(summary.not_done)} of {len(summary.run_keys)} runs failed or timed out (now or before); "
@@ -141,7 +155,7 @@ def _open_executor(options: SweepOptions, wbvh: Path, console: Console) -> Conte
     return contextlib.nullcontext(LocalExecutor(wbvh))
 
 
-def expand_on_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[Run]:
+def expand_on_devices(loaded: LoadedConfig, device_names: list[str]) -> list[Run]:
     """The config's runs; with `devices:`, the whole study once per device, each run pinned
     to its device by name (its run key, and the device_selector column, tell them apart)."""
     devices = study_devices(loaded, device_names)
@@ -150,17 +164,11 @@ def expand_on_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]
     return [run for name in devices for run in expand(pinned_to(loaded, name))]
 
 
-def study_devices(loaded: LoadedConfig, device_names: Callable[[], list[str]]) -> list[str] | None:
+def study_devices(loaded: LoadedConfig, device_names: list[str]) -> list[str] | None:
     """The devices a config runs on, each by its name or a substring of it: those it lists,
     or with `devices: all` every device there is (device_names); None without devices:."""
     devices = loaded.config.devices
-    return device_names() if devices == "all" else devices
-
-
-def local_device_names(wbvh: Path) -> list[str]:
-    """The names of the devices this machine's wbvh sees."""
-    result = subprocess.run([str(wbvh), "--json", "info"], capture_output=True, text=True, timeout=120, check=True)
-    return [device["name"] for device in json.loads(result.stdout)["devices"]]
+    return device_names if devices == "all" else devices
 
 
 @dataclass(frozen=True)
@@ -176,12 +184,18 @@ class _Batch:
     console: Console
     summary: SweepSummary
 
-    def run(self, label: str, runs: list[Run]) -> list[Run]:
-        """Runs those not done before; returns the runs keyed by their prepared scenes."""
+    def prepare(self, runs: list[Run]) -> tuple[list[Run], dict[tuple[str, str], PreparedScene]]:
+        """The runs keyed by their prepared scenes (in the same order), and those scenes."""
         # A run's key covers its scene's content: every scene is prepared (or found in the
         # cache) before the store can tell which runs are done.
         scenes = _prepare_scenes(runs, self.options.cache_dir, self.console)
-        runs = [keyed(run, *scenes[_scene_key(run)][1:]) for run in runs]
+        return [keyed(run, *scenes[_scene_key(run)][1:]) for run in runs], \
+            {key: scene for key, (scene, *_) in scenes.items()}
+
+    def run(self, label: str, runs: list[Run], scenes: dict[tuple[str, str], PreparedScene],
+            on_outcome: Callable[[Outcome], None] | None = None) -> None:
+        """Runs those of the keyed runs not done before; on_outcome hears of each outcome
+        once the store holds it."""
         attempted = self.store.attempted(self.provenance.binary_sha256, self.console)
         pending = [run for run in runs
                    if attempted.get(run.run_key) is None
@@ -194,47 +208,58 @@ class _Batch:
                            f"done before, {failed} failed before ({retry}); {len(pending)} to run")
         try:
             if pending:
-                _run_all(pending, {key: scene for key, (scene, *_) in scenes.items()}, self.executor, self.store,
-                         self.provenance, self.options, self.unstable_threshold, self.console, self.summary)
+                _run_all(pending, scenes, self.executor, self.store, self.provenance, self.options,
+                         self.unstable_threshold, self.console, self.summary, on_outcome)
         finally:
             self.store.consolidate()  # also after a sweep that was killed before it could
         final = self.store.attempted(self.provenance.binary_sha256)
         self.summary.run_keys.update(run.run_key for run in runs)
         self.summary.not_done.update(run.run_key for run in runs if final.get(run.run_key) in FAILURES)
-        return runs
 
 
 def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -> None:
-    """Each stage once the stages it uses have chosen; study.json after each (a study
-    killed between stages goes on from the stored runs). With devices, the study once per
-    device, each choosing from its own device's runs only; a stage's runs of every device
-    run together, and the next stage starts once they all finished (a device whose runs
-    failed waits for them in later stages, the others go on)."""
+    """Each stage once the stages it uses have chosen. study.json is true at every moment:
+    written (atomically) before a stage runs, with its runs keyed, after each of its runs
+    is stored, and after its choices (a study killed at any point goes on from the stored
+    runs). With devices, the study once per device, each choosing from its own device's
+    runs only; a stage's runs of every device run together, and the next stage starts once
+    they all finished (a device whose runs failed waits for them in later stages, the
+    others go on)."""
     config = loaded.config
     on = {device: pinned_to(loaded, device) for device in ([None] if devices is None else devices)}
     chosen: dict[str | None, dict[str, dict]] = {device: {} for device in on}  # device -> stage -> method -> value
     plans: dict[str | None, list] = {device: [] for device in on}
     device_names: dict[str | None, str | None] = dict.fromkeys(on)  # the core's name of each one's device
-    try:
-        for stage in config.stages:
-            stage_plans = {device: plan_stage(on[device], stage, chosen[device]) for device in on}
-            for device, plan in stage_plans.items():
-                plans[device].append(plan)
-                for reason in plan.waiting.values():
-                    batch.console.print(f"[yellow]stage {stage.name}{_on(device)}[/]: {escape(reason)}")
-            keyed = iter(batch.run(f"{config.name}, stage {stage.name} ({stage_parameter(stage)})",
-                                   [run for plan in stage_plans.values() for run in plan.runs]))
-            for device, plan in stage_plans.items():  # batch.run keeps the order: each device's runs, keyed
-                stage_plans[device] = plans[device][-1] = dataclasses.replace(
-                    plan, runs=[next(keyed) for _ in plan.runs])
-            if batch.summary.stopped:
-                break
-            _choose(batch, stage, stage_plans, chosen, device_names)
-    finally:
-        attempted = batch.store.attempted(batch.provenance.binary_sha256)
+    attempted = batch.store.attempted(batch.provenance.binary_sha256)  # run_key -> status, as the store holds them
+
+    def write() -> None:
         records = {device: study_record(config, plans[device], chosen[device], attempted) for device in on}
         write_study(batch.store.directory, records[None] if devices is None else {"devices": [
             {"device": device, "device_name": device_names[device], **records[device]} for device in devices]})
+
+    def stored(outcome: Outcome) -> None:
+        attempted[outcome.run.run_key] = str(outcome.status)
+        write()
+
+    try:
+        for stage in config.stages:
+            stage_plans = {device: plan_stage(on[device], stage, chosen[device]) for device in on}
+            runs, scenes = batch.prepare([run for plan in stage_plans.values() for run in plan.runs])
+            keyed = iter(runs)
+            for device, plan in stage_plans.items():  # prepare keeps the order: each device's runs, keyed
+                stage_plans[device] = dataclasses.replace(plan, runs=[next(keyed) for _ in plan.runs])
+                plans[device].append(stage_plans[device])
+                for reason in plan.waiting.values():
+                    batch.console.print(f"[yellow]stage {stage.name}{_on(device)}[/]: {escape(reason)}")
+            write()
+            batch.run(f"{config.name}, stage {stage.name} ({stage_parameter(stage)})", runs, scenes, stored)
+            if batch.summary.stopped:
+                break
+            _choose(batch, stage, stage_plans, chosen, device_names)
+            write()
+    finally:
+        attempted = batch.store.attempted(batch.provenance.binary_sha256)
+        write()
 
 
 def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], chosen: dict[str | None, dict],
@@ -285,11 +310,17 @@ def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
     return mine.assign(source=mine[DEVICE_NAME])
 
 
-def _study_reference(store: ResultStore) -> dict[str, dict] | None:
+def _study_reference(store: ResultStore, console: Console) -> dict[str, dict] | None:
     """The study's best values (with devices: the first device's, as the pictures are
-    rendered here)."""
+    rendered here); None without a study, or with a broken study.json (said on console)."""
     record = store.directory / STUDY_FILE
-    return study_reference(study_records(json.loads(record.read_text()))[0]) if record.is_file() else None
+    if not record.is_file():
+        return None
+    try:
+        return study_reference(study_records(read_study_file(record))[0])
+    except ValueError as error:
+        console.print(f"[yellow]warning[/]: {escape(str(error))}; pictures at the methods' own values", highlight=False)
+        return None
 
 
 def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, dict] | None) -> None:
@@ -306,7 +337,12 @@ def render_pictures(loaded: LoadedConfig, batch: _Batch, reference: dict[str, di
         return
     folder = batch.store.directory / "pictures"
     index_path = batch.store.directory / PICTURES_FILE
-    index = json.loads(index_path.read_text()) if index_path.is_file() else {}
+    try:
+        index = read_pictures_file(index_path) if index_path.is_file() else {}
+    except ValueError as error:  # rebuilt: every scene rendered again
+        batch.console.print(f"[yellow]warning[/]: {escape(str(error))}: rendering every picture again",
+                            highlight=False)
+        index = {}
     values = {**method_values(config, method), **((reference or {}).get(method) or {})}
     runs = [run for run in expand(loaded) if run.method == method]
     for run in {run.scene.label: run for run in runs}.values():
@@ -360,7 +396,7 @@ def _prepare_scenes(runs: list[Run], cache_dir: Path,
 
 def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], executor: Executor, store: ResultStore,
              provenance: Provenance, options: SweepOptions, unstable_threshold: float, console: Console,
-             summary: SweepSummary) -> None:
+             summary: SweepSummary, on_outcome: Callable[[Outcome], None] | None) -> None:
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=console) as progress:
@@ -385,6 +421,8 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], exec
                 except (KeyError, TypeError, ValueError) as error:
                     outcome = outcome.failed_instead(f"unreadable wbvh JSON: {type(error).__name__}: {error}")
             store.record(outcome, ran, rows)
+            if on_outcome is not None:
+                on_outcome(outcome)
             summary.counts[str(outcome.status)] += 1
             progress.advance(bar)
             if placed is not None:

@@ -1,6 +1,7 @@
 """Shared pytest fixtures. The core binary comes from $WBVH (make sets it)."""
 import json
 import os
+import shutil
 import stat
 import sys
 import textwrap
@@ -42,6 +43,15 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     parser.add_argument("--counters", action="store_true")
     parser.add_argument("command")
     args = parser.parse_args()
+    # Not logged as calls. params: the fixture's copy of the harness's table, unless a test changed it.
+    if args.command == "params":
+        print((here / "params.json").read_text())
+        sys.exit(0)
+    if args.command == "info":
+        names = plan.get("devices", ["llvmpipe (LLVM 15.0.6, 256 bits)"])
+        print(json.dumps({"selected_device": 0, "devices": [{"index": i, "name": name, "type": "cpu"}
+                                                             for i, name in enumerate(names)]}))
+        sys.exit(0)
     with open(here / "calls.jsonl", "a") as log:
         call = sum(1 for _ in open(here / "calls.jsonl")) + 1 if (here / "calls.jsonl").exists() else 1
         log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(args)}) + "\\n")
@@ -105,7 +115,8 @@ class FakeWbvh:
 
     def plan(self, **plan) -> None:
         """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True,
-        verify={"exit": 4} or {"hang_with_child": True}; {} behaves."""
+        verify={"exit": 4} or {"hang_with_child": True}, devices=[NAME, ...] (`info`'s);
+        {} behaves."""
         (self.path.parent / "plan.json").write_text(json.dumps(plan))
 
     def calls(self) -> list[dict]:
@@ -119,5 +130,6 @@ def fake_wbvh(tmp_path: Path) -> FakeWbvh:
     folder.mkdir()
     script = folder / "wbvh"
     script.write_text(f"#!{sys.executable}\n" + FAKE_WBVH_SOURCE)
+    shutil.copyfile(REPO / "harness" / "core_parameters.json", folder / "params.json")
     script.chmod(script.stat().st_mode | stat.S_IEXEC)
     return FakeWbvh(script)

@@ -147,14 +147,14 @@ def test_devices_repeat_the_study_on_each_device(tmp_path):
     path = tmp_path / "devices.yaml"
     path.write_text(yaml.safe_dump({**config, "devices": ["GPU A", "GPU B"]}))
     study = expand(load_config(CONFIG))
-    pinned = expand_on_devices(load_config(path), device_names=lambda: pytest.fail("devices are listed"))
+    pinned = expand_on_devices(load_config(path), device_names=[])
     assert [run.device for run in pinned] == ["GPU A"] * len(study) + ["GPU B"] * len(study)
     # The device is part of a run's key (keyed once its scene is prepared).
     assert len({keyed(run, "0" * 64, "1" * 64).run_key for run in pinned}) == 2 * len(study)
     assert [run.method for run in pinned] == [run.method for run in study] * 2
 
     path.write_text(yaml.safe_dump({**config, "devices": "all"}))
-    every = expand_on_devices(load_config(path), device_names=lambda: ["GPU A", "GPU B", "GPU C"])
+    every = expand_on_devices(load_config(path), device_names=["GPU A", "GPU B", "GPU C"])
     assert sorted({run.device for run in every}) == ["GPU A", "GPU B", "GPU C"]
 
     path.write_text(yaml.safe_dump({**config, "devices": ["GPU A"], "device": 0}))

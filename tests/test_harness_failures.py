@@ -298,12 +298,13 @@ def test_regress_against_another_configs_baseline_names_what_differs(tmp_path, f
     assert sweep(tmp_path, fake_wbvh.path)[0].ok
     results = load_results([tmp_path / "results" / "small"])
     other = results.assign(sweep="ci", resolution="128x128")
-    with pytest.raises(ValueError, match="different configs .sweep: baseline ci, results small; resolution: "
-                                         "baseline 128x128, results 16x16"):
-        compare(results, other)
-    message = one_line_error(harness("regress", tmp_path / "results" / "small", "--baseline",
-                                     REPO / "results" / "baselines" / "ci.parquet"))
-    assert "different configs" in message and "sweep: baseline ci, results small" in message
+    regression = compare(results, other)
+    assert not regression.compared and not regression.passed and not regression.failures
+    assert regression.differences == ["sweep: baseline ci, results small", "resolution: baseline 128x128, results 16x16"]
+    result = harness("regress", tmp_path / "results" / "small", "--baseline",
+                     REPO / "results" / "baselines" / "ci.parquet")
+    assert result.returncode == 1 and "INPUT CHANGED sweep: baseline ci, results small" in result.stdout
+    assert "not comparable" in result.stdout and "FAIL" not in result.stdout
 
 
 # 11. Any YAML text ends in a clean ConfigError or a correct load.

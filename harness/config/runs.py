@@ -3,10 +3,11 @@ run's key (what identifies its results across sweeps, for resuming and baselines
 
 A run's key covers everything that changes its result: the content (sha256) of the
 prepared scene PLY the core reads and of its views file, the method's name, the device
-selector and every core parameter's value (method parameters and render settings), where
+selector, every core parameter's value (method parameters and render settings), where
 a parameter at the core's default (core_parameters.json) is left out, so that keys stay
-the same when the core gains a parameter. The key is known once the scene is prepared
-(keyed); expand's runs have none yet."""
+the same when the core gains a parameter, and the environment variables that change how
+a driver runs (machine_state.RESULT_ENVIRONMENT, where set). The key is known once the
+scene is prepared (keyed); expand's runs have none yet."""
 
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ from harness.config.schema import (BUILTIN_DEFAULTS, ExplicitView, GeneratedView
                                    MethodParameters, ProceduralScene, RegistryScene, render_settings)
 from harness.core_parameters import CORE_PARAMETERS
 from harness.hashing import sha256_file
+from harness.machine_state import result_environment
 from harness.scenes.importer import IMPORTER_VERSION
 from harness.scenes.kinds import kinds
 from harness.scenes.registry_meshes import REGISTRY_MESHES
@@ -45,6 +47,7 @@ class Run:
     timeout_s: float
     verify: bool
     run_key: str | None = None  # set by keyed, from the prepared scene's content
+    views_sha256: str | None = None  # set by keyed: the content of the views file the core reads
     min_sample_ms: int = 0
     build_repeat: int = 3
 
@@ -54,7 +57,8 @@ class Run:
             "sweep": self.sweep, "run_key": self.run_key, "method": self.method, "scene": self.scene.label,
             **self.parameters.model_dump(),
             "resolution": f"{self.resolution[0]}x{self.resolution[1]}", "spp": self.spp, "bounces": self.bounces,
-            "repetitions": self.repetitions, "device_selector": None if self.device is None else str(self.device),
+            "repetitions": self.repetitions, "build_repeat": self.build_repeat, "min_sample_ms": self.min_sample_ms,
+            "device_selector": None if self.device is None else str(self.device), "views_sha256": self.views_sha256,
         }
 
     def core_parameters(self) -> dict[str, Any]:
@@ -91,15 +95,21 @@ def expand(loaded: LoadedConfig) -> list[Run]:
     return runs
 
 
-def keyed(run: Run, scene_sha256: str, views_sha256: str) -> Run:
-    """The run with its key, given the content of its prepared scene PLY and views file."""
+def keyed(run: Run, scene_sha256: str, views_sha256: str, environment: dict[str, str] | None = None) -> Run:
+    """The run with its key, given the content of its prepared scene PLY and views file and
+    the environment it runs in (default: this process's; a variable unset is left out, so
+    that keys without any stay as they were)."""
     defaults = {name: parameter.default for name, parameter in CORE_PARAMETERS.items()}
     parameters = {name: value for name, value in run.core_parameters().items()
                   if name != "counters" and value != defaults[name]}
     identity = {"scene": {"name": run.scene.label, "ply_sha256": scene_sha256}, "views_sha256": views_sha256,
                 "method": run.method, "parameters": parameters, "device": run.device}
+    environment = {name: value for name, value in (result_environment() if environment is None
+                                                    else environment).items() if value is not None}
+    if environment:
+        identity["environment"] = environment
     key = hashlib.sha256(json.dumps(identity, sort_keys=True).encode()).hexdigest()[:16]
-    return dataclasses.replace(run, run_key=key)
+    return dataclasses.replace(run, run_key=key, views_sha256=views_sha256)
 
 
 def scene_identity(scene: ProceduralScene | ImportedScene | RegistryScene) -> dict[str, Any]:

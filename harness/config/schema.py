@@ -9,6 +9,7 @@ the methods' own. The method parameters and the render settings' limits are the 
 
 from __future__ import annotations
 
+import ast
 import math
 import typing
 from dataclasses import dataclass
@@ -320,6 +321,53 @@ def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitio
             "min_sample_ms": min_sample_ms, "build_repeat": build_repeat}
 
 
+def constraint_problems(config: Config) -> list[Problem]:
+    """Every method against the core's constraints (rules over several parameters): at
+    its own values, and at each value a sweep, zip row or stage gives it. A rule over
+    the render settings alone is checked once, at spp."""
+    settings = config.render_settings()
+    problems: list[Problem] = []
+    for constraint in CONSTRAINTS:
+        names = {node.id for node in ast.walk(ast.parse(constraint.rule, mode="eval")) if isinstance(node, ast.Name)}
+        requirement = f"the core requires {constraint.rule} ({constraint.message})"
+        if names <= set(settings):
+            if not constraint.holds(settings):
+                problems.append(Problem(("spp",), requirement))
+            continue
+        for method, own in config.methods.items():
+            values = {**BUILTIN_DEFAULTS, **config.defaults.model_dump(exclude_none=True),
+                      **own.model_dump(exclude_none=True), **settings}
+            for where, given in _variations(config, method):
+                try:
+                    holds = constraint.holds({**values, **given})
+                except KeyError:  # a rule over a parameter no config sets (the arity of a method without one)
+                    continue
+                if not holds:
+                    shown = "".join(f", {name} {value}" for name, value in given.items())
+                    problems.append(Problem(where, f"method {method!r}{shown}: {requirement}"))
+    return problems
+
+
+def _variations(config: Config, method: str) -> list[tuple[tuple, dict[str, Any]]]:
+    """(key, values) of each way the config varies a method: none (its own values, at its
+    key), each sweep value, each zip row and each value of a stage that varies it (with
+    the stage's values for the method), each at the key that gives it."""
+    fixed = config.methods[method].model_dump(exclude_none=True)
+    variations: list[tuple[tuple, dict[str, Any]]] = [(("methods", method), {})]
+    for axis, values in config.sweep.model_dump(exclude_none=True).items():  # a sweep overrides a method's own
+        variations += [(("sweep", axis, index), {axis: value}) for index, value in enumerate(values)]
+    zipped = config.zip.model_dump(exclude_none=True)
+    for index, row in enumerate(zip(*zipped.values())):
+        variations.append((("zip", next(iter(zipped)), index), dict(zip(zipped, row))))
+    for number, stage in enumerate(config.stages):
+        own = stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}
+        for axis, values in stage.vary.model_dump(exclude_none=True).items():
+            if axis not in fixed:
+                variations += [(("stages", number, "vary", axis, index), {**own, axis: value})
+                               for index, value in enumerate(values)]
+    return variations
+
+
 @dataclass(frozen=True)
 class LoadedConfig:
     config: Config
@@ -337,10 +385,7 @@ def semantic_problems(config: Config, data: dict[str, Any] | None = None) -> lis
         for method, overrides in config.methods.items():
             if overrides.arity is None:
                 problems.append(Problem(("methods", method), f"missing key 'arity' ({arities}; here or in defaults)"))
-    settings = config.render_settings()
-    for constraint in CONSTRAINTS:
-        if not constraint.holds(settings):
-            problems.append(Problem(("spp",), f"the core requires {constraint.rule} ({constraint.message})"))
+    problems += constraint_problems(config)
     if config.device is not None and config.devices is not None:
         problems.append(Problem(("devices",), "device and devices exclude each other: pin one device or list them"))
     if isinstance(config.devices, list):

@@ -4,10 +4,12 @@ to the PDF with Typst. It reads results only: regenerating runs nothing."""
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 from typing import Sequence
 
+import pandas as pd
 import typst
 
 from harness.core_output import SCENE_PATH
@@ -20,8 +22,8 @@ from harness.report.setup_section import (compile_table, gaps_table, machine_war
 from harness.report.table_model import Cell, Table
 from harness.report.tables import (DRIVER_BACKEND, DRIVER_STRUCTURE, table1_resources, table2_ct, table3_workgroups,
                                    table4_kernel_modes, table5_results)
-from harness.results_query import (load_pictures, load_results, load_statuses, load_studies, resolve, scene_order,
-                                   sources)
+from harness.results_query import (Study, load_pictures, load_results, load_statuses, load_studies, resolve,
+                                   scene_order, sources)
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "reports" / "templates" / "report.typ"
 PAPER = "Cezner, Wide Bounding Volume Hierarchies for Ray Tracing (CTU Prague, 2025)"
@@ -40,13 +42,47 @@ def unstable_csv(output: Path) -> Path:
 def build_report(results: Sequence[Path], output: Path) -> Path:
     """Writes the Typst sources and figures of a report on the given results tables (one
     source per device, side by side), compiles them to output (a PDF) and writes every
-    unstable run to the CSV beside it (unstable_csv)."""
+    unstable run to the CSV beside it (unstable_csv). All or nothing: everything is made
+    in a folder of its own first, and only a report that compiled replaces the generated
+    folder, the CSV and the PDF (each by a rename); one that fails leaves them as they were."""
     frame = load_results(results)
     studies = load_studies(results)
-    folder = generated_dir(output)
+    final = generated_dir(output)
+    folder = final.with_name(f".{final.name}.{os.getpid()}.partial")
+    created = [parent for parent in (final.parent, output.parent) if not parent.exists()]
     if folder.exists():
-        shutil.rmtree(folder)  # generated only: no stale figure outlives its results
+        shutil.rmtree(folder)
     folder.mkdir(parents=True)
+    try:
+        _write_report(frame, studies, results, output, folder)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        for parent in created:  # innermost first: the folders made for this report only
+            if parent.exists() and not any(parent.iterdir()):
+                parent.rmdir()
+        raise
+    os.replace(folder / unstable_csv(output).name, unstable_csv(output))
+    compiled = folder / output.name
+    _replace_folder(folder, final)  # generated only: no stale figure outlives its results
+    os.replace(final / compiled.name, output)
+    return output
+
+
+def _replace_folder(new: Path, old: Path) -> None:
+    """Puts the folder new where old is, old removed."""
+    if old.exists():
+        retired = old.with_name(f".{old.name}.{os.getpid()}.old")
+        os.replace(old, retired)
+        os.replace(new, old)
+        shutil.rmtree(retired)
+    else:
+        os.replace(new, old)
+
+
+def _write_report(frame: pd.DataFrame, studies: list[Study], results: Sequence[Path], output: Path,
+                  folder: Path) -> None:
+    """The report's sources, figures and CSV into folder, and its PDF compiled there (named
+    as output)."""
     shutil.copyfile(TEMPLATE, folder / "template.typ")
 
     figure5 = figure5_relative_mrps(frame, folder, studies)
@@ -71,7 +107,7 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
         *(f"*Warning:* {typst_text(warning)}" for warning in machine_warnings(frame)),
         typst_figure(scenes_table(frame)),
         typst_figure(compile_table(frame)),
-        typst_figure(unstable_table(frame, write_unstable_csv(frame, unstable_csv(output)).name)),
+        typst_figure(unstable_table(frame, write_unstable_csv(frame, folder / unstable_csv(output).name).name)),
         typst_figure(gaps_table(load_statuses(results), studies, frame)),
         "= Scenes and their BVHs",
         typst_pictures(renders, "Figure 4", render_caption(bool(pictures_rendered))),
@@ -92,9 +128,7 @@ def build_report(results: Sequence[Path], output: Path) -> Path:
     ]
     main = folder / "main.typ"
     main.write_text("\n\n".join(parts) + "\n")
-    output.parent.mkdir(parents=True, exist_ok=True)
-    typst.compile(str(main), output=str(output), root=str(folder), ignore_system_fonts=True)
-    return output
+    typst.compile(str(main), output=str(folder / output.name), root=str(folder), ignore_system_fonts=True)
 
 
 def typst_string(text: str) -> str:

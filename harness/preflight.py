@@ -1,0 +1,123 @@
+"""What a sweep checks before its first run, against the core binary and the devices it
+will run on: everything the harness can know before a run, so that a config that cannot
+run is refused whole (a ConfigError naming the key) and no run starts.
+
+- The core's parameter table (`wbvh --json params`) is the harness's checked copy
+  (harness/core_parameters.json): the config was checked against the copy when it loaded
+  (the parameters' choices and limits, and every method against the table's constraints),
+  so that check holds for this binary only where the two are one table.
+- The config's `device:` and every name in `devices:` select a device that is there: on
+  this machine (`wbvh --json info`) or, with Dask, on a checked worker. A name that more
+  than one different device contains is refused too: its runs would land on whichever
+  the core or the scheduler takes first.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from harness.config import ConfigError
+from harness.config.schema import LoadedConfig
+from harness.config.source import Problem, located, read_source
+from harness.core_parameters import TABLE_FILE
+
+CORE_TIMEOUT_S = 120
+
+
+class CoreUnusable(Exception):
+    """The core binary cannot describe itself, or is another build than the harness's table."""
+
+
+@dataclass(frozen=True)
+class Device:
+    """A device the runs may be placed on: its index (as `--device` takes it) and name."""
+
+    index: int
+    name: str
+
+
+def core_json(wbvh: Path, *arguments: str) -> dict:
+    """A `wbvh --json` command's document; CoreUnusable naming the command where it fails."""
+    command = [str(wbvh), "--json", *arguments]
+    try:
+        result = subprocess.run(command, capture_output=True, text=True, timeout=CORE_TIMEOUT_S)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise CoreUnusable(f"{' '.join(command)}: {error}") from None
+    if result.returncode != 0:
+        last = (result.stderr.strip().splitlines() or [""])[-1]
+        raise CoreUnusable(f"{' '.join(command)}: exit {result.returncode}: {last}")
+    try:
+        return json.loads(result.stdout)
+    except ValueError as error:
+        raise CoreUnusable(f"{' '.join(command)}: not JSON ({error})") from None
+
+
+def local_devices(wbvh: Path) -> list[Device]:
+    """The devices this machine's wbvh sees."""
+    return [Device(int(device["index"]), str(device["name"])) for device in core_json(wbvh, "info")["devices"]]
+
+
+def check_core_table(wbvh: Path) -> None:
+    """Raises CoreUnusable where the binary's parameter table is not the checked copy."""
+    difference = table_difference(wbvh)
+    if difference is not None:
+        raise CoreUnusable(f"{wbvh}: its parameter table (wbvh --json params) is not the harness's {TABLE_FILE} "
+                           f"({difference}), against which the config was checked: build the core of this checkout "
+                           "(make build), or give its binary with --wbvh")
+
+
+def table_difference(wbvh: Path) -> str | None:
+    """Where the binary's parameter table differs from the checked copy: the first
+    parameter or constraint that does, None where none does."""
+    core = core_json(wbvh, "params")
+    copy = json.loads(TABLE_FILE.read_text())
+    for section in ("parameters", "constraints"):
+        ours = {entry["name"]: entry for entry in copy.get(section, [])}
+        theirs = {entry.get("name"): entry for entry in core.get(section, [])}
+        for name in sorted(set(ours) | set(theirs), key=str):
+            if ours.get(name) != theirs.get(name):
+                where = "only in the copy" if name not in theirs else "only in the binary's" if name not in ours \
+                    else "differs"
+                return f"{section[:-1]} {name!r} {where}"
+    return None
+
+
+def device_problems(loaded: LoadedConfig, devices: list[Device], where: str) -> list[Problem]:
+    """The config's device selectors that select no device, or several different ones,
+    of the devices there are (where: whose they are, for the message)."""
+    config = loaded.config
+    names = list(dict.fromkeys(device.name for device in devices))
+    present = f"{where}: {', '.join(names) or 'none'}"
+    problems = []
+    selectors = [(("device",), config.device)] if config.device is not None else []
+    if isinstance(config.devices, list):
+        selectors += [(("devices", index), name) for index, name in enumerate(config.devices)]
+    elif config.devices == "all" and not devices:
+        problems.append(Problem(("devices",), f"no device to run on ({present})"))
+    for key, selector in selectors:
+        if isinstance(selector, int):
+            if not any(device.index == selector for device in devices):
+                indices = ", ".join(str(device.index) for device in devices) or "none"
+                problems.append(Problem(key, f"no device has index {selector} (indices {indices}; {present})"))
+            continue
+        matching = [name for name in names if selector in name]
+        if not matching:
+            problems.append(Problem(key, f"no device name contains {selector!r} ({present})"))
+        elif len(matching) > 1:
+            problems.append(Problem(key, f"{selector!r} is in the names of {len(matching)} different devices "
+                                         f"({', '.join(matching)}): give a part of the name that only one has"))
+    return problems
+
+
+def refuse(loaded: LoadedConfig, problems: list[Problem]) -> ConfigError:
+    """The problems as the config's loading reports them: FILE:LINE: key: message."""
+    try:
+        source, _ = read_source(yaml.compose(loaded.path.read_text(encoding="utf-8"), Loader=yaml.SafeLoader))
+    except (OSError, ValueError, yaml.YAMLError):  # the file changed since it loaded: no lines to give
+        source, _ = read_source(yaml.compose("{}", Loader=yaml.SafeLoader))
+    return ConfigError(located(loaded.path, problems, source))
