@@ -10,6 +10,7 @@ the methods' own. The method parameters and the render settings' limits are the 
 from __future__ import annotations
 
 import ast
+import itertools
 import math
 import typing
 from dataclasses import dataclass
@@ -322,9 +323,12 @@ def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitio
 
 
 def constraint_problems(config: Config) -> list[Problem]:
-    """Every method against the core's constraints (rules over several parameters): at
-    its own values, and at each value a sweep, zip row or stage gives it. A rule over
-    the render settings alone is checked once, at spp."""
+    """Every method against the core's constraints (rules over several parameters), at
+    the values its runs take: each combination of the sweep and zip axes over its own
+    values, or in a staged study its own values and each value of a stage that may vary
+    it (a later stage's values are an earlier one's choice: each is checked where its
+    stage lists it). A rule over the render settings alone is checked once, at spp; one
+    over method parameters at the axis value or method that gives the failing value."""
     settings = config.render_settings()
     problems: list[Problem] = []
     for constraint in CONSTRAINTS:
@@ -337,34 +341,45 @@ def constraint_problems(config: Config) -> list[Problem]:
         for method, own in config.methods.items():
             values = {**BUILTIN_DEFAULTS, **config.defaults.model_dump(exclude_none=True),
                       **own.model_dump(exclude_none=True), **settings}
-            for where, given in _variations(config, method):
+            for given, origins in _variations(config, method):
                 try:
                     holds = constraint.holds({**values, **given})
                 except KeyError:  # a rule over a parameter no config sets (the arity of a method without one)
                     continue
                 if not holds:
-                    shown = "".join(f", {name} {value}" for name, value in given.items())
-                    problems.append(Problem(where, f"method {method!r}{shown}: {requirement}"))
+                    where = next((origins[name] for name in origins if name in names), ("methods", method))
+                    shown = "".join(f", {name} {value}" for name, value in given.items() if name in names)
+                    problem = Problem(where, f"method {method!r}{shown}: {requirement}")
+                    if problem not in problems:
+                        problems.append(problem)
     return problems
 
 
-def _variations(config: Config, method: str) -> list[tuple[tuple, dict[str, Any]]]:
-    """(key, values) of each way the config varies a method: none (its own values, at its
-    key), each sweep value, each zip row and each value of a stage that varies it (with
-    the stage's values for the method), each at the key that gives it."""
-    fixed = config.methods[method].model_dump(exclude_none=True)
-    variations: list[tuple[tuple, dict[str, Any]]] = [(("methods", method), {})]
-    for axis, values in config.sweep.model_dump(exclude_none=True).items():  # a sweep overrides a method's own
-        variations += [(("sweep", axis, index), {axis: value}) for index, value in enumerate(values)]
+def _variations(config: Config, method: str) -> list[tuple[dict[str, Any], dict[str, tuple]]]:
+    """(values over the method's own, the key that gives each of them) of each way the
+    config runs a method."""
+    if config.stages:
+        fixed = config.methods[method].model_dump(exclude_none=True)
+        variations: list[tuple[dict[str, Any], dict[str, tuple]]] = [({}, {})]
+        for number, stage in enumerate(config.stages):
+            own = stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}
+            origin = {name: ("stages", number, "methods", method, name) for name in own}
+            for axis, values in stage.vary.model_dump(exclude_none=True).items():
+                if axis not in fixed:
+                    variations += [({**own, axis: value}, {**origin, axis: ("stages", number, "vary", axis, index)})
+                                   for index, value in enumerate(values)]
+        return variations
+    sweep = config.sweep.model_dump(exclude_none=True)
     zipped = config.zip.model_dump(exclude_none=True)
-    for index, row in enumerate(zip(*zipped.values())):
-        variations.append((("zip", next(iter(zipped)), index), dict(zip(zipped, row))))
-    for number, stage in enumerate(config.stages):
-        own = stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}
-        for axis, values in stage.vary.model_dump(exclude_none=True).items():
-            if axis not in fixed:
-                variations += [(("stages", number, "vary", axis, index), {**own, axis: value})
-                               for index, value in enumerate(values)]
+    products = itertools.product(*(list(enumerate(values)) for values in sweep.values()))
+    rows = list(enumerate(zip(*zipped.values()))) if zipped else [(0, ())]
+    variations = []
+    for product in products:
+        for row_index, row in rows:  # as expand: sweep and zip values override the method's own
+            given = {**{axis: value for axis, (_, value) in zip(sweep, product)}, **dict(zip(zipped, row))}
+            origins = {**{axis: ("sweep", axis, index) for axis, (index, _) in zip(sweep, product)},
+                       **{axis: ("zip", axis, row_index) for axis in zipped}}
+            variations.append((given, origins))
     return variations
 
 
