@@ -5,6 +5,7 @@ and MRays/s over the views of a run."""
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -21,6 +22,9 @@ from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, 
 from harness.machine_state import ENVIRONMENT_COLUMNS
 from harness.stats import Summary, summarize
 
+# What reading a damaged Parquet file raises: Arrow's errors, and Python's where its footer
+# decodes to nonsense (bytes that are no UTF-8, counts out of range).
+PARQUET_ERRORS = (OSError, ValueError, TypeError, IndexError, OverflowError, pa.ArrowException)
 RESULTS_FILE = "results.parquet"
 STATUS_FILE = "status.parquet"
 STUDY_FILE = "study.json"  # harness.study writes it
@@ -92,8 +96,8 @@ def read_results_table(file: Path) -> pd.DataFrame:
         raise FileNotFoundError(f"{file}: no such file: no results table there")
     try:
         frame = pd.read_parquet(file)
-    except (OSError, ValueError, pa.ArrowException) as error:
-        raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
+    except PARQUET_ERRORS as error:
+        raise ValueError(f"{file}: not a readable Parquet table ({error_text(error)})") from None
     missing = [column for column in RESULTS_COLUMNS if column not in frame.columns]
     if missing:
         raise ValueError(f"{file}: not a results table (no column {', '.join(missing)}); give a sweep's "
@@ -101,6 +105,11 @@ def read_results_table(file: Path) -> pd.DataFrame:
     if frame.empty:
         raise ValueError(f"{file}: the results table has no rows: {_no_done_runs(file.parent / STATUS_FILE)}")
     return frame
+
+
+def error_text(error: BaseException) -> str:
+    """An exception as one line (Arrow's messages may span several)."""
+    return f"{type(error).__name__}: {' '.join(str(error).split())}"
 
 
 def _no_done_runs(status_file: Path) -> str:
@@ -419,7 +428,8 @@ def read_study_file(file: Path) -> dict:
     except ValidationError as error:
         first = error.errors()[0]
         where = ".".join(str(part) for part in first["loc"]) or "(top level)"
-        raise ValueError(f"{file}: not a study record ({where}: {first['msg']}); the sweep of its config writes it "
+        message = re.sub(r" or instance of \w+", "", first["msg"])  # the model's name is the harness's own
+        raise ValueError(f"{file}: not a study record ({where}: {message}); the sweep of its config writes it "
                          "again") from None
     return document
 
@@ -472,8 +482,8 @@ def read_status_table(file: Path) -> pd.DataFrame:
         raise FileNotFoundError(f"{file}: no status table there")
     try:
         frame = pd.read_parquet(file)
-    except (OSError, ValueError, pa.ArrowException) as error:
-        raise ValueError(f"{file}: not a readable Parquet table ({type(error).__name__}: {error})") from None
+    except PARQUET_ERRORS as error:
+        raise ValueError(f"{file}: not a readable Parquet table ({error_text(error)})") from None
     missing = [column for column in STATUS_COLUMNS if column not in frame.columns]
     if missing and not frame.empty:
         raise ValueError(f"{file}: not a status table (no column {', '.join(missing)})")

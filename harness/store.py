@@ -40,9 +40,12 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
-from harness.results_query import RESULTS_COLUMNS, STATUS_COLUMNS, run_stability
+from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
+
+
+KEY_COLUMNS = ("run_key", "binary_sha256", "status")  # what names a part's run: text in every part
 
 
 class StoreLocked(Exception):
@@ -287,8 +290,8 @@ def _readable(path: Path, warn: Callable[[str], None], required: tuple[str, ...]
         return False
     try:
         names = pq.read_schema(path).names  # a truncated file has lost its footer
-    except (OSError, pa.ArrowException) as error:
-        warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
+    except PARQUET_ERRORS as error:
+        warn(f"{path}: unreadable ({error_text(error)}); the run counts as not run")
         return False
     missing = [column for column in required if column not in names]
     if missing:
@@ -306,9 +309,17 @@ def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore,
         if not _readable(path, warn, required):
             continue
         try:
-            frames.append(pd.read_parquet(path))
-        except (OSError, ValueError, pa.ArrowException) as error:  # a footer intact over damaged pages
-            warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
+            frame = pd.read_parquet(path)
+        except PARQUET_ERRORS as error:  # a footer intact over damaged pages
+            warn(f"{path}: unreadable ({error_text(error)}); the run counts as not run")
+            continue
+        untyped = [column for column in KEY_COLUMNS if column in required
+                   and not frame[column].map(lambda value: isinstance(value, str)).all()]
+        if untyped:
+            warn(f"{path}: not a part of this store ({', '.join(untyped)} not text); left out, the run counts as not "
+                 "run")
+            continue
+        frames.append(frame)
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True)

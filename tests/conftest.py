@@ -126,8 +126,12 @@ class FakeWbvh:
 
 @pytest.fixture
 def fake_wbvh(tmp_path: Path) -> FakeWbvh:
-    folder = tmp_path / "fake_wbvh"
-    folder.mkdir()
+    return make_fake_wbvh(tmp_path / "fake_wbvh")
+
+
+def make_fake_wbvh(folder: Path) -> FakeWbvh:
+    """The fake wbvh in folder (for fixtures of a wider scope than a test's)."""
+    folder.mkdir(parents=True)
     script = folder / "wbvh"
     script.write_text(f"#!{sys.executable}\n" + FAKE_WBVH_SOURCE)
     shutil.copyfile(REPO / "harness" / "core_parameters.json", folder / "params.json")
