@@ -20,6 +20,7 @@ from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, 
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
 from harness.machine_state import ENVIRONMENT_COLUMNS
+from harness.record_order import RECORDED_NS, in_recording_order, stamped
 from harness.stats import Summary, summarize
 
 # What reading a damaged Parquet file raises: Arrow's errors, and Python's where its footer
@@ -63,8 +64,7 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
     frames = []
     for path in paths:
         file = results_file(path)
-        frame = read_results_table(file)
-        frames.append(frame.assign(**{TABLE: str(file)}))
+        frames.append(read_results_table(file).assign(**{TABLE: str(file)}))
     if not frames:
         raise ValueError("no results tables given")
     frame = pd.concat(frames, ignore_index=True)
@@ -89,9 +89,10 @@ TABLE = "results_table"  # which table a row came from, while load_results check
 
 
 def read_results_table(file: Path) -> pd.DataFrame:
-    """A results table, refused in one line naming the file where it is not one: not
-    there, unreadable, without a results table's columns, or without rows (then saying
-    what the runs beside it in status.parquet are, where there are any)."""
+    """A results table (its stamps as record_order.stamped gives them), refused in one
+    line naming the file where it is not one: not there, unreadable, without a results
+    table's columns, or without rows (then saying what the runs beside it in
+    status.parquet are, where there are any)."""
     if not file.is_file():
         raise FileNotFoundError(f"{file}: no such file: no results table there")
     try:
@@ -104,7 +105,10 @@ def read_results_table(file: Path) -> pd.DataFrame:
                          f"{RESULTS_FILE} or its results/<sweep> folder")
     if frame.empty:
         raise ValueError(f"{file}: the results table has no rows: {_no_done_runs(file.parent / STATUS_FILE)}")
-    return frame
+    try:
+        return stamped(frame)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"{file}: not a results table ({RECORDED_NS} is no integer: {error_text(error)})") from None
 
 
 def error_text(error: BaseException) -> str:
@@ -165,7 +169,7 @@ def latest_runs(frame: pd.DataFrame) -> pd.DataFrame:
     sweep on the same device) counts with its latest run only; a table given twice, once."""
     run = ["source", "run_key", "binary_sha256"]
     frame = frame.drop_duplicates([*run, "view", "ray_kind"])
-    latest = frame.drop_duplicates(run).sort_values("finished_at").drop_duplicates(list(RUN_IDENTITY), keep="last")
+    latest = in_recording_order(frame.drop_duplicates(run)).drop_duplicates(list(RUN_IDENTITY), keep="last")
     return frame.merge(latest[run], on=run)
 
 
