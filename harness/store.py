@@ -10,7 +10,9 @@
 
 Each part is written atomically, the status last: a sweep killed at any moment loses only
 the run in flight, and a run counts as done only when its rows are complete and readable
-(a done run whose run part is gone or unreadable is run again, with a warning). Runs are
+(a done run whose run part is gone, unreadable or foreign is run again, with a warning; a
+status part that is unreadable or foreign, without a part's columns or with key columns that
+are no text, is left out, with a warning). Runs are
 keyed by (run_key, sha256 of the wbvh binary): a new core build measures again. One sweep
 at a time writes a directory: it holds an exclusive lock file. Each run's rows and status
 carry `recorded_ns`, which orders the runs of a key (harness.record_order).
