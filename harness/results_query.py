@@ -139,7 +139,8 @@ def _refuse_mixed(frame: pd.DataFrame, within: list[str], columns: list[str], wh
             shown = [", ".join(f"{column} {_short(row[column])}" for column in columns
                                if len(set(map(str, variants[column]))) > 1) + f" in {row[TABLE]}"
                      for _, row in variants.head(2).iterrows()]
-            label = ", ".join(f"{name} {value!r}" for name, value in zip(within, key if isinstance(key, tuple) else (key,)))
+            values = key if isinstance(key, tuple) else (key,)
+            label = ", ".join(f"{name} {value!r}" for name, value in zip(within, values))
             raise ValueError(f"{label} has runs of {len(variants)} different {what} ({'; '.join(shown)}): one table "
                              f"would compare them as equal; {remedy}")
 

@@ -300,7 +300,8 @@ def test_regress_against_another_configs_baseline_names_what_differs(tmp_path, f
     other = results.assign(sweep="ci", resolution="128x128")
     regression = compare(results, other)
     assert not regression.compared and not regression.passed and not regression.failures
-    assert regression.differences == ["sweep: baseline ci, results small", "resolution: baseline 128x128, results 16x16"]
+    assert regression.differences == ["sweep: baseline ci, results small",
+                                      "resolution: baseline 128x128, results 16x16"]
     result = harness("regress", tmp_path / "results" / "small", "--baseline",
                      REPO / "results" / "baselines" / "ci.parquet")
     assert result.returncode == 1 and "INPUT CHANGED sweep: baseline ci, results small" in result.stdout

@@ -279,9 +279,9 @@ def test_any_study_json_is_read_or_refused_in_one_line(study_store, data):
 def parquet_contents():
     """What a store's file may turn into: cut short, bytes changed, empty, gone, or
     another table."""
-    foreign = st.dictionaries(st.sampled_from(["run_key", "status", "binary_sha256", "reason", "recorded_ns", "view", "x", "scene"]),
-                              st.lists(st.one_of(st.integers(-2**63, 2**63 - 1), st.text(max_size=4)), min_size=1, max_size=1),
-                              min_size=1, max_size=4)
+    columns = st.sampled_from(["run_key", "status", "binary_sha256", "reason", "recorded_ns", "view", "x", "scene"])
+    value = st.one_of(st.integers(-2**63, 2**63 - 1), st.text(max_size=4))
+    foreign = st.dictionaries(columns, st.lists(value, min_size=1, max_size=1), min_size=1, max_size=4)
     return st.one_of(st.tuples(st.just("cut"), st.floats(0, 1)), st.tuples(st.just("flip"), st.floats(0, 1)),
                      st.tuples(st.just("empty"), st.none()), st.tuples(st.just("gone"), st.none()),
                      st.tuples(st.just("foreign"), foreign))
