@@ -67,15 +67,7 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
         frames.append(read_results_table(file).assign(**{TABLE: str(file)}))
     if not frames:
         raise ValueError("no results tables given")
-    frame = pd.concat(frames, ignore_index=True)
-    # Rows written before a parameter or a measurement setting was recorded (a missing
-    # column, or empty cells where a sweep added new rows to an old table) ran with its
-    # default; their views and environment are not known.
-    for column, default in {**BUILTIN_DEFAULTS, **MEASUREMENT_DEFAULTS}.items():
-        frame[column] = frame[column].fillna(default) if column in frame.columns else default
-    for column in (VIEWS_SHA256, *ENVIRONMENT_COLUMNS):
-        frame[column] = frame[column].astype(object).where(frame[column].notna(), None) \
-            if column in frame.columns else None
+    frame = with_identity_columns(pd.concat(frames, ignore_index=True))
     frame["source"] = frame[DEVICE_NAME]
     _refuse_mixed_scenes(frame)
     _refuse_mixed(frame, ["scene"], [VIEWS_SHA256], "camera views",
@@ -86,6 +78,20 @@ def load_results(paths: Iterable[Path]) -> pd.DataFrame:
 
 
 TABLE = "results_table"  # which table a row came from, while load_results checks them
+
+
+def with_identity_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows with every column of RUN_IDENTITY but `source`. Rows written before a
+    parameter or a measurement setting was recorded (a missing column, or empty cells
+    where a sweep added new rows to an old table) ran with its default; their views and
+    environment are not known (None)."""
+    frame = frame.copy()
+    for column, default in {**BUILTIN_DEFAULTS, **MEASUREMENT_DEFAULTS}.items():
+        frame[column] = frame[column].fillna(default) if column in frame.columns else default
+    for column in (VIEWS_SHA256, *ENVIRONMENT_COLUMNS):
+        frame[column] = frame[column].astype(object).where(frame[column].notna(), None) \
+            if column in frame.columns else None
+    return frame
 
 
 def read_results_table(file: Path) -> pd.DataFrame:

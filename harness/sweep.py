@@ -26,7 +26,7 @@ from harness.core_output import DEVICE_NAME
 from harness.hashing import sha256_file
 from harness.preflight import check_core_table, device_problems, local_devices, refuse
 from harness.results_query import (PICTURES_FILE, RUN_IDENTITY, read_pictures_file, read_study_file, resolve,
-                                   results_file, study_records)
+                                   results_file, study_records, with_identity_columns)
 from harness.runner import Executor, LocalExecutor, Outcome, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
@@ -307,7 +307,7 @@ def _stored_rows(batch: _Batch, runs: list[Run]) -> pd.DataFrame:
     frame = pd.read_parquet(path)
     keys = {run.run_key for run in runs}
     mine = frame[frame["run_key"].isin(keys) & (frame["binary_sha256"] == batch.provenance.binary_sha256)]
-    return mine.assign(source=mine[DEVICE_NAME])
+    return with_identity_columns(mine).assign(source=mine[DEVICE_NAME])
 
 
 def _study_reference(store: ResultStore, console: Console) -> dict[str, dict] | None:

@@ -16,7 +16,7 @@ import pytest
 from harness.config import load_config
 from harness.config.runs import keyed
 from harness.core_output import DEVICE_NAME, VIEW_MS, VIEW_RAYS
-from harness.results_query import load_studies, run_throughput, study_settings
+from harness.results_query import load_studies, run_throughput, study_settings, with_identity_columns
 from harness.study import MixedDevices, choose, choose_on_device, plan_stage
 from harness.sweep import pinned_to
 
@@ -49,7 +49,7 @@ def stored_rows(runs, device_name: str, mrps) -> pd.DataFrame:
     ray kind each, at mrps(run) MRays/s."""
     rows = [{**run.columns(), "source": device_name, DEVICE_NAME: device_name, "ray_kind": "primary",
              VIEW_RAYS: RAYS, VIEW_MS: [RAYS / (mrps(run) * 1e3)] * 2} for run in runs]
-    return pd.DataFrame(rows)
+    return with_identity_columns(pd.DataFrame(rows))
 
 
 def keyed_runs(plan):
