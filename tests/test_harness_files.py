@@ -22,7 +22,8 @@ from rich.console import Console
 import harness.sweep as sweep_module
 from conftest import make_fake_wbvh
 from harness.config import load_config
-from harness.report.document import build_report, generated_dir, unstable_csv
+from harness.report.contents import generated_dir, unstable_csv
+from harness.report.document import build_report
 from harness.results_query import (STUDY_FILE, Study, load_results, load_statuses, load_studies, read_results_table,
                                    read_status_table, read_study_file, study_records)
 from harness.store import ResultStore
@@ -192,19 +193,19 @@ def test_a_report_that_fails_late_leaves_what_was_there(tmp_path, monkeypatch):
 
     monkeypatch.setattr("harness.report.document.typst.compile", failing)
     with pytest.raises(RuntimeError, match="the compile failed"):
-        build_report([FIXTURE], output)
+        build_report([FIXTURE], [output.with_suffix(".html"), output])  # the page made, then the PDF fails
     assert not (tmp_path / "reports").exists()  # not even the folders made for it
 
     def compiling(source, output, root, **kwargs):
         Path(output).write_bytes(b"%PDF " + Path(source).read_bytes()[:20])
 
     monkeypatch.setattr("harness.report.document.typst.compile", compiling)
-    assert build_report([FIXTURE], output) == output
+    assert build_report([FIXTURE], [output, output.with_suffix(".html")]) == [output, output.with_suffix(".html")]
     before = {path: path.read_bytes() for path in (tmp_path / "reports").rglob("*") if path.is_file()}
-    assert output in before and unstable_csv(output) in before and generated_dir(output) / "main.typ" in before
+    assert {output, output.with_suffix(".html"), unstable_csv(output), generated_dir(output) / "main.typ"} <= set(before)
     monkeypatch.setattr("harness.report.document.typst.compile", failing)
     with pytest.raises(RuntimeError):
-        build_report([FIXTURE], output)
+        build_report([FIXTURE], [output.with_suffix(".html"), output])
     after = {path: path.read_bytes() for path in (tmp_path / "reports").rglob("*") if path.is_file()}
     assert after == before  # the last good report, whole; no partial folder beside it
 

@@ -1,6 +1,7 @@
-"""The report document: Typst sources under reports/generated/NAME/ (the template of
-reports/templates/ beside main.typ, tables as Typst code, figures as SVG and PNG), compiled
-to the PDF with Typst. It reads results only: regenerating runs nothing."""
+"""The report documents: the PDF (Typst sources under reports/generated/NAME/, the
+template of reports/templates/ beside main.typ, tables as Typst code, figures as SVG and
+PNG, compiled with Typst) and the interactive HTML page (html_page.py), both from one
+ReportContents. A report reads results only: regenerating runs nothing."""
 
 from __future__ import annotations
 
@@ -9,63 +10,63 @@ import shutil
 from pathlib import Path
 from typing import Sequence
 
-import pandas as pd
 import typst
 
-from harness.core_output import SCENE_PATH
-from harness.report.bvhviz import CAPTION as BVH_CAPTION, bvh_picture
-from harness.report.figures import figure5_relative_mrps
-from harness.report.paper import PAPER_SOURCE
-from harness.report.render import render_caption, scene_renders
-from harness.report.setup_section import (compile_table, gaps_table, machine_warnings, scenes_table, setup_table,
-                                          unstable_table, write_unstable_csv)
+from harness.report.contents import ReportContents, generated_dir, report_contents, unstable_csv
+from harness.report.figures import CAPTION as FIGURE5_CAPTION
+from harness.report.html_page import write_html
+from harness.report.paper import PAPER, PAPER_SOURCE
 from harness.report.table_model import Cell, Table
-from harness.report.tables import (DRIVER_BACKEND, DRIVER_STRUCTURE, table1_resources, table2_ct, table3_workgroups,
-                                   table4_kernel_modes, table5_results)
-from harness.results_query import (Study, load_pictures, load_results, load_statuses, load_studies, resolve,
-                                   scene_order, sources)
 
 TEMPLATE = Path(__file__).resolve().parents[2] / "reports" / "templates" / "report.typ"
-PAPER = "Cezner, Wide Bounding Volume Hierarchies for Ray Tracing (CTU Prague, 2025)"
+FORMATS = (".pdf", ".html")
 
 
-def generated_dir(output: Path) -> Path:
-    """reports/NAME.pdf -> reports/generated/NAME/."""
-    return output.parent / "generated" / output.stem
+def build_report(results: Sequence[Path], outputs: Sequence[Path]) -> list[Path]:
+    """The report on the given results tables (one source per device, side by side) in
+    each output's format (FORMATS: the PDF, the interactive HTML page), all from one
+    ReportContents; the outputs differ in their suffix only (they share the generated
+    folder and the CSV of unstable runs). All or nothing (_all_or_nothing)."""
+    outputs = [Path(output) for output in outputs]
+    for output in outputs:
+        if output.suffix not in FORMATS:
+            raise ValueError(f"{output}: a report is {' or '.join(FORMATS)}, not {output.suffix or 'without suffix'}")
+        if output.with_suffix("") != outputs[0].with_suffix(""):
+            raise ValueError(f"{output}: the outputs of one report differ in their suffix only "
+                             f"(here {outputs[0].with_suffix('')}.*)")
+    return _all_or_nothing(results, outputs)
 
 
-def unstable_csv(output: Path) -> Path:
-    """reports/NAME.pdf -> reports/NAME_unstable.csv: every unstable run."""
-    return output.with_name(f"{output.stem}_unstable.csv")
-
-
-def build_report(results: Sequence[Path], output: Path) -> Path:
-    """Writes the Typst sources and figures of a report on the given results tables (one
-    source per device, side by side), compiles them to output (a PDF) and writes every
-    unstable run to the CSV beside it (unstable_csv). All or nothing: everything is made
-    in a folder of its own first, and only a report that compiled replaces the generated
-    folder, the CSV and the PDF (each by a rename); one that fails leaves them as they were."""
-    frame = load_results(results)
-    studies = load_studies(results)
-    final = generated_dir(output)
-    folder = final.with_name(f".{final.name}.{os.getpid()}.partial")
-    created = [parent for parent in (final.parent, output.parent) if not parent.exists()]
-    if folder.exists():
-        shutil.rmtree(folder)
-    folder.mkdir(parents=True)
+def _all_or_nothing(results: Sequence[Path], outputs: list[Path]) -> list[Path]:
+    """Makes the report in a staging folder beside the outputs, where its generated folder,
+    CSV and documents have the names they will have; only once all are made do they
+    replace those there (each by a rename). A report that fails leaves what was there as
+    it was, and no folder it made."""
+    first = outputs[0]
+    staging = first.with_name(f".{first.stem}.{os.getpid()}.partial")
+    made_parent = not first.parent.exists()
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir(parents=True)
     try:
-        _write_report(frame, studies, results, output, folder)
+        contents = report_contents(results, staging / first.name)
+        for output in outputs:
+            if output.suffix == ".pdf":
+                write_pdf(contents, staging / output.name)
+            else:
+                write_html(contents, staging / output.name)
     except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        for parent in created:  # innermost first: the folders made for this report only
-            if parent.exists() and not any(parent.iterdir()):
-                parent.rmdir()
+        shutil.rmtree(staging, ignore_errors=True)
+        if made_parent and not any(first.parent.iterdir()):
+            first.parent.rmdir()
         raise
-    os.replace(folder / unstable_csv(output).name, unstable_csv(output))
-    compiled = folder / output.name
-    _replace_folder(folder, final)  # generated only: no stale figure outlives its results
-    os.replace(final / compiled.name, output)
-    return output
+    generated_dir(first).parent.mkdir(exist_ok=True)
+    _replace_folder(generated_dir(staging / first.name), generated_dir(first))
+    os.replace(unstable_csv(staging / first.name), unstable_csv(first))
+    for output in outputs:
+        os.replace(staging / output.name, output)
+    shutil.rmtree(staging)
+    return outputs
 
 
 def _replace_folder(new: Path, old: Path) -> None:
@@ -79,56 +80,47 @@ def _replace_folder(new: Path, old: Path) -> None:
         os.replace(new, old)
 
 
-def _write_report(frame: pd.DataFrame, studies: list[Study], results: Sequence[Path], output: Path,
-                  folder: Path) -> None:
-    """The report's sources, figures and CSV into folder, and its PDF compiled there (named
-    as output)."""
+def write_pdf(contents: ReportContents, output: Path) -> Path:
+    """The Typst sources of the report (main.typ beside a copy of the template, in the
+    generated folder that holds its figures) compiled to output."""
+    folder = generated_dir(output)
     shutil.copyfile(TEMPLATE, folder / "template.typ")
-
-    figure5 = figure5_relative_mrps(frame, folder, studies)
-    pictures_rendered = load_pictures(results)
-    renders = scene_renders(frame, folder / "renders", pictures_rendered)
-    pictures = {}
-    for scene in scene_order(frame):
-        ply = resolve(frame.loc[frame["scene"] == scene, SCENE_PATH].iloc[0])
-        pictures[scene] = None if ply is None else bvh_picture(ply, folder / "bvh" / f"{scene}.png")
-
+    figure5 = contents.figure5_svg
     title = f"Wide BVH benchmark report: {output.stem}"
     parts = [
         '#import "template.typ": *',
         f"#show: report.with(title: {typst_string(title)}, subtitle: {typst_string('reproducing ' + PAPER)})",
         "Generated by `python -m harness report` from "
-        + ", ".join(f"#raw({typst_string(str(path))})" for path in results)
+        + ", ".join(f"#raw({typst_string(str(path))})" for path in contents.results)
         + ". Each table and figure follows the paper's of the same number; the paper's values "
           f"(#emph({typst_string(PAPER_SOURCE)}), in italics) stand beside ours for the methods and scenes we "
-          "measured. Devices: " + ", ".join(f"#{typst_string(source)}" for source in sources(frame)) + ".",
+          "measured. Devices: " + ", ".join(f"#{typst_string(source)}" for source in contents.sources) + ".",
         "= Setup",
-        typst_figure(setup_table(frame)),
-        *(f"*Warning:* {typst_text(warning)}" for warning in machine_warnings(frame)),
-        typst_figure(scenes_table(frame)),
-        typst_figure(compile_table(frame)),
-        typst_figure(unstable_table(frame, write_unstable_csv(frame, folder / unstable_csv(output).name).name)),
-        typst_figure(gaps_table(load_statuses(results), studies, frame)),
+        typst_figure(contents.setup),
+        *(f"*Warning:* {typst_text(warning)}" for warning in contents.warnings),
+        typst_figure(contents.scenes),
+        typst_figure(contents.compile_times),
+        typst_figure(contents.unstable),
+        typst_figure(contents.gaps),
         "= Scenes and their BVHs",
-        typst_pictures(renders, "Figure 4", render_caption(bool(pictures_rendered))),
-        typst_pictures(pictures, "BVH", f"The scenes with the boxes of one tree level ({BVH_CAPTION}; the core's "
-                       "tree is PLOC++, collapsed and widened)." + driver_structures_note(frame),
-                       missing="scene file not found"),
+        typst_pictures(contents.renders, "Figure 4", contents.renders_caption),
+        typst_pictures(contents.bvh_pictures, "BVH", contents.bvh_caption, missing="scene file not found"),
         "= Results",
-        typst_figure(table5_results(frame, studies)),
+        typst_figure(contents.table5),
         ("No binary method to compare with: Figure 5 needs one." if figure5 is None else
-         f'#figure(image("{figure5.name}", width: 100%), numbering: none, caption: [*Figure 5.* The relative '
-         "MRps (the ratio of MRps to the binary variant's) of primary and secondary rays for the wide BVH "
-         "variants; black diamonds: the paper's for its scene of the same name.])"),
+         f'#figure(image("{figure5.name}", width: 100%), numbering: none, caption: [*Figure 5.* '
+         f"{typst_text(FIGURE5_CAPTION.format(reference=contents.reference_method))}])"),
         "= Parameters",
-        typst_figure(table2_ct(frame, studies)),
-        typst_figure(table3_workgroups(frame, studies)),
-        typst_figure(table4_kernel_modes(frame, studies)),
-        typst_figure(table1_resources(frame, studies)),
+        typst_figure(contents.table2),
+        typst_figure(contents.table3),
+        typst_figure(contents.table4),
+        typst_figure(contents.table1),
     ]
     main = folder / "main.typ"
     main.write_text("\n\n".join(parts) + "\n")
-    typst.compile(str(main), output=str(folder / output.name), root=str(folder), ignore_system_fonts=True)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    typst.compile(str(main), output=str(output), root=str(folder), ignore_system_fonts=True)
+    return output
 
 
 def typst_string(text: str) -> str:
@@ -159,13 +151,6 @@ def typst_figure(table: Table) -> str:
     body = ",\n    ".join(items)
     return (f"#figure(kind: table, numbering: none, caption: [*{table.title}.* {table.caption}],\n"
             f"  results-table(columns: {len(table.header)}, labels: {table.labels},\n    {body}))")
-
-
-def driver_structures_note(frame) -> str:
-    """What the BVH caption says of methods whose structure the driver builds (backend
-    ray_query): opaque, so there is no picture of it."""
-    methods = sorted(frame.loc[frame["backend"] == DRIVER_BACKEND, "method"].unique())
-    return f" {', '.join(methods)}: {DRIVER_STRUCTURE} (its acceleration structures), so no picture." if methods else ""
 
 
 def typst_pictures(images: dict[str, Path | None], title: str, caption: str, missing: str = "no render") -> str:
