@@ -8,7 +8,7 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Literal, Sequence
 
 import numpy as np
 import pandas as pd
@@ -42,7 +42,8 @@ MEASUREMENT = ("repetitions", "build_repeat", "min_sample_ms", *ENVIRONMENT_COLU
 # Results from before build_repeat and min_sample_ms were columns ran at the configs' defaults.
 MEASUREMENT_DEFAULTS = {name: Config.model_fields[name].default for name in ("build_repeat", "min_sample_ms")}
 # One run of one source: the same configuration of the same inputs measured again is the same run.
-RUN_IDENTITY = ("source", "scene", VIEWS_SHA256, "method", *CONFIGURATION, *MEASUREMENT)
+# (source, scene, method) first: readers take the run's place in a table from key[:3].
+RUN_IDENTITY = ("source", "scene", "method", VIEWS_SHA256, *CONFIGURATION, *MEASUREMENT)
 PAPER_REFERENCE_METHOD = "Binary"
 CPU_BACKEND = "embree"
 CORE_BACKEND = "gpu"  # the core's own BVH and kernels; "ray_query": the driver's structures in the same path tracer
@@ -383,7 +384,7 @@ class _StudyModel(BaseModel):
 
 
 class _StageRun(_StudyModel):
-    run_key: str | None
+    run_key: str  # an interrupted stage of older sweeps wrote null: its sweep writes it again
     method: str
     scene: str
     status: str
@@ -391,8 +392,8 @@ class _StageRun(_StudyModel):
 
 class _StageRecord(_StudyModel):
     name: str
-    parameter: str
-    rule: str
+    parameter: Literal[METHOD_PARAMETERS]  # type: ignore[valid-type]
+    rule: Literal["average", "minimum"]
     values: list[Any]
     using: list[str]
     varied: list[str]

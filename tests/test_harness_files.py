@@ -24,6 +24,7 @@ from conftest import make_fake_wbvh
 from harness.config import load_config
 from harness.report.contents import generated_dir, unstable_csv
 from harness.report.document import build_report
+from harness.report.study_section import study_choices_table, study_runs_table
 from harness.results_query import (STUDY_FILE, Study, load_results, load_statuses, load_studies, read_results_table,
                                    read_status_table, read_study_file, study_records)
 from harness.store import ResultStore
@@ -260,6 +261,7 @@ def check_one_line(error: Exception, files: list[Path]) -> None:
 @given(data=st.data())
 def test_any_study_json_is_read_or_refused_in_one_line(study_store, data):
     text = data.draw(study_texts((study_store / STUDY_FILE).read_text()))
+    frame = load_results([study_store])
     with tempfile.TemporaryDirectory() as directory:
         file = Path(directory) / STUDY_FILE
         file.write_text(text, encoding="latin-1")
@@ -268,13 +270,15 @@ def test_any_study_json_is_read_or_refused_in_one_line(study_store, data):
         except ValueError as error:
             check_one_line(error, [file])
             return
-        for record in study_records(document):  # what the report reads of it
-            study = Study(record, "device")
+        studies = [Study(record, "device") for record in study_records(document)]
+        for study in studies:  # what the report reads of it
             study.settings()
-            for stage in record["stages"]:
+            for stage in study.record["stages"]:
                 assert study.stage_varying(stage["parameter"]) is not None
                 study.settings(stage["parameter"])
                 assert all(stage["parameter"] in run for run in stage["runs"])
+        study_choices_table(studies)
+        study_runs_table(studies, frame)
 
 
 def parquet_contents():
