@@ -10,7 +10,9 @@
 
 Each part is written atomically, the status last: a sweep killed at any moment loses only
 the run in flight, and a run counts as done only when its rows are complete and readable
-(a done run whose run part is gone or unreadable is run again, with a warning). Runs are
+(a done run whose run part is gone, unreadable or foreign is run again, with a warning; a
+status part that is unreadable or foreign, without a part's columns or with key columns that
+are no text, is left out, with a warning). Runs are
 keyed by (run_key, sha256 of the wbvh binary): a new core build measures again. One sweep
 at a time writes a directory: it holds an exclusive lock file. Each run's rows and status
 carry `recorded_ns`, which orders the runs of a key (harness.record_order).
@@ -42,9 +44,12 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
 from harness.record_order import RECORDED_NS, in_recording_order, latest_stamp, stamped
-from harness.results_query import run_stability
+from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
+
+
+KEY_COLUMNS = ("run_key", "binary_sha256", "status")  # what names a part's run: text in every part
 
 
 class StoreLocked(Exception):
@@ -210,7 +215,8 @@ class ResultStore:
                                               "since": time.strftime("%Y-%m-%d %H:%M:%S")}).encode())
         self.runs_dir.mkdir(exist_ok=True)
         self.status_dir.mkdir(exist_ok=True)
-        self._last_recorded_ns = latest_stamp(_read_parts(sorted(self.status_dir.glob("*.parquet"))))
+        self._last_recorded_ns = latest_stamp(_read_parts(sorted(self.status_dir.glob("*.parquet")),
+                                                          required=STATUS_COLUMNS))
         return self
 
     def __exit__(self, *exc_info) -> None:
@@ -230,10 +236,11 @@ class ResultStore:
     def statuses(self, warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
         """Every readable status part; the done runs among them only where their run part
         is readable too (the others count as never run)."""
-        table = _read_parts(sorted(self.status_dir.glob("*.parquet")), warn)
+        table = _read_parts(sorted(self.status_dir.glob("*.parquet")), warn, STATUS_COLUMNS)
         if table.empty:
             return table
-        readable = [status != str(Status.DONE) or _readable(self._part(self.runs_dir, key, binary), warn)
+        readable = [status != str(Status.DONE) or _readable(self._part(self.runs_dir, key, binary), warn,
+                                                            RESULTS_COLUMNS)
                     for key, binary, status in zip(table["run_key"], table["binary_sha256"], table["status"])]
         return table[readable].reset_index(drop=True)
 
@@ -257,7 +264,8 @@ class ResultStore:
         _write_part(self._part(self.status_dir, key, binary), [{**status_row(outcome, provenance), **stamp}])
 
     def consolidate(self) -> None:
-        """Rebuilds results.parquet (the rows of every done run) and status.parquet."""
+        """Rebuilds results.parquet (the rows of every done run; with none done, a table of
+        no rows that has the columns a reader checks) and status.parquet."""
         statuses = self.statuses()
         if statuses.empty:
             return
@@ -265,7 +273,9 @@ class ResultStore:
         latest = done.drop_duplicates("run_key", keep="last")
         parts = [self._part(self.runs_dir, key, binary)
                  for key, binary in zip(latest["run_key"], latest["binary_sha256"])]
-        _write_table(self.directory / "results.parquet", _read_parts(parts))
+        results = _read_parts(parts)
+        _write_table(self.directory / "results.parquet", results if not results.empty else
+                     pd.DataFrame({column: pd.Series(dtype=object) for column in RESULTS_COLUMNS}))
         _write_table(self.directory / "status.parquet", statuses)
 
 
@@ -281,21 +291,48 @@ def _write_table(path: Path, table: pd.DataFrame) -> None:
     atomic_write(path, buffer.getvalue())
 
 
-def _readable(path: Path, warn: Callable[[str], None]) -> bool:
-    """Whether a part can be read (a killed copy, a truncated or deleted file cannot)."""
+def _readable(path: Path, warn: Callable[[str], None], required: tuple[str, ...] = ()) -> bool:
+    """Whether a part can be read (a killed copy, a truncated or deleted file cannot) and
+    has the required columns (a foreign file has not)."""
     if not path.is_file():
         warn(f"{path}: the run file of a done run is missing; the run counts as not run")
         return False
     try:
-        pq.read_metadata(path)  # a truncated file has lost its footer
-    except (OSError, pa.ArrowException) as error:
-        warn(f"{path}: unreadable ({type(error).__name__}: {error}); the run counts as not run")
+        names = pq.read_schema(path).names  # a truncated file has lost its footer
+    except PARQUET_ERRORS as error:
+        warn(f"{path}: unreadable ({error_text(error)}); the run counts as not run")
+        return False
+    missing = [column for column in required if column not in names]
+    if missing:
+        warn(f"{path}: not a part of this store (no column {', '.join(missing)}); left out, the run counts as not run")
         return False
     return True
 
 
-def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore) -> pd.DataFrame:
-    frames = [stamped(pd.read_parquet(path)) for path in paths if _readable(path, warn)]
+def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore,
+                required: tuple[str, ...] = ()) -> pd.DataFrame:
+    """The readable parts; one without the required columns (a foreign file) is left out,
+    with a warning."""
+    frames = []
+    for path in paths:
+        if not _readable(path, warn, required):
+            continue
+        try:
+            frame = pd.read_parquet(path)
+        except PARQUET_ERRORS as error:  # a footer intact over damaged pages
+            warn(f"{path}: unreadable ({error_text(error)}); the run counts as not run")
+            continue
+        untyped = [column for column in KEY_COLUMNS if column in required
+                   and not frame[column].map(lambda value: isinstance(value, str)).all()]
+        try:
+            frame = stamped(frame)
+        except (TypeError, ValueError):
+            untyped.append(RECORDED_NS)
+        if untyped:
+            warn(f"{path}: not a part of this store ({', '.join(untyped)} not of its type); left out, the run counts "
+                 "as not run")
+            continue
+        frames.append(frame)
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True)

@@ -9,6 +9,8 @@ the methods' own. The method parameters and the render settings' limits are the 
 
 from __future__ import annotations
 
+import ast
+import itertools
 import math
 import typing
 from dataclasses import dataclass
@@ -320,6 +322,67 @@ def render_settings(resolution: Sequence[int], spp: int, bounces: int, repetitio
             "min_sample_ms": min_sample_ms, "build_repeat": build_repeat}
 
 
+def constraint_problems(config: Config) -> list[Problem]:
+    """Every method against the core's constraints (rules over several parameters), at
+    the values its runs take: each combination of the sweep and zip axes over its own
+    values, or in a staged study its own values and each value of a stage that may vary
+    it (a later stage's values are an earlier one's choice: each is checked where its
+    stage lists it). A rule over the render settings alone is checked once, at spp; one
+    over method parameters at the axis value or method that gives the failing value."""
+    settings = config.render_settings()
+    problems: list[Problem] = []
+    for constraint in CONSTRAINTS:
+        names = {node.id for node in ast.walk(ast.parse(constraint.rule, mode="eval")) if isinstance(node, ast.Name)}
+        requirement = f"the core requires {constraint.rule} ({constraint.message})"
+        if names <= set(settings):
+            if not constraint.holds(settings):
+                problems.append(Problem(("spp",), requirement))
+            continue
+        for method, own in config.methods.items():
+            values = {**BUILTIN_DEFAULTS, **config.defaults.model_dump(exclude_none=True),
+                      **own.model_dump(exclude_none=True), **settings}
+            for given, origins in _variations(config, method):
+                try:
+                    holds = constraint.holds({**values, **given})
+                except KeyError:  # a rule over a parameter no config sets (the arity of a method without one)
+                    continue
+                if not holds:
+                    where = next((origins[name] for name in origins if name in names), ("methods", method))
+                    shown = "".join(f", {name} {value}" for name, value in given.items() if name in names)
+                    problem = Problem(where, f"method {method!r}{shown}: {requirement}")
+                    if problem not in problems:
+                        problems.append(problem)
+    return problems
+
+
+def _variations(config: Config, method: str) -> list[tuple[dict[str, Any], dict[str, tuple]]]:
+    """(values over the method's own, the key that gives each of them) of each way the
+    config runs a method."""
+    if config.stages:
+        fixed = config.methods[method].model_dump(exclude_none=True)
+        variations: list[tuple[dict[str, Any], dict[str, tuple]]] = [({}, {})]
+        for number, stage in enumerate(config.stages):
+            own = stage.methods[method].model_dump(exclude_none=True) if method in stage.methods else {}
+            origin = {name: ("stages", number, "methods", method, name) for name in own}
+            for axis, values in stage.vary.model_dump(exclude_none=True).items():
+                if axis not in fixed:
+                    variations += [({**own, axis: value}, {**origin, axis: ("stages", number, "vary", axis, index)})
+                                   for index, value in enumerate(values)]
+        return variations
+    sweep = config.sweep.model_dump(exclude_none=True)
+    zipped = config.zip.model_dump(exclude_none=True)
+    products = itertools.product(*(list(enumerate(values)) for values in sweep.values()))
+    rows = list(enumerate(zip(*zipped.values()))) if zipped else [(0, ())]
+    variations = []
+    for product in products:
+        for row_index, row in rows:  # as expand: sweep and zip values override the method's own
+            given = {**{axis: value for axis, (_, value) in zip(sweep, product)}, **dict(zip(zipped, row))}
+            origins = {**{axis: ("sweep", axis, index) for axis, (index, _) in zip(sweep, product)},
+                       **{axis: ("zip", axis, row_index) for axis in zipped}}
+            variations.append((given, origins))
+    return variations
+
+
 @dataclass(frozen=True)
 class LoadedConfig:
     config: Config
@@ -337,10 +400,7 @@ def semantic_problems(config: Config, data: dict[str, Any] | None = None) -> lis
         for method, overrides in config.methods.items():
             if overrides.arity is None:
                 problems.append(Problem(("methods", method), f"missing key 'arity' ({arities}; here or in defaults)"))
-    settings = config.render_settings()
-    for constraint in CONSTRAINTS:
-        if not constraint.holds(settings):
-            problems.append(Problem(("spp",), f"the core requires {constraint.rule} ({constraint.message})"))
+    problems += constraint_problems(config)
     if config.device is not None and config.devices is not None:
         problems.append(Problem(("devices",), "device and devices exclude each other: pin one device or list them"))
     if isinstance(config.devices, list):
