@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: install setup build test test-core test-python test-regress test-sanitize fuzz demo readme-images report baseline clean
+.PHONY: install setup build test test-core test-python test-regress fuzz demo readme-images report baseline clean
 
 # System packages and the Python environment (idempotent).
 install:
@@ -20,11 +20,27 @@ build:
 	cmake -S vulkan_core -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS) $(if $(BUILD_TARGET),--target $(BUILD_TARGET))
 
-test: setup
-	$(MAKE) --no-print-directory test-core test-python test-regress test-sanitize
+# The Release CLI serves the Python tests and the regression check (whose speed baseline
+# was measured with it); the core's own tests run once, under the sanitizers.
+test: install
+	$(MAKE) --no-print-directory build BUILD_TARGET=wbvh
+	$(MAKE) --no-print-directory test-core test-python test-regress
 
+# The core's tests (and the wbvh they run) under AddressSanitizer + UndefinedBehaviorSanitizer,
+# from a build folder of their own: every test, in one process (a process per test, as
+# ctest runs them, spends more on starting Vulkan than most tests take). -O1 and line tables
+# only (-g1) keep the build short; ASan's reports still name file and line. A unity build
+# compiles the core in a few large units. Leaks are reported for project code; the Vulkan
+# driver's and loader's are suppressed (vulkan_core/tests/lsan.supp).
+SANITIZE_BUILD_DIR ?= build-asan
 test-core:
-	ctest --test-dir $(BUILD_DIR) --output-on-failure -j $(JOBS)
+	cmake -S vulkan_core -B $(SANITIZE_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWBVH_SANITIZE=ON \
+	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_UNITY_BUILD=ON >/dev/null
+	cmake --build $(SANITIZE_BUILD_DIR) -j $(JOBS) --target wbvh_tests
+	ASAN_OPTIONS=abort_on_error=0:detect_stack_use_after_return=1 \
+	LSAN_OPTIONS=suppressions=$(CURDIR)/vulkan_core/tests/lsan.supp:print_suppressions=0 \
+	UBSAN_OPTIONS=print_stacktrace=1 \
+	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1
 
 test-python:
 	WBVH=$(WBVH) $(PYTHON) -m pytest -q
@@ -35,23 +51,6 @@ test-regress:
 	rm -rf $(BUILD_DIR)/ci-results
 	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
 	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
-
-# The core's tests again under AddressSanitizer + UndefinedBehaviorSanitizer,
-# from a build folder of their own. Leaks are reported for project code; the
-# ones of the Vulkan driver and loader are suppressed (vulkan_core/tests/lsan.supp).
-# Left out: the five longest device tests (their time is lavapipe compiling and
-# running kernels; their host code is covered by the shorter ones).
-SANITIZE_BUILD_DIR ?= build-asan
-SANITIZE_SKIP := DeviceBuild.EqualsCpuReferenceAt100kTriangles:DeviceBuild.EqualsCpuReferenceForEveryArityCtAndBuilder
-SANITIZE_SKIP := $(SANITIZE_SKIP):SlangKernel.PipelinesBuildWithoutValidationMessages:SlangKernel.SameHitsAndCountersAsGlslForEveryArity
-SANITIZE_SKIP := $(SANITIZE_SKIP):GpuTracerTest.PrimaryHitsAreAnalyticAndBouncesLeaveThePlane
-test-sanitize:
-	cmake -S vulkan_core -B $(SANITIZE_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWBVH_SANITIZE=ON >/dev/null
-	cmake --build $(SANITIZE_BUILD_DIR) -j $(JOBS) --target wbvh_tests
-	ASAN_OPTIONS=abort_on_error=0:detect_stack_use_after_return=1 \
-	LSAN_OPTIONS=suppressions=$(CURDIR)/vulkan_core/tests/lsan.supp:print_suppressions=0 \
-	UBSAN_OPTIONS=print_stacktrace=1 \
-	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1 --gtest_filter=-$(SANITIZE_SKIP)
 
 # libFuzzer on the core's PLY and views readers, FUZZ_SECONDS (60) each; not
 # part of `make test` (installs clang's fuzzer runtime when missing).

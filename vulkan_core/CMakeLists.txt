@@ -129,6 +129,8 @@ endif()
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 list(FILTER CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")
 add_executable(wbvh ${CLI_SOURCES})
+# Each command's file defines its own setup() in an anonymous namespace: never one unit.
+set_target_properties(wbvh PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(wbvh PRIVATE wbvh_core CLI11::CLI11)
 
 # --- Tests: every *_test.cpp (beside the code or in tests/) in one binary.
