@@ -27,11 +27,12 @@ float from_ordered_bits(std::uint32_t u) {
 }
 
 // Device time of each stage: every submission is bracketed by two
-// timestamps and added to the stage it belongs to.
+// timestamps and added to the stage it belongs to; so are the dispatches,
+// fence waits and readbacks since the previous account().
 class StageTimer {
  public:
-  StageTimer(const Context& context, std::map<std::string, double>& stage_ms)
-      : timestamps_(context, 2), stage_ms_(stage_ms) {}
+  StageTimer(const Context& context, DeviceBuildResult& result)
+      : context_(context), timestamps_(context, 2), result_(result), mark_(context.activity()) {}
   void begin(Commands& commands) {
     timestamps_.reset(commands);
     timestamps_.write(commands, 0);
@@ -39,12 +40,26 @@ class StageTimer {
   void submit(Commands& commands, const std::string& stage, const std::string& label) {
     timestamps_.write(commands, 1);
     commands.submit_and_wait(label);
-    stage_ms_[stage] += timestamps_.elapsed_ms(timestamps_.read(), 0, 1);
+    result_.stage_ms[stage] += timestamps_.elapsed_ms(timestamps_.read(), 0, 1);
+    account(stage);
   }
+  void account(const std::string& stage) {
+    const DeviceActivity now = context_.activity();
+    StageActivity& a = result_.activity[stage];
+    a.host_syncs += now.fence_waits - mark_.fence_waits;
+    a.readbacks += now.readbacks - mark_.readbacks;
+    a.dispatches += now.dispatches - mark_.dispatches;
+    mark_ = now;
+  }
+  // Leaves what happened since the last account() out (the intermediates
+  // tests download, which a build does not need).
+  void skip() { mark_ = context_.activity(); }
 
  private:
+  const Context& context_;
   Timestamps timestamps_;
-  std::map<std::string, double>& stage_ms_;
+  DeviceBuildResult& result_;
+  DeviceActivity mark_;
 };
 
 struct Pipelines {
@@ -82,7 +97,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   DeviceBuildResult result;
   Pipelines pipelines(cache);
   Commands commands(context);
-  StageTimer timer(context, result.stage_ms);
+  StageTimer timer(context, result);
   auto groups = [&](std::uint64_t invocations) { return groups_for(context, invocations); };
 
   // Long chunks suit CPU drivers (few, sequential invocations); GPUs want
@@ -105,6 +120,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
                     gpu::CountParams{n}, g.x, g.y);
   timer.submit(commands, "bounds", "bvh/triangle_bounds");
   const auto ordered = bounds.download_vector<std::uint32_t>(6);
+  timer.account("bounds");
 
   // 2. Morton codes; the scale is computed here, correctly rounded, so the
   // CPU reference gets the same codes.
@@ -125,6 +141,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   if (options.keep_intermediates)
     result.morton = MortonResult{{cmin[0], cmin[1], cmin[2], cmax[0], cmax[1], cmax[2]},
                                  codes_a.download_vector<std::uint32_t>(n)};
+  timer.skip();
 
   // 3. Stable LSD radix sort of (code, index), 8 bits a pass; 30-bit codes
   // take four passes, ending back in the *_a buffers.
@@ -149,6 +166,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   }
   timer.submit(commands, "sort", "bvh/radix_sort");
   if (options.keep_intermediates) result.sort = SortResult{order_a.download_vector<std::uint32_t>(n)};
+  timer.skip();
 
   // 4. Binary BVH and its leaf collapse (bvh/README.md, step 4): PLOC++
   // computes the collapse as it creates the nodes (children first), the
@@ -232,6 +250,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   }
   result.stage_ms.try_emplace("collapse", 0.0);  // PLOC++: inside its own stage
   const uint openable = counters.download_vector<std::uint32_t>(1)[0];
+  timer.account(builder_stage);
   if (options.keep_intermediates) {
     result.binary = BinaryBvh{nodes.download_vector<gpu::BinaryNode>(node_total), root, n, result.ploc_iterations};
     CollapseResult& c = result.collapse.emplace();
@@ -240,6 +259,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
       c.prim_count.push_back(count & ~WBVH_COLLAPSIBLE);
       c.cost.push_back(std::bit_cast<float>(cost_bits));
     }
+    timer.skip();
   }
 
   // 5. Wide conversion and layout, one level per submission (top down), then
@@ -304,6 +324,13 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   double total = 0;
   for (const auto& [stage, ms] : result.stage_ms) total += ms;
   result.stage_ms["total"] = total;
+  StageActivity all;
+  for (const auto& [stage, a] : result.activity) {
+    all.host_syncs += a.host_syncs;
+    all.readbacks += a.readbacks;
+    all.dispatches += a.dispatches;
+  }
+  result.activity["total"] = all;
   return result;
 }
 

@@ -27,11 +27,19 @@ struct DeviceBvh {
   WideBvh download() const;
 };
 
+// What one stage of a build asked of the host (device/context.h): fence
+// waits (each a host round trip, staged transfers' included), the host's
+// reads of device results, and dispatches recorded.
+struct StageActivity {
+  std::uint64_t host_syncs = 0, readbacks = 0, dispatches = 0;
+};
+
 struct DeviceBuildResult {
   DeviceBvh bvh;
   std::uint32_t ploc_iterations = 0;
   std::uint32_t widen_levels = 0;
   std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
+  std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
   std::optional<MortonResult> morton;

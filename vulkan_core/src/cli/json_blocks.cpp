@@ -29,6 +29,15 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   build["times_ms"] = times;
   build["ploc_iterations"] = result.ploc_iterations;
   build["widen_levels"] = result.widen_levels;
+  nlohmann::ordered_json syncs, readbacks, dispatches;
+  for (const auto& [stage, a] : result.activity) {
+    syncs[stage] = a.host_syncs;
+    readbacks[stage] = a.readbacks;
+    dispatches[stage] = a.dispatches;
+  }
+  build["host_syncs"] = syncs;
+  build["readbacks"] = readbacks;
+  build["dispatches"] = dispatches;
   build["stats"] = to_json(stats);
   return build;
 }

@@ -85,6 +85,7 @@ void Buffer::upload(const void* data, VkDeviceSize bytes, VkDeviceSize offset) {
 void Buffer::download(void* data, VkDeviceSize bytes, VkDeviceSize offset) const {
   if (offset + bytes > bytes_) throw Error("download of " + std::to_string(bytes) + " bytes overflows buffer '" + name_ + "'");
   if (bytes == 0) return;
+  ++context_->activity().readbacks;
   if (mapped_) {
     std::memcpy(data, static_cast<const char*>(mapped_) + offset, bytes);
     return;

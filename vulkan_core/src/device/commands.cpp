@@ -65,6 +65,7 @@ void Commands::dispatch_bytes(const Pipeline& pipeline, std::initializer_list<co
                 std::to_string(groups_x) + "x" + std::to_string(groups_y) + "x" + std::to_string(groups_z) + ")");
   if (groups_x == 0 || groups_y == 0 || groups_z == 0) return;
   bind(pipeline, buffers, push, push_bytes);
+  ++context_.activity().dispatches;
   vkCmdDispatch(buffer_, groups_x, groups_y, groups_z);
 }
 
@@ -72,6 +73,7 @@ void Commands::dispatch_indirect(const Pipeline& pipeline, std::initializer_list
                                  const void* push, std::uint32_t push_bytes, const Buffer& args,
                                  VkDeviceSize offset) {
   bind(pipeline, buffers, push, push_bytes);
+  ++context_.activity().dispatches;
   vkCmdDispatchIndirect(buffer_, args.handle(), offset);
 }
 

@@ -317,6 +317,7 @@ std::uint64_t fence_timeout_ns(double seconds) {
 }
 
 void Context::wait(VkFence fence, const std::string& label) const {
+  ++activity_.fence_waits;
   const auto start = std::chrono::steady_clock::now();
   const VkResult result = vkWaitForFences(device_, 1, &fence, VK_TRUE, fence_timeout_ns(timeout_s_));
   if (result == VK_TIMEOUT) {

@@ -38,6 +38,14 @@ struct DeviceCapabilities {
   std::uint32_t timestamp_valid_bits = 0;
 };
 
+// What the host asked of the device, counted since the context was made:
+// dispatches recorded, fence waits (every host wait for the device, staged
+// transfers' included) and buffer reads by the host. A build reports the
+// difference over its stages (bvh/device_build.cpp).
+struct DeviceActivity {
+  std::uint64_t dispatches = 0, fence_waits = 0, readbacks = 0;
+};
+
 // Instance, the chosen physical device, one compute queue and a command pool.
 class Context {
  public:
@@ -66,7 +74,10 @@ class Context {
   // ExitCode::kFenceTimeout naming `label` (see exit_hung_dispatch).
   void wait(VkFence fence, const std::string& label) const;
 
+  DeviceActivity& activity() const { return activity_; }
+
  private:
+  mutable DeviceActivity activity_;
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
   VkPhysicalDevice physical_device_ = VK_NULL_HANDLE;
