@@ -1,7 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // The reordered triangles, one slot per invocation: the slot's leaf starts
-// at the nearest recorded slot at or before it (widen_write.comp), and the
+// at the nearest recorded slot at or before it (widen.comp), and the
 // rank-th triangle of the leaf's binary subtree in depth-first order, left
 // first, is found by descending with the subtrees' triangle counts.
 #include "bvh/common.glsl"

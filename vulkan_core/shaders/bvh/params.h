@@ -20,10 +20,12 @@ struct CountParams {  // kernels that only need an element count
   uint count;
 };
 
+// The centroid bounds (triangle_bounds.comp) as six order-preserving uint
+// images (ordered_bits): the minimum inverted, so that both start at 0 and
+// grow by atomicMax; then the scale morton.comp used, per axis.
+#define WBVH_BOUNDS_WORDS 9u
 struct MortonParams {
   uint count;
-  float cmin_x, cmin_y, cmin_z;  // centroid bounds' minimum
-  float scale_x, scale_y, scale_z;  // 1024 / extent, computed on the host (correctly rounded)
 };
 
 // LSD radix sort: each invocation owns a chunk of `chunk_size` consecutive
@@ -56,15 +58,36 @@ struct LeafParams {
   float ci;
 };
 
-// PLOC++: each invocation handles a stripe of consecutive positions of the
-// cluster list (at least the radius long: ploc_compact.comp relies on it).
-// The radius is the nearest-neighbour kernel's specialization constant 0.
+// Persistent kernels (bvh/persistent.glsl): word offsets in their Globals
+// buffer, zeroed before each dispatch. Occupancy discovery and the
+// device-wide barrier, then the kernel's own state, then one look-back slot
+// per launched workgroup (aggregate x, y, inclusive x, y, tag).
+#define WBVH_PG_POLL 0u
+#define WBVH_PG_DISCOVERED 1u
+#define WBVH_PG_ARRIVED 2u
+#define WBVH_PG_GENERATION 3u
+#define WBVH_PG_LOOKBACK 16u
+#define WBVH_PG_LOOKBACK_WORDS 5u
+// The kernels' state words. PLOC++: iterations run, openable nodes made,
+// and the cluster count of the next iteration (two words, by parity).
+#define WBVH_PG_PLOC_ITERATIONS 4u
+#define WBVH_PG_PLOC_OPENABLE 5u
+#define WBVH_PG_PLOC_COUNT 6u
+// Wide conversion: levels run, and per level (two words each, by parity)
+// its entries, the wide index of its first node and its first triangle.
+#define WBVH_PG_WIDEN_LEVELS 4u
+#define WBVH_PG_WIDEN_ENTRIES 6u
+#define WBVH_PG_WIDEN_NEXT_BASE 8u
+#define WBVH_PG_WIDEN_TRIANGLE_BASE 10u
+
+// PLOC++ in one persistent dispatch (ploc.comp); the radius is its
+// specialization constant 0. Each lane walks a stripe of consecutive
+// positions: the list split evenly over the participants' lanes.
 #define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
-  uint count;       // clusters in the current list
-  uint stripe;      // positions per invocation
-  uint next_node;   // index of the first node this iteration creates
-  float ct, ci;     // leaf collapse of the new nodes (CollapseParams)
+  uint count;  // N: the first list's clusters
+  uint discovery_window, discovery_target;
+  float ct, ci;  // leaf collapse of the new nodes (CollapseParams)
   uint max_leaf_size;
 };
 
@@ -75,12 +98,13 @@ struct CollapseParams {
   uint max_leaf_size;
 };
 
-// The arity is the widen kernels' specialization constant 0.
+// The wide conversion in one persistent dispatch (widen.comp), level by
+// level; the arity is its specialization constant 0.
 struct WidenParams {
-  uint entries;       // wide nodes made at this level
-  uint leaf_count;    // N: binary nodes >= N are internal
-  uint next_base;     // wide index of the next level's first node
-  uint triangle_base; // first reordered triangle of this level's leaves
+  uint leaf_count;  // N: binary nodes >= N are internal
+  uint root;        // binary root: level 0 is (root, wide node 0)
+  uint capacity;    // wide nodes there is room for: the openable binary nodes + 1
+  uint discovery_window, discovery_target;
 };
 
 #ifdef __cplusplus

@@ -1,13 +1,14 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // Per-triangle boxes, and the centroid bounds of all triangles (atomics on
-// order-preserving uint images of the floats: exact and order-independent).
+// order-preserving uint images of the floats, params.h: exact and
+// order-independent).
 #extension GL_KHR_shader_subgroup_arithmetic : require
 #include "bvh/common.glsl"
 
 layout(std430, binding = 0) readonly buffer Triangles { Triangle triangles[]; };
 layout(std430, binding = 1) writeonly buffer Boxes { Aabb boxes[]; };
-layout(std430, binding = 2) buffer Bounds { uint centroid_min[3]; uint centroid_max[3]; };
+layout(std430, binding = 2) buffer Bounds { uint centroid_min_inverted[3]; uint centroid_max[3]; };  // zeroed
 layout(push_constant) uniform Push { CountParams p; };
 
 void main() {
@@ -26,7 +27,7 @@ void main() {
   cmax = subgroupMax(cmax);
   if (subgroupElect()) {
     for (uint a = 0; a < 3; ++a) {
-      atomicMin(centroid_min[a], ordered_bits(cmin[a]));
+      atomicMax(centroid_min_inverted[a], ~ordered_bits(cmin[a]));
       atomicMax(centroid_max[a], ordered_bits(cmax[a]));
     }
   }

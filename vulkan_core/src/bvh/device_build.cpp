@@ -7,12 +7,13 @@
 #include <cstring>
 #include <utility>
 
-#include "bvh/scan.h"
-#include "common/statistics.h"
 #include "bvh/params.h"
+#include "bvh/scan.h"
 #include "common/error.h"
+#include "common/statistics.h"
 #include "device/commands.h"
 #include "device/timestamps.h"
+#include "trace/dispatch_size.h"
 
 namespace wbvh {
 namespace {
@@ -26,22 +27,35 @@ float from_ordered_bits(std::uint32_t u) {
   return f;
 }
 
-// Device time of each stage: every submission is bracketed by two
-// timestamps and added to the stage it belongs to; so are the dispatches,
-// fence waits and readbacks since the previous account().
+// Device time of each stage: timestamps between the stages of a submission
+// (mark() closes the interval since the previous one), added per stage at
+// the submission's end. The dispatches recorded since the previous mark go
+// to its stage; the fence wait and readbacks that follow a submission go to
+// its last stage, or to the one account() names.
 class StageTimer {
  public:
+  static constexpr std::uint32_t kMaxMarks = 15;
   StageTimer(const Context& context, DeviceBuildResult& result)
-      : context_(context), timestamps_(context, 2), result_(result), mark_(context.activity()) {}
+      : context_(context), timestamps_(context, kMaxMarks + 1), result_(result), mark_(context.activity()) {}
   void begin(Commands& commands) {
     timestamps_.reset(commands);
     timestamps_.write(commands, 0);
+    stages_.clear();
   }
-  void submit(Commands& commands, const std::string& stage, const std::string& label) {
-    timestamps_.write(commands, 1);
-    commands.submit_and_wait(label);
-    result_.stage_ms[stage] += timestamps_.elapsed_ms(timestamps_.read(), 0, 1);
+  void mark(Commands& commands, const std::string& stage) {
+    if (stages_.size() == kMaxMarks) throw Error("internal: too many build stages in one submission");
+    stages_.push_back(stage);
+    timestamps_.write(commands, static_cast<std::uint32_t>(stages_.size()));
     account(stage);
+  }
+  void submit(Commands& commands, const std::string& label) {
+    // The pool is read whole: the unused queries get the last time too.
+    for (auto k = static_cast<std::uint32_t>(stages_.size()) + 1; k <= kMaxMarks; ++k) timestamps_.write(commands, k);
+    commands.submit_and_wait(label);
+    const auto ticks = timestamps_.read();
+    for (std::uint32_t k = 0; k < stages_.size(); ++k)
+      result_.stage_ms[stages_[k]] += timestamps_.elapsed_ms(ticks, k, k + 1);
+    account(stages_.back());
   }
   void account(const std::string& stage) {
     const DeviceActivity now = context_.activity();
@@ -60,6 +74,7 @@ class StageTimer {
   Timestamps timestamps_;
   DeviceBuildResult& result_;
   DeviceActivity mark_;
+  std::vector<std::string> stages_;
 };
 
 struct Pipelines {
@@ -70,6 +85,27 @@ struct Pipelines {
   }
   PipelineCache& cache;
 };
+
+// A persistent kernel's launch (bvh/persistent.glsl): as the single trace
+// kernel's, more workgroups than run at once, occupancy discovery admitting
+// those that do; `fallback` workgroups where the device reports no compute
+// units.
+constexpr std::uint32_t kCpuBuildDiscoveryWindow = 1u << 20;
+struct PersistentLaunch {
+  std::uint32_t workgroups, window, target;
+};
+PersistentLaunch persistent_launch(const Context& context, std::uint32_t fallback) {
+  const DispatchSize size = single_kernel_workgroups(context, 0, WBVH_STRIPE_WORKGROUP, std::max(1u, fallback));
+  // A build kernel runs for a whole stage, so waiting longer for a CPU
+  // driver's slow thread to arrive pays: the poll still closes as soon as
+  // every driver thread is in (the target).
+  const bool cpu = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  return {size.workgroups, cpu ? std::max(size.discovery->window, kCpuBuildDiscoveryWindow) : size.discovery->window,
+          size.discovery->target};
+}
+std::uint64_t globals_bytes(const PersistentLaunch& launch) {
+  return (WBVH_PG_LOOKBACK + std::uint64_t(launch.workgroups) * WBVH_PG_LOOKBACK_WORDS) * 4;
+}
 
 }  // namespace
 
@@ -104,49 +140,43 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   // many invocations.
   const uint chunk_size = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU ? 1024 : 64;
   const uint chunks = (n + chunk_size - 1) / chunk_size;
-  Scanner scanner(context, cache, std::max(n, WBVH_RADIX_DIGITS * chunks));
+  Scanner scanner(context, cache, WBVH_RADIX_DIGITS * chunks);
   Buffer totals(context, 4 * 4, "scan totals");
   Buffer triangles(context, std::uint64_t(n) * sizeof(gpu::Triangle), "triangles");
   triangles.upload(input);
 
+  // The binary BVH in one submission, from the triangles to the leaf
+  // collapse: the host waits once, for the openable count that sizes the
+  // wide nodes.
   // 1. Boxes and centroid bounds.
   Buffer boxes(context, std::uint64_t(n) * sizeof(gpu::Aabb), "triangle boxes");
-  Buffer bounds(context, 6 * 4, "centroid bounds");
-  const std::uint32_t bounds_init[6] = {~0u, ~0u, ~0u, 0u, 0u, 0u};
-  bounds.upload(bounds_init, sizeof(bounds_init));
+  Buffer bounds(context, WBVH_BOUNDS_WORDS * 4, "centroid bounds");
   timer.begin(commands);
+  commands.fill(bounds, 0);
+  commands.barrier();
   auto g = groups(n);
   commands.dispatch(pipelines.get<gpu::CountParams>("bvh/triangle_bounds", 3), {&triangles, &boxes, &bounds},
                     gpu::CountParams{n}, g.x, g.y);
-  timer.submit(commands, "bounds", "bvh/triangle_bounds");
-  const auto ordered = bounds.download_vector<std::uint32_t>(6);
-  timer.account("bounds");
+  commands.barrier();
+  timer.mark(commands, "bounds");
 
-  // 2. Morton codes; the scale is computed here, correctly rounded, so the
-  // CPU reference gets the same codes.
-  float cmin[3], cmax[3], scale[3];
-  for (int a = 0; a < 3; ++a) {
-    cmin[a] = from_ordered_bits(ordered[a]);
-    cmax[a] = from_ordered_bits(ordered[3 + a]);
-    const float extent = cmax[a] - cmin[a];
-    scale[a] = extent > 0.0f ? 1024.0f / extent : 0.0f;
-  }
-  const gpu::MortonParams morton{n, cmin[0], cmin[1], cmin[2], scale[0], scale[1], scale[2]};
+  // 2. Morton codes (the scale is computed on the device, checked below).
   Buffer codes_a(context, std::uint64_t(n) * 4, "morton codes"), codes_b(context, std::uint64_t(n) * 4, "sorted codes");
   Buffer order_a(context, std::uint64_t(n) * 4, "order"), order_b(context, std::uint64_t(n) * 4, "order (scratch)");
-  timer.begin(commands);
-  commands.dispatch(pipelines.get<gpu::MortonParams>("bvh/morton", 3), {&boxes, &codes_a, &order_a}, morton, g.x,
-                    g.y);
-  timer.submit(commands, "morton", "bvh/morton");
-  if (options.keep_intermediates)
-    result.morton = MortonResult{{cmin[0], cmin[1], cmin[2], cmax[0], cmax[1], cmax[2]},
-                                 codes_a.download_vector<std::uint32_t>(n)};
-  timer.skip();
+  commands.dispatch(pipelines.get<gpu::MortonParams>("bvh/morton", 4), {&boxes, &codes_a, &order_a, &bounds},
+                    gpu::MortonParams{n}, g.x, g.y);
+  commands.barrier();
+  timer.mark(commands, "morton");
 
   // 3. Stable LSD radix sort of (code, index), 8 bits a pass; 30-bit codes
-  // take four passes, ending back in the *_a buffers.
+  // take four passes, ending back in the *_a buffers. Unsorted codes are
+  // kept for the tests.
+  std::optional<Buffer> unsorted;
+  if (options.keep_intermediates) {
+    unsorted.emplace(context, std::uint64_t(n) * 4, "unsorted morton codes");
+    commands.copy(codes_a, *unsorted, std::uint64_t(n) * 4);
+  }
   Buffer radix_counts(context, std::uint64_t(WBVH_RADIX_DIGITS) * chunks * 4, "radix counts");
-  timer.begin(commands);
   const auto gc = groups(chunks);
   for (uint pass = 0; pass < 4; ++pass) {
     const bool even = pass % 2 == 0;
@@ -164,24 +194,25 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
                       {&keys_in, &values_in, &keys_out, &values_out, &radix_counts}, radix, gc.x, gc.y);
     commands.barrier();
   }
-  timer.submit(commands, "sort", "bvh/radix_sort");
-  if (options.keep_intermediates) result.sort = SortResult{order_a.download_vector<std::uint32_t>(n)};
-  timer.skip();
+  timer.mark(commands, "sort");
 
   // 4. Binary BVH and its leaf collapse (bvh/README.md, step 4): PLOC++
   // computes the collapse as it creates the nodes (children first), the
   // LBVH bottom-up in a pass of its own.
   Buffer nodes(context, std::uint64_t(node_total) * sizeof(gpu::BinaryNode), "binary nodes");
   Buffer collapse(context, std::uint64_t(node_total) * 8, "leaf-collapse values");
-  Buffer counters(context, 4, "openable count");
-  Buffer clusters_a(context, std::uint64_t(n) * 4, "clusters");
+  Buffer clusters(context, std::uint64_t(n) * 2 * 4, "clusters");  // PLOC++: two lists
   const std::string builder_stage = to_string(config.builder);
-  timer.begin(commands);
-  commands.fill(counters, 0);
   commands.dispatch(pipelines.get<gpu::LeafParams>("bvh/leaves", 5),
-                    {&boxes, &order_a, &nodes, &collapse, &clusters_a}, gpu::LeafParams{n, config.ci}, g.x, g.y);
+                    {&boxes, &order_a, &nodes, &collapse, &clusters}, gpu::LeafParams{n, config.ci}, g.x, g.y);
   commands.barrier();
   uint root = 0;
+  // Where the openable count lands: the LBVH's collapse pass counts in a
+  // word of its own, PLOC++ in its globals.
+  Buffer counters(context, 4, "openable count");
+  std::optional<Buffer> ploc_globals;
+  std::uint64_t openable_offset = 0;
+  commands.fill(counters, 0);
   if (n > 1 && config.builder == Builder::kLbvh) {
     Buffer parents(context, std::uint64_t(node_total) * 4, "parents");
     Buffer visits(context, std::uint64_t(n) * 4, "visit counters");
@@ -189,69 +220,56 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     const auto gi = groups(n - 1);
     commands.dispatch(pipelines.get<gpu::CountParams>("bvh/lbvh", 3), {&codes_a, &nodes, &parents},
                       gpu::CountParams{n}, gi.x, gi.y);
+    commands.barrier();
     root = n;
-    timer.submit(commands, builder_stage, "bvh/lbvh");
-    timer.begin(commands);
+    timer.mark(commands, builder_stage);
     commands.dispatch(pipelines.get<gpu::CollapseParams>("bvh/collapse", 5),
                       {&nodes, &parents, &visits, &collapse, &counters},
                       gpu::CollapseParams{n, root, config.ct, config.ci, config.max_leaf_size}, g.x, g.y);
-    timer.submit(commands, "collapse", "bvh/collapse");
+    commands.barrier();
+    timer.mark(commands, "collapse");
+    timer.submit(commands, "bvh/lbvh");
   } else if (n > 1) {
-    // Stripes of consecutive positions per invocation (ploc_*.comp): long
-    // ones on CPU drivers, whose lanes run in order anyway and pay for
-    // every invocation; short ones give a GPU enough invocations.
-    const bool cpu_driver = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
-    const uint stripe = std::max(config.ploc_radius, cpu_driver ? 128u : 16u);
-    Buffer clusters_b(context, std::uint64_t(n) * 4, "clusters (next)");
+    const PersistentLaunch launch =
+        persistent_launch(context, (n + WBVH_STRIPE_WORKGROUP * config.ploc_radius - 1) /
+                                       (WBVH_STRIPE_WORKGROUP * config.ploc_radius));
+    ploc_globals.emplace(context, globals_bytes(launch), "PLOC++ globals");
+    result.persistent["ploc"].workgroups = launch.workgroups;
+    openable_offset = WBVH_PG_PLOC_OPENABLE * 4;
     Buffer nearest(context, std::uint64_t(n) * 4, "nearest neighbours");
-    const uint max_stripes = (n + stripe - 1) / stripe;
-    Buffer creators(context, std::uint64_t(max_stripes) * 4, "creators per stripe");
-    Buffer crossing(context, std::uint64_t(max_stripes) * 4, "crossing pairs per stripe");
-    Buffer merges(context, std::uint64_t(n / 2) * 8, "merged pairs");
-    const Pipeline& nearest_pipeline =
-        cache.get({"bvh/ploc_nearest", {config.ploc_radius}, 3, sizeof(gpu::PlocParams)});
-    uint clusters = n, next_node = n;
-    Buffer* current = &clusters_a;
-    Buffer* next = &clusters_b;
-    while (clusters > 1) {
-      const gpu::PlocParams ploc{clusters, stripe, next_node, config.ct, config.ci, config.max_leaf_size};
-      const uint stripes = (clusters + stripe - 1) / stripe;
-      const auto gs = groups_for(context, stripes, WBVH_STRIPE_WORKGROUP);
-      commands.dispatch(nearest_pipeline, {current, &nodes, &nearest}, ploc, gs.x, gs.y);
-      commands.barrier();
-      commands.dispatch(pipelines.get<gpu::PlocParams>("bvh/ploc_counts", 3), {&nearest, &creators, &crossing},
-                        ploc, gs.x, gs.y);
-      commands.barrier();
-      scanner.record(commands, creators, stripes, totals, 0);
-      commands.barrier();
-      commands.dispatch(pipelines.get<gpu::PlocParams>("bvh/ploc_compact", 6),
-                        {current, &nearest, &creators, &crossing, &merges, next}, ploc, gs.x, gs.y);
-      commands.barrier();
-      timer.submit(commands, builder_stage, "bvh/ploc iteration " + std::to_string(result.ploc_iterations));
-      timer.begin(commands);
-      const uint made = totals.download_vector<std::uint32_t>(1)[0];
-      if (made == 0) throw Error("internal: PLOC++ iteration made no merge");
-      // The new nodes, sized by that count: first in the next submission.
-      const auto gm = groups(made);
-      commands.dispatch(pipelines.get<gpu::PlocParams>("bvh/ploc_merge", 4),
-                        {&merges, &nodes, &collapse, &counters},
-                        gpu::PlocParams{made, stripe, next_node, config.ct, config.ci, config.max_leaf_size}, gm.x,
-                        gm.y);
-      commands.barrier();
-      next_node += made;
-      clusters -= made;
-      std::swap(current, next);
-      ++result.ploc_iterations;
-    }
+    commands.fill(*ploc_globals, 0);
+    commands.barrier();
+    commands.dispatch(cache.get({"bvh/ploc", {config.ploc_radius}, 5, sizeof(gpu::PlocParams)}),
+                      {&clusters, &nodes, &collapse, &nearest, &*ploc_globals},
+                      gpu::PlocParams{n, launch.window, launch.target, config.ct, config.ci, config.max_leaf_size},
+                      launch.workgroups);
+    commands.barrier();
     root = node_total - 1;
-    timer.submit(commands, builder_stage, "bvh/ploc");
+    timer.mark(commands, builder_stage);
+    timer.submit(commands, "bvh/ploc");
+    result.stage_ms.try_emplace("collapse", 0.0);  // inside the PLOC++ stage
   } else {
-    timer.submit(commands, builder_stage, "bvh/leaves");
+    timer.mark(commands, builder_stage);
+    timer.submit(commands, "bvh/leaves");
+    result.stage_ms.try_emplace("collapse", 0.0);
   }
-  result.stage_ms.try_emplace("collapse", 0.0);  // PLOC++: inside its own stage
-  const uint openable = counters.download_vector<std::uint32_t>(1)[0];
+  uint openable = 0;
+  if (ploc_globals) {
+    std::array<std::uint32_t, WBVH_PG_PLOC_OPENABLE + 1> state{};
+    ploc_globals->download(state.data(), sizeof(state));
+    result.ploc_iterations = state[WBVH_PG_PLOC_ITERATIONS];
+    openable = state[WBVH_PG_PLOC_OPENABLE];
+    result.persistent["ploc"].discovered = state[WBVH_PG_DISCOVERED];
+  } else {
+    counters.download(&openable, 4, openable_offset);
+  }
   timer.account(builder_stage);
   if (options.keep_intermediates) {
+    const auto b = bounds.download_vector<std::uint32_t>(6);
+    result.morton = MortonResult{{from_ordered_bits(~b[0]), from_ordered_bits(~b[1]), from_ordered_bits(~b[2]),
+                                  from_ordered_bits(b[3]), from_ordered_bits(b[4]), from_ordered_bits(b[5])},
+                                 unsorted->download_vector<std::uint32_t>(n)};
+    result.sort = SortResult{order_a.download_vector<std::uint32_t>(n)};
     result.binary = BinaryBvh{nodes.download_vector<gpu::BinaryNode>(node_total), root, n, result.ploc_iterations};
     CollapseResult& c = result.collapse.emplace();
     for (const auto& [cost_bits, count] : collapse.download_vector<std::array<std::uint32_t, 2>>(node_total)) {
@@ -262,9 +280,8 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     timer.skip();
   }
 
-  // 5. Wide conversion and layout, one level per submission (top down), then
-  // the triangles: no invocation waits on another, so it completes on any
-  // device.
+  // 5. Wide conversion and layout in one persistent dispatch, then the
+  // triangles, in one submission.
   const uint capacity = openable + 1;  // every wide node but the root is an openable binary node
   DeviceBvh& bvh = result.bvh;
   bvh.arity = arity;
@@ -272,54 +289,52 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   bvh.nodes.emplace(context, std::uint64_t(capacity) * gpu::wide_node_bytes(arity), "wide nodes");
   bvh.triangles.emplace(context, std::uint64_t(n) * sizeof(gpu::Triangle), "reordered triangles");
   bvh.triangle_ids.emplace(context, std::uint64_t(n) * 4, "triangle ids");
-  Buffer level_a(context, std::uint64_t(capacity) * 8, "widen level"), level_b(context, std::uint64_t(capacity) * 8, "widen level (next)");
+  Buffer levels(context, std::uint64_t(capacity) * 2 * 8, "widen levels");
   Buffer children(context, std::uint64_t(capacity) * arity * 8, "wide children");
-  Buffer internal_counts(context, std::uint64_t(capacity) * 4, "internal child counts");
-  Buffer triangle_counts(context, std::uint64_t(capacity) * 4, "leaf triangle counts");
   Buffer leaf_roots(context, std::uint64_t(n) * 4, "leaf roots");
-  const std::uint32_t root_entry[2] = {root, 0};
-  level_a.upload(root_entry, sizeof(root_entry));
-  const Pipeline& widen_children = cache.get({"bvh/widen_children", {arity}, 7, sizeof(gpu::WidenParams)});
-  const Pipeline& widen_write = cache.get({"bvh/widen_write", {arity}, 7, sizeof(gpu::WidenParams)});
-  Buffer* level = &level_a;
-  Buffer* next_level = &level_b;
-  uint entries = 1, next_base = 1, triangle_base = 0;
+  const PersistentLaunch launch =
+      persistent_launch(context, (capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP);
+  Buffer widen_globals(context, globals_bytes(launch), "widen globals");
+  result.persistent["widen"].workgroups = launch.workgroups;
   timer.begin(commands);
   commands.fill(leaf_roots, gpu::kInvalidIndex);
+  commands.fill(widen_globals, 0);
   commands.barrier();
-  while (entries > 0) {
-    const gpu::WidenParams widen{entries, n, next_base, triangle_base};
-    const auto ge = groups(entries);
-    commands.dispatch(widen_children,
-                      {level, &nodes, &collapse, &children, &internal_counts, &triangle_counts, &*bvh.nodes}, widen,
-                      ge.x, ge.y);
-    commands.barrier();
-    scanner.record(commands, internal_counts, entries, totals, 0);
-    commands.barrier();
-    scanner.record(commands, triangle_counts, entries, totals, 1);
-    commands.barrier();
-    commands.dispatch(widen_write,
-                      {level, &children, &internal_counts, &triangle_counts, next_level, &*bvh.nodes, &leaf_roots},
-                      widen, ge.x, ge.y);
-    commands.barrier();
-    timer.submit(commands, "widen", "bvh/widen level " + std::to_string(result.widen_levels));
-    timer.begin(commands);
-    const auto counts = totals.download_vector<std::uint32_t>(2);
-    entries = counts[0];
-    next_base += counts[0];
-    triangle_base += counts[1];
-    std::swap(level, next_level);
-    ++result.widen_levels;
-    if (next_base > capacity) throw Error("internal: wide conversion made more nodes than openable binary nodes");
-  }
-  if (triangle_base != n)
-    throw Error("internal: wide leaves hold " + std::to_string(triangle_base) + " of " + std::to_string(n) +
-                " triangles");
-  bvh.node_count = next_base;
+  commands.dispatch(cache.get({"bvh/widen", {arity}, 7, sizeof(gpu::WidenParams)}),
+                    {&nodes, &collapse, &levels, &children, &*bvh.nodes, &leaf_roots, &widen_globals},
+                    gpu::WidenParams{n, root, capacity, launch.window, launch.target}, launch.workgroups);
+  commands.barrier();
+  timer.mark(commands, "widen");
   commands.dispatch(pipelines.get<gpu::CountParams>("bvh/leaf_triangles", 6),
                     {&leaf_roots, &nodes, &collapse, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
                     gpu::CountParams{n}, g.x, g.y);
-  timer.submit(commands, "widen", "bvh/leaf_triangles");
+  timer.mark(commands, "widen");
+  timer.submit(commands, "bvh/widen");
+
+  std::array<std::uint32_t, WBVH_PG_WIDEN_TRIANGLE_BASE + 2> state{};
+  widen_globals.download(state.data(), sizeof(state));
+  std::array<std::uint32_t, WBVH_BOUNDS_WORDS> b{};
+  bounds.download(b.data(), sizeof(b));
+  timer.account("widen");
+  result.widen_levels = state[WBVH_PG_WIDEN_LEVELS];
+  result.persistent["widen"].discovered = state[WBVH_PG_DISCOVERED];
+  const uint parity = result.widen_levels & 1u;
+  bvh.node_count = state[WBVH_PG_WIDEN_NEXT_BASE + parity];
+  const uint placed = state[WBVH_PG_WIDEN_TRIANGLE_BASE + parity];
+  if (bvh.node_count > capacity)
+    throw Error("internal: wide conversion made more nodes than openable binary nodes");
+  if (placed != n)
+    throw Error("internal: wide leaves hold " + std::to_string(placed) + " of " + std::to_string(n) + " triangles");
+  // The device's Morton scale must be the correctly rounded one the CPU
+  // reference computes (bvh/README.md, step 1).
+  for (int a = 0; a < 3; ++a) {
+    const float extent = from_ordered_bits(b[3 + a]) - from_ordered_bits(~b[a]);
+    const float scale = extent > 0.0f ? 1024.0f / extent : 0.0f;
+    if (std::bit_cast<std::uint32_t>(scale) != b[6 + a])
+      throw Error("the device computed the Morton scale " + std::to_string(std::bit_cast<float>(b[6 + a])) +
+                  " where 1024 / extent rounds to " + std::to_string(scale) + " (axis " + std::to_string(a) +
+                  "): its division is not correctly rounded");
+  }
 
   double total = 0;
   for (const auto& [stage, ms] : result.stage_ms) total += ms;
@@ -333,7 +348,6 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   result.activity["total"] = all;
   return result;
 }
-
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
                        const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates) {
   BuildTiming timing;

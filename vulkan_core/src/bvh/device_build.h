@@ -34,12 +34,19 @@ struct StageActivity {
   std::uint64_t host_syncs = 0, readbacks = 0, dispatches = 0;
 };
 
+// A persistent kernel's dispatch (bvh/persistent.glsl): workgroups
+// launched, and those occupancy discovery admitted.
+struct PersistentDispatch {
+  std::uint32_t workgroups = 0, discovered = 0;
+};
+
 struct DeviceBuildResult {
   DeviceBvh bvh;
   std::uint32_t ploc_iterations = 0;
   std::uint32_t widen_levels = 0;
   std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
   std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
+  std::map<std::string, PersistentDispatch> persistent;  // "ploc" (PLOC++ builds of N > 1), "widen"
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
   std::optional<MortonResult> morton;

@@ -23,7 +23,7 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   write_parameters(build, parameters, "build", "gpu");
   nlohmann::ordered_json times;
   for (const auto& [stage, ms] : result.stage_ms) times[stage] = ms;
-  build["widen_mode"] = "dispatch_per_level";
+  build["widen_mode"] = "single_kernel";
   build["node_size_bytes"] = gpu::wide_node_bytes(parameters.build.arity);
   build["morton_bits"] = 30;
   build["times_ms"] = times;
@@ -38,6 +38,8 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   build["host_syncs"] = syncs;
   build["readbacks"] = readbacks;
   build["dispatches"] = dispatches;
+  for (const auto& [stage, d] : result.persistent)
+    build["persistent"][stage] = {{"workgroups", d.workgroups}, {"discovered_workgroups", d.discovered}};
   build["stats"] = to_json(stats);
   return build;
 }

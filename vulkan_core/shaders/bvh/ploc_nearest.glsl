@@ -1,29 +1,19 @@
-#version 460
-#extension GL_GOOGLE_include_directive : require
 // PLOC++ step 1 (bvh/README.md): the nearest neighbour of every position
-// of the cluster list. Each invocation walks a stripe of `stripe`
-// consecutive positions, starting kRadius positions early so that the first
-// ones have all their backward candidates. At position t it evaluates the
-// pairs (t, t+k), k = 1..kRadius, once each: as forward candidates of t and
-// as backward candidates of t+k, which wait in a ring of registers until
-// their step. Registers rather than shared memory: CPU drivers emulate
-// every shared-memory access lane by lane and switch coroutines at every
-// barrier. Each position gets the result of the reference's order
-// (candidates by increasing position, the first taken, then any strictly
-// better one), NaN areas included.
-#define WBVH_WORKGROUP WBVH_STRIPE_WORKGROUP
-#include "bvh/common.glsl"
-
+// in [s, e) of the cluster list clusters[list, list + count). The walk
+// starts kRadius positions early so that the first ones have all their
+// backward candidates. At position t it evaluates the pairs (t, t+k),
+// k = 1..kRadius, once each: as forward candidates of t and as backward
+// candidates of t+k, which wait in a ring of registers until their step.
+// Registers rather than shared memory: CPU drivers emulate every
+// shared-memory access lane by lane. Each position gets the result of the
+// reference's order (candidates by increasing position, the first taken,
+// then any strictly better one), NaN areas included. The includer declares
+// the buffers `clusters`, `nodes` and `nearest`.
 layout(constant_id = 0) const uint kRadius = 16u;
 
-layout(std430, binding = 0) readonly buffer Clusters { uint clusters[]; };
-layout(std430, binding = 1) readonly buffer Nodes { uvec4 nodes[]; };
-layout(std430, binding = 2) writeonly buffer Nearest { uint nearest[]; };
-layout(push_constant) uniform Push { PlocParams p; };
-
 // Past the end of the list: the last box again (see the forward candidates).
-void load_box(uint position, out vec3 lo, out vec3 hi) {
-  const uint node = clusters[min(position, p.count - 1u)];
+void load_box(uint list, uint count, uint position, out vec3 lo, out vec3 hi) {
+  const uint node = clusters[list + min(position, count - 1u)];
   lo = uintBitsToFloat(nodes[2u * node].xyz);
   hi = uintBitsToFloat(nodes[2u * node + 1u].xyz);
 }
@@ -34,10 +24,8 @@ void load_box(uint position, out vec3 lo, out vec3 hi) {
 uint forward_key(uint k, uint t) { return 2u * k + ((k & 1u) != 0u ? (t & 1u) : 1u); }
 uint backward_key(uint d, uint t) { return 2u * d + ((d & 1u) != 0u ? ((t - d) & 1u) : 0u); }
 
-void main() {
-  const uint s = global_index() * p.stripe;
-  if (s >= p.count) return;
-  const uint e = min(s + p.stripe, p.count);
+void nearest_neighbours(uint list, uint count, uint s, uint e) {
+  if (s >= e) return;
   const uint first = s > kRadius ? s - kRadius : 0u;
 
   // Slot k refers to position t + k: its box, and the best backward
@@ -46,7 +34,7 @@ void main() {
   float pending_area[kRadius + 1u];
   uint pending_distance[kRadius + 1u];
   for (uint k = 0u; k <= kRadius; ++k) {
-    load_box(first + k, ring_lo[k], ring_hi[k]);
+    load_box(list, count, first + k, ring_lo[k], ring_hi[k]);
     pending_area[k] = 0.0;
     pending_distance[k] = 0u;
   }
@@ -80,7 +68,7 @@ void main() {
       const uint distance = pending_distance[0];
       const float backward_area = pending_area[0];
       const bool forward_wins =
-          t + 1u < p.count && forward != 0u &&
+          t + 1u < count && forward != 0u &&
           (forward_area < backward_area ||
            (forward_area == backward_area && forward_key(forward, t) < backward_key(distance, t)));
       best = forward_wins ? t + forward : t - distance;
@@ -92,6 +80,6 @@ void main() {
       pending_area[k] = pending_area[k + 1u];
       pending_distance[k] = pending_distance[k + 1u];
     }
-    load_box(t + kRadius + 1u, ring_lo[kRadius], ring_hi[kRadius]);
+    load_box(list, count, t + kRadius + 1u, ring_lo[kRadius], ring_hi[kRadius]);
   }
 }
