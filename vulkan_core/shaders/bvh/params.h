@@ -66,7 +66,7 @@ struct LeafParams {
 #define WBVH_PG_DISCOVERED 1u
 #define WBVH_PG_ARRIVED 2u
 #define WBVH_PG_GENERATION 3u
-#define WBVH_PG_LOOKBACK 16u
+#define WBVH_PG_LOOKBACK 24u
 #define WBVH_PG_LOOKBACK_WORDS 5u
 // The kernels' state words. PLOC++: iterations run, openable nodes made,
 // and the cluster count of the next iteration (two words, by parity).
@@ -79,16 +79,21 @@ struct LeafParams {
 #define WBVH_PG_WIDEN_ENTRIES 6u
 #define WBVH_PG_WIDEN_NEXT_BASE 8u
 #define WBVH_PG_WIDEN_TRIANGLE_BASE 10u
+// Recorded loops (ploc_iteration.comp, widen_level.comp): per iteration or
+// level (by parity) the workgroup tickets taken.
+#define WBVH_PG_TICKETS 12u
 
-// PLOC++ in one persistent dispatch (ploc.comp); the radius is its
-// specialization constant 0. Each lane walks a stripe of consecutive
-// positions: the list split evenly over the participants' lanes.
+// PLOC++ in one persistent dispatch (ploc.comp: the list split evenly over
+// the participants' lanes, a stripe each) or two dispatches per iteration
+// recorded ahead (ploc_iteration.comp: stripes of `stripe`); the
+// radius is their specialization constant 0.
 #define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
   uint count;  // N: the first list's clusters
-  uint discovery_window, discovery_target;
+  uint discovery_window, discovery_target;  // persistent only
   float ct, ci;  // leaf collapse of the new nodes (CollapseParams)
   uint max_leaf_size;
+  uint iteration, stripe, phase;  // recorded only; phase 0: nearest neighbours, 1: merge and compact
 };
 
 struct CollapseParams {
@@ -98,13 +103,15 @@ struct CollapseParams {
   uint max_leaf_size;
 };
 
-// The wide conversion in one persistent dispatch (widen.comp), level by
-// level; the arity is its specialization constant 0.
+// The wide conversion in one persistent dispatch (widen.comp) or one
+// dispatch per level recorded ahead (widen_level.comp: runs of `run`
+// entries per lane); the arity is their specialization constant 0.
 struct WidenParams {
   uint leaf_count;  // N: binary nodes >= N are internal
   uint root;        // binary root: level 0 is (root, wide node 0)
   uint capacity;    // wide nodes there is room for: the openable binary nodes + 1
-  uint discovery_window, discovery_target;
+  uint discovery_window, discovery_target;  // persistent only
+  uint level, run;  // recorded only
 };
 
 #ifdef __cplusplus

@@ -2,18 +2,17 @@
 // whole iterative stage. The host launches generously; occupancy discovery
 // (as the single trace kernel's, trace/single_kernel.glsl: Sorensen,
 // Donaldson et al., OOPSLA 2016) admits the workgroups running at once and
-// the others exit, so the device-wide barrier and the look-back below only
-// ever wait on workgroups that run. Work is spread by the dense participant
-// ids, never by gl_WorkGroupID. The includer declares the Globals buffer
-// (binding WBVH_GLOBALS_BINDING) and the push constants `p` with
+// the others exit, so the device-wide barrier and the look-back
+// (bvh/lookback.glsl) only ever wait on workgroups that run. Work is spread by the dense participant
+// ids, never by gl_WorkGroupID. The includer defines WBVH_GLOBALS_BINDING
+// (bvh/lookback.glsl) and declares the push constants `p` with
 // discovery_window and discovery_target.
 #extension GL_KHR_shader_subgroup_basic : require
 
-layout(std430, binding = WBVH_GLOBALS_BINDING) coherent buffer Globals { uint g[]; };
+#include "bvh/lookback.glsl"
 
 shared uint participant;   // this workgroup's dense id, or kPollClosed
 shared uint participants;  // workgroups admitted by the poll
-shared uvec2 lookback_exclusive;  // the look-back's result, for the whole workgroup
 
 const uint kPollClosed = 0x80000000u;
 
@@ -65,63 +64,3 @@ void device_barrier() {
   barrier();
 }
 
-// Single-pass exclusive prefix sum of one uvec2 per participant, in
-// participant order: decoupled look-back (Merrill & Garland 2016). Scan
-// number `scan` (counting from 0, the same in every participant) tags the
-// participant's slot with 2 scan + 1 once its own sum is there and 2 scan + 2
-// once its inclusive prefix is; tags only grow, and a participant cannot
-// start scan + 1 before the barrier that every participant reaches after
-// this scan. Called by every invocation of the workgroup with its sum.
-uvec2 lookback_scan(uint scan, uvec2 sum) {
-  if (gl_LocalInvocationIndex == 0u) {
-    const uint slot = WBVH_PG_LOOKBACK + participant * WBVH_PG_LOOKBACK_WORDS;
-    uvec2 exclusive = uvec2(0u);
-    if (participant > 0u) {
-      atomicExchange(g[slot + 0u], sum.x);
-      atomicExchange(g[slot + 1u], sum.y);
-      memoryBarrierBuffer();
-      atomicExchange(g[slot + 4u], 2u * scan + 1u);
-      for (uint q = participant; q-- > 0u;) {
-        const uint other = WBVH_PG_LOOKBACK + q * WBVH_PG_LOOKBACK_WORDS;
-        uint tag;
-        while ((tag = atomicAdd(g[other + 4u], 0u)) < 2u * scan + 1u) {
-        }
-        memoryBarrierBuffer();
-        const bool inclusive = tag == 2u * scan + 2u;
-        exclusive += uvec2(atomicAdd(g[other + (inclusive ? 2u : 0u)], 0u),
-                           atomicAdd(g[other + (inclusive ? 3u : 1u)], 0u));
-        if (inclusive) break;
-      }
-    }
-    atomicExchange(g[slot + 2u], exclusive.x + sum.x);
-    atomicExchange(g[slot + 3u], exclusive.y + sum.y);
-    memoryBarrierBuffer();
-    atomicExchange(g[slot + 4u], 2u * scan + 2u);
-    lookback_exclusive = exclusive;
-  }
-  barrier();
-  return lookback_exclusive;
-}
-
-// Exclusive prefix sums of the lanes' values within the workgroup, and the
-// workgroup's total in `total` (lane order; a lane's share of the work
-// follows its index).
-shared uvec2 lane_values[WBVH_WORKGROUP];
-uvec2 workgroup_scan(uvec2 value, out uvec2 total) {
-  lane_values[gl_LocalInvocationIndex] = value;
-  barrier();
-  if (gl_LocalInvocationIndex == 0u) {
-    uvec2 running = uvec2(0u);
-    for (uint i = 0u; i < WBVH_WORKGROUP; ++i) {
-      const uvec2 v = lane_values[i];
-      lane_values[i] = running;
-      running += v;
-    }
-    lookback_exclusive = running;  // reused as the total's carrier
-  }
-  barrier();
-  total = lookback_exclusive;
-  const uvec2 mine = lane_values[gl_LocalInvocationIndex];
-  barrier();  // lookback_exclusive is written next by lookback_scan
-  return mine;
-}

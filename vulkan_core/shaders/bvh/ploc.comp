@@ -22,6 +22,7 @@ layout(push_constant) uniform Push { PlocParams p; };
 
 #include "bvh/persistent.glsl"
 #include "bvh/ploc_nearest.glsl"
+#include "bvh/ploc_step.glsl"
 
 void main() {
   if (!join_discovered_workgroups()) return;
@@ -37,38 +38,13 @@ void main() {
     nearest_neighbours(list, count, s, e);
     device_barrier();
 
-    // The lower end of a mutual pair creates the node, the higher one is removed.
-    uvec2 own = uvec2(0u);  // (creators, removed) in the stripe
-    for (uint i = s; i < e; ++i) {
-      const uint j = nearest[i];
-      if (nearest[j] == i) own += j > i ? uvec2(1u, 0u) : uvec2(0u, 1u);
-    }
+    const uvec2 own = count_pairs(s, e);
     uvec2 total;
     const uvec2 in_workgroup = workgroup_scan(own, total);
-    const uvec2 before = lookback_scan(iteration, total) + in_workgroup;
+    const uvec2 before = lookback_scan(iteration, participant, total) + in_workgroup;
     if (participant == participants - 1u && gl_LocalInvocationIndex == WBVH_WORKGROUP - 1u)
       atomicExchange(g[WBVH_PG_PLOC_COUNT + ((iteration + 1u) & 1u)], count - (before.x + own.x));
-
-    uint merge = before.x, position = s - before.y, openable = 0u;
-    for (uint i = s; i < e; ++i) {
-      const uint j = nearest[i];
-      const bool mutual = nearest[j] == i;
-      if (mutual && j < i) continue;
-      uint cluster = clusters[list + i];
-      if (mutual) {
-        const uint left = cluster, right = clusters[list + j], node = next_node + merge++;
-        const vec3 lo = box_min(uintBitsToFloat(nodes[2u * left].xyz), uintBitsToFloat(nodes[2u * right].xyz));
-        const vec3 hi = box_max(uintBitsToFloat(nodes[2u * left + 1u].xyz), uintBitsToFloat(nodes[2u * right + 1u].xyz));
-        nodes[2u * node] = uvec4(floatBitsToUint(lo), left);
-        nodes[2u * node + 1u] = uvec4(floatBitsToUint(hi), right);
-        const uvec2 values = collapse_values(box_area(lo, hi), collapse[left], collapse[right], p.ct, p.ci,
-                                             p.max_leaf_size);
-        collapse[node] = values;
-        openable += (values.y & WBVH_COLLAPSIBLE) == 0u ? 1u : 0u;
-        cluster = node;
-      }
-      clusters[next_list + position++] = cluster;
-    }
+    uint openable = merge_and_compact(list, next_list, next_node, s, e, before);
     openable = subgroupAdd(openable);
     if (subgroupElect() && openable > 0u) atomicAdd(g[WBVH_PG_PLOC_OPENABLE], openable);
     device_barrier();

@@ -103,11 +103,34 @@ PersistentLaunch persistent_launch(const Context& context, std::uint32_t fallbac
   return {size.workgroups, cpu ? std::max(size.discovery->window, kCpuBuildDiscoveryWindow) : size.discovery->window,
           size.discovery->target};
 }
-std::uint64_t globals_bytes(const PersistentLaunch& launch) {
-  return (WBVH_PG_LOOKBACK + std::uint64_t(launch.workgroups) * WBVH_PG_LOOKBACK_WORDS) * 4;
+// Globals of a persistent or indirect kernel with at most `workgroups`
+// look-back slots (params.h).
+std::uint64_t globals_bytes(std::uint32_t workgroups) {
+  return (WBVH_PG_LOOKBACK + std::uint64_t(workgroups) * WBVH_PG_LOOKBACK_WORDS) * 4;
 }
 
+// Iterations (levels) recorded per submission by the recorded loops: real
+// meshes take 48-70 PLOC++ iterations and 12-20 levels, so one batch
+// usually suffices; the host checks and records more where not.
+constexpr std::uint32_t kPlocBatch = 96;
+constexpr std::uint32_t kWidenBatch = 32;
+
 }  // namespace
+
+std::string to_string(DeviceLoop loop) {
+  switch (loop) {
+    case DeviceLoop::kAuto: return "auto";
+    case DeviceLoop::kPersistent: return "persistent";
+    case DeviceLoop::kRecorded: return "recorded";
+  }
+  return "?";
+}
+
+DeviceLoop device_loop_from_string(const std::string& name) {
+  for (DeviceLoop loop : {DeviceLoop::kAuto, DeviceLoop::kPersistent, DeviceLoop::kRecorded})
+    if (to_string(loop) == name) return loop;
+  throw Error("unknown device loop '" + name + "' (auto, persistent or recorded)");
+}
 
 WideBvh DeviceBvh::download() const {
   WideBvh wide;
@@ -131,6 +154,11 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   const uint node_total = 2 * n - 1;
   const uint arity = config.arity;
   DeviceBuildResult result;
+  const bool cpu_driver = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
+  result.loop = options.loop != DeviceLoop::kAuto ? options.loop
+                : cpu_driver                     ? DeviceLoop::kRecorded
+                                                 : DeviceLoop::kPersistent;
+  const bool persistent = result.loop == DeviceLoop::kPersistent;
   Pipelines pipelines(cache);
   Commands commands(context);
   StageTimer timer(context, result);
@@ -138,7 +166,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
 
   // Long chunks suit CPU drivers (few, sequential invocations); GPUs want
   // many invocations.
-  const uint chunk_size = context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU ? 1024 : 64;
+  const uint chunk_size = cpu_driver ? 1024 : 64;
   const uint chunks = (n + chunk_size - 1) / chunk_size;
   Scanner scanner(context, cache, WBVH_RADIX_DIGITS * chunks);
   Buffer totals(context, 4 * 4, "scan totals");
@@ -161,6 +189,8 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   timer.mark(commands, "bounds");
 
   // 2. Morton codes (the scale is computed on the device, checked below).
+  commands.dispatch(cache.get({"bvh/morton_scale", {}, 1, 0}), {&bounds}, 1);
+  commands.barrier();
   Buffer codes_a(context, std::uint64_t(n) * 4, "morton codes"), codes_b(context, std::uint64_t(n) * 4, "sorted codes");
   Buffer order_a(context, std::uint64_t(n) * 4, "order"), order_b(context, std::uint64_t(n) * 4, "order (scratch)");
   commands.dispatch(pipelines.get<gpu::MortonParams>("bvh/morton", 4), {&boxes, &codes_a, &order_a, &bounds},
@@ -211,7 +241,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   // word of its own, PLOC++ in its globals.
   Buffer counters(context, 4, "openable count");
   std::optional<Buffer> ploc_globals;
-  std::uint64_t openable_offset = 0;
+  std::array<std::uint32_t, WBVH_PG_PLOC_COUNT + 2> ploc_state{};  // its state words, read after the build
   commands.fill(counters, 0);
   if (n > 1 && config.builder == Builder::kLbvh) {
     Buffer parents(context, std::uint64_t(node_total) * 4, "parents");
@@ -229,24 +259,60 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     commands.barrier();
     timer.mark(commands, "collapse");
     timer.submit(commands, "bvh/lbvh");
-  } else if (n > 1) {
+  } else if (n > 1 && persistent) {
     const PersistentLaunch launch =
         persistent_launch(context, (n + WBVH_STRIPE_WORKGROUP * config.ploc_radius - 1) /
                                        (WBVH_STRIPE_WORKGROUP * config.ploc_radius));
-    ploc_globals.emplace(context, globals_bytes(launch), "PLOC++ globals");
+    ploc_globals.emplace(context, globals_bytes(launch.workgroups), "PLOC++ globals");
     result.persistent["ploc"].workgroups = launch.workgroups;
-    openable_offset = WBVH_PG_PLOC_OPENABLE * 4;
     Buffer nearest(context, std::uint64_t(n) * 4, "nearest neighbours");
     commands.fill(*ploc_globals, 0);
     commands.barrier();
     commands.dispatch(cache.get({"bvh/ploc", {config.ploc_radius}, 5, sizeof(gpu::PlocParams)}),
                       {&clusters, &nodes, &collapse, &nearest, &*ploc_globals},
-                      gpu::PlocParams{n, launch.window, launch.target, config.ct, config.ci, config.max_leaf_size},
+                      gpu::PlocParams{n, launch.window, launch.target, config.ct, config.ci, config.max_leaf_size, 0, 0, 0},
                       launch.workgroups);
     commands.barrier();
     root = node_total - 1;
     timer.mark(commands, builder_stage);
     timer.submit(commands, "bvh/ploc");
+    result.stage_ms.try_emplace("collapse", 0.0);  // inside the PLOC++ stage
+  } else if (n > 1) {
+    // Stripes of consecutive positions per lane: long ones on CPU drivers,
+    // whose lanes run in order anyway and pay for every invocation; short
+    // ones give a GPU enough invocations. At most 65535 workgroups (X only:
+    // the tickets count them).
+    const uint max_groups = std::min(65535u, context.properties().limits.maxComputeWorkGroupCount[0]);
+    uint stripe = std::max(config.ploc_radius, cpu_driver ? 128u : 16u);
+    stripe = std::max<uint>(stripe, static_cast<uint>((std::uint64_t(n) + std::uint64_t(max_groups) *
+                                                          WBVH_STRIPE_WORKGROUP - 1) /
+                                                         (std::uint64_t(max_groups) * WBVH_STRIPE_WORKGROUP)));
+    const uint first_groups = ((n + stripe - 1) / stripe + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP;
+    ploc_globals.emplace(context, globals_bytes(first_groups), "PLOC++ globals");
+    Buffer nearest(context, std::uint64_t(n) * 4, "nearest neighbours");
+    const Pipeline& iteration_pipeline =
+        cache.get({"bvh/ploc_iteration", {config.ploc_radius}, 5, sizeof(gpu::PlocParams)});
+    commands.fill(*ploc_globals, 0);
+    commands.barrier();
+    uint iteration = 0;
+    for (uint batch = 0;; ++batch) {
+      if (batch > 0) timer.begin(commands);
+      for (uint end = iteration + kPlocBatch; iteration < end; ++iteration) {
+        for (uint phase = 0; phase < 2; ++phase) {
+          const gpu::PlocParams params{n, 0, 0, config.ct, config.ci, config.max_leaf_size, iteration, stripe, phase};
+          commands.dispatch(iteration_pipeline, {&clusters, &nodes, &collapse, &nearest, &*ploc_globals}, params,
+                            first_groups);
+          commands.barrier();
+        }
+      }
+      timer.mark(commands, builder_stage);
+      timer.submit(commands, "bvh/ploc iterations up to " + std::to_string(iteration - 1));
+      ploc_globals->download(ploc_state.data(), sizeof(ploc_state));
+      // The count the last iteration run left (the later ones did nothing).
+      if (ploc_state[WBVH_PG_PLOC_COUNT + (ploc_state[WBVH_PG_PLOC_ITERATIONS] & 1u)] <= 1) break;
+      timer.account(builder_stage);
+    }
+    root = node_total - 1;
     result.stage_ms.try_emplace("collapse", 0.0);  // inside the PLOC++ stage
   } else {
     timer.mark(commands, builder_stage);
@@ -255,13 +321,12 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   }
   uint openable = 0;
   if (ploc_globals) {
-    std::array<std::uint32_t, WBVH_PG_PLOC_OPENABLE + 1> state{};
-    ploc_globals->download(state.data(), sizeof(state));
-    result.ploc_iterations = state[WBVH_PG_PLOC_ITERATIONS];
-    openable = state[WBVH_PG_PLOC_OPENABLE];
-    result.persistent["ploc"].discovered = state[WBVH_PG_DISCOVERED];
+    if (persistent) ploc_globals->download(ploc_state.data(), sizeof(ploc_state));
+    result.ploc_iterations = ploc_state[WBVH_PG_PLOC_ITERATIONS];
+    openable = ploc_state[WBVH_PG_PLOC_OPENABLE];
+    if (persistent) result.persistent["ploc"].discovered = ploc_state[WBVH_PG_DISCOVERED];
   } else {
-    counters.download(&openable, 4, openable_offset);
+    counters.download(&openable, 4);
   }
   timer.account(builder_stage);
   if (options.keep_intermediates) {
@@ -292,32 +357,65 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   Buffer levels(context, std::uint64_t(capacity) * 2 * 8, "widen levels");
   Buffer children(context, std::uint64_t(capacity) * arity * 8, "wide children");
   Buffer leaf_roots(context, std::uint64_t(n) * 4, "leaf roots");
+  const Pipeline& widen_pipeline = cache.get({persistent ? "bvh/widen" : "bvh/widen_level", {arity}, 7,
+                                              sizeof(gpu::WidenParams)});
+  // Recorded: runs of entries per lane, long on CPU drivers (as the PLOC++
+  // stripes), at most 65535 workgroups.
+  const uint run = std::max(cpu_driver ? 32u : 1u, (capacity + 65535u * WBVH_STRIPE_WORKGROUP - 1) /
+                                                       (65535u * WBVH_STRIPE_WORKGROUP));
   const PersistentLaunch launch =
-      persistent_launch(context, (capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP);
-  Buffer widen_globals(context, globals_bytes(launch), "widen globals");
-  result.persistent["widen"].workgroups = launch.workgroups;
+      persistent ? persistent_launch(context, (capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP)
+                 : PersistentLaunch{((capacity + run - 1) / run + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP,
+                                    0, 0};
+  Buffer widen_globals(context, globals_bytes(launch.workgroups), "widen globals");
+  if (persistent) result.persistent["widen"].workgroups = launch.workgroups;
   timer.begin(commands);
   commands.fill(leaf_roots, gpu::kInvalidIndex);
   commands.fill(widen_globals, 0);
   commands.barrier();
-  commands.dispatch(cache.get({"bvh/widen", {arity}, 7, sizeof(gpu::WidenParams)}),
-                    {&nodes, &collapse, &levels, &children, &*bvh.nodes, &leaf_roots, &widen_globals},
-                    gpu::WidenParams{n, root, capacity, launch.window, launch.target}, launch.workgroups);
-  commands.barrier();
-  timer.mark(commands, "widen");
-  commands.dispatch(pipelines.get<gpu::CountParams>("bvh/leaf_triangles", 6),
-                    {&leaf_roots, &nodes, &collapse, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
-                    gpu::CountParams{n}, g.x, g.y);
-  timer.mark(commands, "widen");
-  timer.submit(commands, "bvh/widen");
+  std::array<std::uint32_t, WBVH_PG_WIDEN_TRIANGLE_BASE + 2> state{};  // the globals' state words
+  std::initializer_list<const Buffer*> widen_buffers = {&nodes,      &collapse,  &levels,        &children,
+                                                        &*bvh.nodes, &leaf_roots, &widen_globals};
+  // The reordered triangles follow in the same submission; where a batch
+  // of levels did not finish, they are made again after the next one.
+  // The mark before them also works around a hang on lavapipe (Mesa 25.0):
+  // after the recorded levels, leaf_triangles.comp read stale leaf roots
+  // despite the barrier; a timestamp between them makes it wait.
+  auto record_leaf_triangles = [&] {
+    timer.mark(commands, "widen");
+    commands.dispatch(pipelines.get<gpu::CountParams>("bvh/leaf_triangles", 6),
+                      {&leaf_roots, &nodes, &collapse, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
+                      gpu::CountParams{n}, g.x, g.y);
+    timer.mark(commands, "widen");
+  };
+  if (persistent) {
+    commands.dispatch(widen_pipeline, widen_buffers,
+                      gpu::WidenParams{n, root, capacity, launch.window, launch.target, 0, 0}, launch.workgroups);
+    commands.barrier();
+    record_leaf_triangles();
+    timer.submit(commands, "bvh/widen");
+  } else {
+    for (uint level = 0;; level += kWidenBatch) {
+      for (uint l = level; l < level + kWidenBatch; ++l) {
+        const gpu::WidenParams params{n, root, capacity, 0, 0, l, run};
+        commands.dispatch(widen_pipeline, widen_buffers, params, launch.workgroups);
+        commands.barrier();
+      }
+      record_leaf_triangles();
+      timer.submit(commands, "bvh/widen levels " + std::to_string(level) + "-" + std::to_string(level + kWidenBatch - 1));
+      widen_globals.download(state.data(), sizeof(state));
+      if (state[WBVH_PG_WIDEN_ENTRIES + (state[WBVH_PG_WIDEN_LEVELS] & 1u)] == 0) break;
+      timer.account("widen");
+      timer.begin(commands);
+    }
+  }
 
-  std::array<std::uint32_t, WBVH_PG_WIDEN_TRIANGLE_BASE + 2> state{};
-  widen_globals.download(state.data(), sizeof(state));
+  if (persistent) widen_globals.download(state.data(), sizeof(state));
   std::array<std::uint32_t, WBVH_BOUNDS_WORDS> b{};
   bounds.download(b.data(), sizeof(b));
   timer.account("widen");
   result.widen_levels = state[WBVH_PG_WIDEN_LEVELS];
-  result.persistent["widen"].discovered = state[WBVH_PG_DISCOVERED];
+  if (persistent) result.persistent["widen"].discovered = state[WBVH_PG_DISCOVERED];
   const uint parity = result.widen_levels & 1u;
   bvh.node_count = state[WBVH_PG_WIDEN_NEXT_BASE + parity];
   const uint placed = state[WBVH_PG_WIDEN_TRIANGLE_BASE + parity];
@@ -349,14 +447,15 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   return result;
 }
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
-                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates) {
+                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
+                       DeviceLoop loop) {
   BuildTiming timing;
   std::optional<DeviceBuildResult> last;
   for (std::uint32_t b = 0; b <= warm_builds; ++b) {
     last.reset();  // its buffers go before the next build's
     const auto start = std::chrono::steady_clock::now();
     last.emplace(build_on_device(context, pipelines, triangles, config,
-                                 {.keep_intermediates = keep_intermediates && b == warm_builds}));
+                                 {.keep_intermediates = keep_intermediates && b == warm_builds, .loop = loop}));
     const double host_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (b == 0) {
       timing.cold_host_ms = host_ms;

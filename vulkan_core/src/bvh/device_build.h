@@ -34,6 +34,14 @@ struct StageActivity {
   std::uint64_t host_syncs = 0, readbacks = 0, dispatches = 0;
 };
 
+// How PLOC++ and the wide conversion loop without the host
+// (bvh/README.md): one persistent dispatch each, or per iteration (level)
+// dispatches recorded ahead in batches, whose surplus workgroups exit at
+// once. kAuto: recorded on CPU drivers (their threads share a spin barrier
+// well only while the CPUs are otherwise idle), persistent on GPUs.
+enum class DeviceLoop { kAuto, kPersistent, kRecorded };
+std::string to_string(DeviceLoop loop);
+
 // A persistent kernel's dispatch (bvh/persistent.glsl): workgroups
 // launched, and those occupancy discovery admitted.
 struct PersistentDispatch {
@@ -46,7 +54,8 @@ struct DeviceBuildResult {
   std::uint32_t widen_levels = 0;
   std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
   std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
-  std::map<std::string, PersistentDispatch> persistent;  // "ploc" (PLOC++ builds of N > 1), "widen"
+  DeviceLoop loop = DeviceLoop::kAuto;  // the one the build ran (never kAuto)
+  std::map<std::string, PersistentDispatch> persistent;  // kPersistent: "ploc" (PLOC++ builds of N > 1), "widen"
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
   std::optional<MortonResult> morton;
@@ -55,8 +64,10 @@ struct DeviceBuildResult {
   std::optional<CollapseResult> collapse;
 };
 
+
 struct DeviceBuildOptions {
   bool keep_intermediates = false;
+  DeviceLoop loop = DeviceLoop::kAuto;
 };
 
 // Builds the BVH of `triangles` on the device of `context`.
@@ -79,6 +90,8 @@ struct TimedBuild {
   BuildTiming timing;
 };
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
-                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates);
+                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
+                       DeviceLoop loop = DeviceLoop::kAuto);
+DeviceLoop device_loop_from_string(const std::string& name);  // throws wbvh::Error
 
 }  // namespace wbvh

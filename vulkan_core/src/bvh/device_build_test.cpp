@@ -86,8 +86,10 @@ class DeviceBuild : public ::testing::Test {
     delete pipelines_;
     delete context_;
   }
-  void run(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config, const std::string& label) {
-    const auto device = build_on_device(*context_, *pipelines_, triangles, config, {.keep_intermediates = true});
+  void run(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config, const std::string& label,
+           DeviceLoop loop = DeviceLoop::kAuto) {
+    const auto device =
+        build_on_device(*context_, *pipelines_, triangles, config, {.keep_intermediates = true, .loop = loop});
     const auto cpu = cpu::build(triangles, config);
     expect_equal(device, cpu, label);
     const auto violation = check_wide_bvh(device.bvh.download(), triangles, config.max_leaf_size);
@@ -134,6 +136,34 @@ TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {
   config.ploc_radius = 64;
   run(triangles, config, "radius 64");
   EXPECT_NE(narrow.binary.ploc_iterations, cpu::build(triangles, config).binary.ploc_iterations);
+}
+
+// Both device loops (bvh/README.md) build the reference's tree; the tests
+// above run the default one.
+TEST_F(DeviceBuild, PersistentAndRecordedLoopsEqualCpuReference) {
+  for (const auto& mesh : small_meshes())
+    for (DeviceLoop loop : {DeviceLoop::kPersistent, DeviceLoop::kRecorded})
+      for (std::uint32_t arity : {2u, 8u}) {
+        BuildConfig config;
+        config.arity = arity;
+        run(mesh.triangles, config, mesh.name + " " + to_string(loop) + " k=" + std::to_string(arity), loop);
+        if (HasFatalFailure()) return;
+      }
+}
+
+// The host waits twice per build, whatever the triangle count: once for the
+// openable count, once at the end; no readback inside the loops.
+TEST_F(DeviceBuild, HostWaitsTwicePerBuild) {
+  for (DeviceLoop loop : {DeviceLoop::kPersistent, DeviceLoop::kRecorded})
+    for (std::size_t n : {1000u, 100000u}) {
+      const auto device = build_on_device(*context_, *pipelines_, test::random_triangles(n, 3), BuildConfig{},
+                                          {.loop = loop});
+      EXPECT_EQ(device.loop, loop);
+      EXPECT_EQ(device.activity.at("total").host_syncs, 2u) << to_string(loop) << " " << n;
+      EXPECT_EQ(device.activity.at("ploc").host_syncs, 1u) << to_string(loop) << " " << n;
+      EXPECT_EQ(device.persistent.count("ploc"), loop == DeviceLoop::kPersistent ? 1u : 0u);
+      EXPECT_GT(device.activity.at("total").dispatches, 0u);
+    }
 }
 
 TEST_F(DeviceBuild, CoincidentTrianglesNeedFewIterations) {

@@ -31,6 +31,7 @@ struct Options {
   bool check = false;
   std::string inject_fault;
   std::uint32_t repeat = 1;
+  std::string device_loop = "auto";
   std::vector<std::string> compare;
 };
 
@@ -54,6 +55,11 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
   sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
       ->check(CLI::IsMember({"box", "triangle", "ref"}));
+  sub.add_option("--device-loop", o->device_loop,
+                 "How PLOC++ and the wide conversion loop on the device: persistent (one dispatch each), recorded "
+                 "(dispatches per iteration, recorded ahead) or auto (recorded on CPU drivers, else persistent)")
+      ->check(CLI::IsMember({"auto", "persistent", "recorded"}))
+      ->capture_default_str();
   sub.add_option("--repeat", o->repeat, "Timed builds after one warm-up build (which compiles the kernels)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -72,7 +78,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     DeviceSession session(global);
     // With --repeat 1 and nothing to compare, the only build is the cold one.
     const std::uint32_t warm = o->repeat > 1 || !o->compare.empty() ? o->repeat : 0;
-    TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true);
+    TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true,
+                                   device_loop_from_string(o->device_loop));
     DeviceBuildResult& result = timed.result;
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);

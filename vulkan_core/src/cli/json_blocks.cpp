@@ -38,6 +38,7 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   build["host_syncs"] = syncs;
   build["readbacks"] = readbacks;
   build["dispatches"] = dispatches;
+  build["device_loop"] = to_string(result.loop);
   for (const auto& [stage, d] : result.persistent)
     build["persistent"][stage] = {{"workgroups", d.workgroups}, {"discovered_workgroups", d.discovered}};
   build["stats"] = to_json(stats);
