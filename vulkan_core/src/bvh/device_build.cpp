@@ -297,7 +297,8 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     uint iteration = 0;
     for (uint batch = 0;; ++batch) {
       if (batch > 0) timer.begin(commands);
-      for (uint end = iteration + kPlocBatch; iteration < end; ++iteration) {
+      const uint batch_size = options.batch_iterations > 0 ? options.batch_iterations : kPlocBatch;
+      for (uint end = iteration + batch_size; iteration < end; ++iteration) {
         for (uint phase = 0; phase < 2; ++phase) {
           const gpu::PlocParams params{n, 0, 0, config.ct, config.ci, config.max_leaf_size, iteration, stripe, phase};
           commands.dispatch(iteration_pipeline, {&clusters, &nodes, &collapse, &nearest, &*ploc_globals}, params,
@@ -395,14 +396,15 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     record_leaf_triangles();
     timer.submit(commands, "bvh/widen");
   } else {
-    for (uint level = 0;; level += kWidenBatch) {
-      for (uint l = level; l < level + kWidenBatch; ++l) {
+    const uint batch_size = options.batch_levels > 0 ? options.batch_levels : kWidenBatch;
+    for (uint level = 0;; level += batch_size) {
+      for (uint l = level; l < level + batch_size; ++l) {
         const gpu::WidenParams params{n, root, capacity, 0, 0, l, run};
         commands.dispatch(widen_pipeline, widen_buffers, params, launch.workgroups);
         commands.barrier();
       }
       record_leaf_triangles();
-      timer.submit(commands, "bvh/widen levels " + std::to_string(level) + "-" + std::to_string(level + kWidenBatch - 1));
+      timer.submit(commands, "bvh/widen levels " + std::to_string(level) + "-" + std::to_string(level + batch_size - 1));
       widen_globals.download(state.data(), sizeof(state));
       if (state[WBVH_PG_WIDEN_ENTRIES + (state[WBVH_PG_WIDEN_LEVELS] & 1u)] == 0) break;
       timer.account("widen");

@@ -68,6 +68,9 @@ struct DeviceBuildResult {
 struct DeviceBuildOptions {
   bool keep_intermediates = false;
   DeviceLoop loop = DeviceLoop::kAuto;
+  // The recorded loop's batches, iterations and levels per submission (0:
+  // the defaults); tests make them small to run several.
+  std::uint32_t batch_iterations = 0, batch_levels = 0;
 };
 
 // Builds the BVH of `triangles` on the device of `context`.

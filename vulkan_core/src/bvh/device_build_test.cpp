@@ -151,6 +151,22 @@ TEST_F(DeviceBuild, PersistentAndRecordedLoopsEqualCpuReference) {
       }
 }
 
+// Trees that need more iterations or levels than a batch holds go on in
+// further batches, one more host wait each, to the same tree.
+TEST_F(DeviceBuild, RecordedLoopContinuesPastItsBatches) {
+  const auto triangles = test::random_triangles(5000, 11);
+  BuildConfig config;
+  config.arity = 4;
+  const auto cpu = cpu::build(triangles, config);
+  const auto device = build_on_device(*context_, *pipelines_, triangles, config,
+                                      {.keep_intermediates = true, .loop = DeviceLoop::kRecorded,
+                                       .batch_iterations = 5, .batch_levels = 2});
+  expect_equal(device, cpu, "batches of 5 iterations and 2 levels");
+  const std::uint64_t batches = (device.ploc_iterations + 4) / 5 + device.widen_levels / 2 + 1;
+  EXPECT_GE(device.activity.at("total").host_syncs, batches - 1);
+  EXPECT_GT(device.ploc_iterations, 10u);
+}
+
 // The host waits twice per build, whatever the triangle count: once for the
 // openable count, once at the end; no readback inside the loops.
 TEST_F(DeviceBuild, HostWaitsTwicePerBuild) {
