@@ -114,6 +114,8 @@ std::uint64_t globals_bytes(std::uint32_t workgroups) {
 // usually suffices; the host checks and records more where not.
 constexpr std::uint32_t kPlocBatch = 96;
 constexpr std::uint32_t kWidenBatch = 32;
+// Workgroups per CPU driver thread in the recorded loops' dispatches.
+constexpr std::uint32_t kCpuGroupsPerThread = 8;
 
 }  // namespace
 
@@ -278,11 +280,14 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     timer.submit(commands, "bvh/ploc");
     result.stage_ms.try_emplace("collapse", 0.0);  // inside the PLOC++ stage
   } else if (n > 1) {
-    // Stripes of consecutive positions per lane: long ones on CPU drivers,
-    // whose lanes run in order anyway and pay for every invocation; short
-    // ones give a GPU enough invocations. At most 65535 workgroups (X only:
-    // the tickets count them).
-    const uint max_groups = std::min(65535u, context.properties().limits.maxComputeWorkGroupCount[0]);
+    // Stripes of consecutive positions per lane: on CPU drivers, whose lanes
+    // run in order anyway and which pay for every workgroup launched (every
+    // iteration launches the first one's count), long enough for
+    // kCpuGroupsPerThread workgroups per driver thread; short ones give a
+    // GPU enough invocations. At most 65535 workgroups (X only: the tickets
+    // count them).
+    const uint max_groups = cpu_driver ? kCpuGroupsPerThread * concurrent_cpu_workgroups()
+                                       : std::min(65535u, context.properties().limits.maxComputeWorkGroupCount[0]);
     uint stripe = std::max(config.ploc_radius, cpu_driver ? 128u : 16u);
     stripe = std::max<uint>(stripe, static_cast<uint>((std::uint64_t(n) + std::uint64_t(max_groups) *
                                                           WBVH_STRIPE_WORKGROUP - 1) /
@@ -362,8 +367,9 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
                                               sizeof(gpu::WidenParams)});
   // Recorded: runs of entries per lane, long on CPU drivers (as the PLOC++
   // stripes), at most 65535 workgroups.
-  const uint run = std::max(cpu_driver ? 32u : 1u, (capacity + 65535u * WBVH_STRIPE_WORKGROUP - 1) /
-                                                       (65535u * WBVH_STRIPE_WORKGROUP));
+  const uint max_widen_groups = cpu_driver ? kCpuGroupsPerThread * concurrent_cpu_workgroups() : 65535u;
+  const uint run = std::max(cpu_driver ? 32u : 1u, (capacity + max_widen_groups * WBVH_STRIPE_WORKGROUP - 1) /
+                                                       (max_widen_groups * WBVH_STRIPE_WORKGROUP));
   const PersistentLaunch launch =
       persistent ? persistent_launch(context, (capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP)
                  : PersistentLaunch{((capacity + run - 1) / run + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP,
