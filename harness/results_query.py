@@ -100,16 +100,8 @@ def read_results_table(file: Path) -> pd.DataFrame:
     line naming the file where it is not one: not there, unreadable, without a results
     table's columns, or without rows (then saying what the runs beside it in
     status.parquet are, where there are any)."""
-    if not file.is_file():
-        raise FileNotFoundError(f"{file}: no such file: no results table there")
-    try:
-        frame = pd.read_parquet(file)
-    except PARQUET_ERRORS as error:
-        raise ValueError(f"{file}: not a readable Parquet table ({error_text(error)})") from None
-    missing = [column for column in RESULTS_COLUMNS if column not in frame.columns]
-    if missing:
-        raise ValueError(f"{file}: not a results table (no column {', '.join(missing)}); give a sweep's "
-                         f"{RESULTS_FILE} or its results/<sweep> folder")
+    frame = _read_table(file, "results", RESULTS_COLUMNS, f"; give a sweep's {RESULTS_FILE} or its results/<sweep> "
+                        "folder")
     if frame.empty:
         raise ValueError(f"{file}: the results table has no rows: {_no_done_runs(file.parent / STATUS_FILE)}")
     try:
@@ -490,15 +482,22 @@ STATUS_COLUMNS = ("run_key", "binary_sha256", "status", "reason")  # what makes 
 def read_status_table(file: Path) -> pd.DataFrame:
     """A status table (one row per attempted run), refused in one line naming the file
     where it is not one."""
+    return _read_table(file, "status", STATUS_COLUMNS, "", empty_may_lack_columns=True)
+
+
+def _read_table(file: Path, kind: str, columns: Sequence[str], hint: str,
+                empty_may_lack_columns: bool = False) -> pd.DataFrame:
+    """A Parquet table of the given kind with the given columns, refused in one line naming
+    the file where it is not one (a store of no runs wrote its status table without columns)."""
     if not file.is_file():
-        raise FileNotFoundError(f"{file}: no status table there")
+        raise FileNotFoundError(f"{file}: no such file: no {kind} table there")
     try:
         frame = pd.read_parquet(file)
     except PARQUET_ERRORS as error:
         raise ValueError(f"{file}: not a readable Parquet table ({error_text(error)})") from None
-    missing = [column for column in STATUS_COLUMNS if column not in frame.columns]
-    if missing and not frame.empty:
-        raise ValueError(f"{file}: not a status table (no column {', '.join(missing)})")
+    missing = [column for column in columns if column not in frame.columns]
+    if missing and not (empty_may_lack_columns and frame.empty):
+        raise ValueError(f"{file}: not a {kind} table (no column {', '.join(missing)}){hint}")
     return frame
 
 
