@@ -5,13 +5,14 @@ ReportContents. A report reads results only: regenerating runs nothing."""
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 from typing import Sequence
 
 import typst
 
-from harness.report.contents import ReportContents, generated_dir, report_contents
+from harness.report.contents import ReportContents, generated_dir, report_contents, unstable_csv
 from harness.report.figures import CAPTION as FIGURE5_CAPTION
 from harness.report.html_page import write_html
 from harness.report.paper import PAPER, PAPER_SOURCE
@@ -25,7 +26,7 @@ def build_report(results: Sequence[Path], outputs: Sequence[Path]) -> list[Path]
     """The report on the given results tables (one source per device, side by side) in
     each output's format (FORMATS: the PDF, the interactive HTML page), all from one
     ReportContents; the outputs differ in their suffix only (they share the generated
-    folder and the CSV of unstable runs)."""
+    folder and the CSV of unstable runs). All or nothing (_all_or_nothing)."""
     outputs = [Path(output) for output in outputs]
     for output in outputs:
         if output.suffix not in FORMATS:
@@ -33,9 +34,50 @@ def build_report(results: Sequence[Path], outputs: Sequence[Path]) -> list[Path]
         if output.with_suffix("") != outputs[0].with_suffix(""):
             raise ValueError(f"{output}: the outputs of one report differ in their suffix only "
                              f"(here {outputs[0].with_suffix('')}.*)")
-    contents = report_contents(results, outputs[0])
-    return [write_pdf(contents, output) if output.suffix == ".pdf" else write_html(contents, output)
-            for output in outputs]
+    return _all_or_nothing(results, outputs)
+
+
+def _all_or_nothing(results: Sequence[Path], outputs: list[Path]) -> list[Path]:
+    """Makes the report in a staging folder beside the outputs, where its generated folder,
+    CSV and documents have the names they will have; only once all are made do they
+    replace those there (each by a rename). A report that fails leaves what was there as
+    it was, and no folder it made."""
+    first = outputs[0]
+    staging = first.with_name(f".{first.stem}.{os.getpid()}.partial")
+    made_parent = not first.parent.exists()
+    if staging.exists():
+        shutil.rmtree(staging)
+    staging.mkdir(parents=True)
+    try:
+        contents = report_contents(results, staging / first.name)
+        for output in outputs:
+            if output.suffix == ".pdf":
+                write_pdf(contents, staging / output.name)
+            else:
+                write_html(contents, staging / output.name)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        if made_parent and not any(first.parent.iterdir()):
+            first.parent.rmdir()
+        raise
+    generated_dir(first).parent.mkdir(exist_ok=True)
+    _replace_folder(generated_dir(staging / first.name), generated_dir(first))
+    os.replace(unstable_csv(staging / first.name), unstable_csv(first))
+    for output in outputs:
+        os.replace(staging / output.name, output)
+    shutil.rmtree(staging)
+    return outputs
+
+
+def _replace_folder(new: Path, old: Path) -> None:
+    """Puts the folder new where old is, old removed."""
+    if old.exists():
+        retired = old.with_name(f".{old.name}.{os.getpid()}.old")
+        os.replace(old, retired)
+        os.replace(new, old)
+        shutil.rmtree(retired)
+    else:
+        os.replace(new, old)
 
 
 def write_pdf(contents: ReportContents, output: Path) -> Path:

@@ -20,10 +20,12 @@ struct CountParams {  // kernels that only need an element count
   uint count;
 };
 
+// The centroid bounds (triangle_bounds.comp) as six order-preserving uint
+// images (ordered_bits): the minimum inverted, so that both start at 0 and
+// grow by atomicMax; then the scale morton.comp used, per axis.
+#define WBVH_BOUNDS_WORDS 9u
 struct MortonParams {
   uint count;
-  float cmin_x, cmin_y, cmin_z;  // centroid bounds' minimum
-  float scale_x, scale_y, scale_z;  // 1024 / extent, computed on the host (correctly rounded)
 };
 
 // LSD radix sort: each invocation owns a chunk of `chunk_size` consecutive
@@ -56,16 +58,42 @@ struct LeafParams {
   float ci;
 };
 
-// PLOC++: each invocation handles a stripe of consecutive positions of the
-// cluster list (at least the radius long: ploc_compact.comp relies on it).
-// The radius is the nearest-neighbour kernel's specialization constant 0.
+// Persistent kernels (bvh/persistent.glsl): word offsets in their Globals
+// buffer, zeroed before each dispatch. Occupancy discovery and the
+// device-wide barrier, then the kernel's own state, then one look-back slot
+// per launched workgroup (aggregate x, y, inclusive x, y, tag).
+#define WBVH_PG_POLL 0u
+#define WBVH_PG_DISCOVERED 1u
+#define WBVH_PG_ARRIVED 2u
+#define WBVH_PG_GENERATION 3u
+#define WBVH_PG_LOOKBACK 24u
+#define WBVH_PG_LOOKBACK_WORDS 5u
+// The kernels' state words. PLOC++: iterations run, openable nodes made,
+// and the cluster count of the next iteration (two words, by parity).
+#define WBVH_PG_PLOC_ITERATIONS 4u
+#define WBVH_PG_PLOC_OPENABLE 5u
+#define WBVH_PG_PLOC_COUNT 6u
+// Wide conversion: levels run, and per level (two words each, by parity)
+// its entries, the wide index of its first node and its first triangle.
+#define WBVH_PG_WIDEN_LEVELS 4u
+#define WBVH_PG_WIDEN_ENTRIES 6u
+#define WBVH_PG_WIDEN_NEXT_BASE 8u
+#define WBVH_PG_WIDEN_TRIANGLE_BASE 10u
+// Recorded loops (ploc_iteration.comp, widen_level.comp): per iteration or
+// level (by parity) the workgroup tickets taken.
+#define WBVH_PG_TICKETS 12u
+
+// PLOC++ in one persistent dispatch (ploc.comp: the list split evenly over
+// the participants' lanes, a stripe each) or two dispatches per iteration
+// recorded ahead (ploc_iteration.comp: stripes of `stripe`); the
+// radius is their specialization constant 0.
 #define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
-  uint count;       // clusters in the current list
-  uint stripe;      // positions per invocation
-  uint next_node;   // index of the first node this iteration creates
-  float ct, ci;     // leaf collapse of the new nodes (CollapseParams)
+  uint count;  // N: the first list's clusters
+  uint discovery_window, discovery_target;  // persistent only
+  float ct, ci;  // leaf collapse of the new nodes (CollapseParams)
   uint max_leaf_size;
+  uint iteration, stripe, phase;  // recorded only; phase 0: nearest neighbours, 1: merge and compact
 };
 
 struct CollapseParams {
@@ -75,12 +103,15 @@ struct CollapseParams {
   uint max_leaf_size;
 };
 
-// The arity is the widen kernels' specialization constant 0.
+// The wide conversion in one persistent dispatch (widen.comp) or one
+// dispatch per level recorded ahead (widen_level.comp: runs of `run`
+// entries per lane); the arity is their specialization constant 0.
 struct WidenParams {
-  uint entries;       // wide nodes made at this level
-  uint leaf_count;    // N: binary nodes >= N are internal
-  uint next_base;     // wide index of the next level's first node
-  uint triangle_base; // first reordered triangle of this level's leaves
+  uint leaf_count;  // N: binary nodes >= N are internal
+  uint root;        // binary root: level 0 is (root, wide node 0)
+  uint capacity;    // wide nodes there is room for: the openable binary nodes + 1
+  uint discovery_window, discovery_target;  // persistent only
+  uint level, run;  // recorded only
 };
 
 #ifdef __cplusplus

@@ -27,11 +27,35 @@ struct DeviceBvh {
   WideBvh download() const;
 };
 
+// What one stage of a build asked of the host (device/context.h): fence
+// waits (each a host round trip, staged transfers' included), the host's
+// reads of device results, and dispatches recorded.
+struct StageActivity {
+  std::uint64_t host_syncs = 0, readbacks = 0, dispatches = 0;
+};
+
+// How PLOC++ and the wide conversion loop without the host
+// (bvh/README.md): one persistent dispatch each, or per iteration (level)
+// dispatches recorded ahead in batches, whose surplus workgroups exit at
+// once. kAuto: recorded on CPU drivers (their threads share a spin barrier
+// well only while the CPUs are otherwise idle), persistent on GPUs.
+enum class DeviceLoop { kAuto, kPersistent, kRecorded };
+std::string to_string(DeviceLoop loop);
+
+// A persistent kernel's dispatch (bvh/persistent.glsl): workgroups
+// launched, and those occupancy discovery admitted.
+struct PersistentDispatch {
+  std::uint32_t workgroups = 0, discovered = 0;
+};
+
 struct DeviceBuildResult {
   DeviceBvh bvh;
   std::uint32_t ploc_iterations = 0;
   std::uint32_t widen_levels = 0;
   std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
+  std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
+  DeviceLoop loop = DeviceLoop::kAuto;  // the one the build ran (never kAuto)
+  std::map<std::string, PersistentDispatch> persistent;  // kPersistent: "ploc" (PLOC++ builds of N > 1), "widen"
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
   std::optional<MortonResult> morton;
@@ -40,8 +64,13 @@ struct DeviceBuildResult {
   std::optional<CollapseResult> collapse;
 };
 
+
 struct DeviceBuildOptions {
   bool keep_intermediates = false;
+  DeviceLoop loop = DeviceLoop::kAuto;
+  // The recorded loop's batches, iterations and levels per submission (0:
+  // the defaults); tests make them small to run several.
+  std::uint32_t batch_iterations = 0, batch_levels = 0;
 };
 
 // Builds the BVH of `triangles` on the device of `context`.
@@ -64,6 +93,8 @@ struct TimedBuild {
   BuildTiming timing;
 };
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
-                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates);
+                       const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
+                       DeviceLoop loop = DeviceLoop::kAuto);
+DeviceLoop device_loop_from_string(const std::string& name);  // throws wbvh::Error
 
 }  // namespace wbvh

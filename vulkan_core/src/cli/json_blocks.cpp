@@ -23,12 +23,24 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   write_parameters(build, parameters, "build", "gpu");
   nlohmann::ordered_json times;
   for (const auto& [stage, ms] : result.stage_ms) times[stage] = ms;
-  build["widen_mode"] = "dispatch_per_level";
+  build["widen_mode"] = "single_kernel";
   build["node_size_bytes"] = gpu::wide_node_bytes(parameters.build.arity);
   build["morton_bits"] = 30;
   build["times_ms"] = times;
   build["ploc_iterations"] = result.ploc_iterations;
   build["widen_levels"] = result.widen_levels;
+  nlohmann::ordered_json syncs, readbacks, dispatches;
+  for (const auto& [stage, a] : result.activity) {
+    syncs[stage] = a.host_syncs;
+    readbacks[stage] = a.readbacks;
+    dispatches[stage] = a.dispatches;
+  }
+  build["host_syncs"] = syncs;
+  build["readbacks"] = readbacks;
+  build["dispatches"] = dispatches;
+  build["device_loop"] = to_string(result.loop);
+  for (const auto& [stage, d] : result.persistent)
+    build["persistent"][stage] = {{"workgroups", d.workgroups}, {"discovered_workgroups", d.discovered}};
   build["stats"] = to_json(stats);
   return build;
 }
