@@ -150,7 +150,8 @@ def _sweep(args: argparse.Namespace) -> int:
     from harness.config import load_config
     from harness.preflight import CoreUnusable
     from harness.store import StoreLocked
-    from harness.sweep import ExecutorUnavailable, SweepOptions, print_plan, run_sweep
+    from harness.runner import ExecutorUnavailable
+    from harness.sweep import SweepOptions, print_plan, run_sweep
 
     if args.scheduler and args.executor != "dask":
         error_console.print("--scheduler is for --executor dask")

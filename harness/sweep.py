@@ -38,10 +38,6 @@ from harness.study import (STUDY_FILE, MixedDevices, StagePlan, choose_on_device
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
 
-class ExecutorUnavailable(Exception):
-    """The executor cannot run anything (no scheduler, or no worker fit to run)."""
-
-
 @dataclass(frozen=True)
 class SweepOptions:
     wbvh: Path | None = None
