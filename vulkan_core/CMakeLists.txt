@@ -237,7 +237,9 @@ endif()
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
 list(FILTER CLI_SOURCES EXCLUDE REGEX "_test\\.cpp$")
 add_executable(wbvh ${CLI_SOURCES})
-# Each command's file defines its own setup() in an anonymous namespace: never one unit.
+# A unity build (make test-core's) compiles the core library in a few large units. The
+# command files (each its own setup()) and the test files (each its own fixtures) define
+# the same names in anonymous namespaces: they stay one unit per file.
 set_target_properties(wbvh PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(wbvh PRIVATE wbvh_core CLI11::CLI11)
 
@@ -245,6 +247,7 @@ target_link_libraries(wbvh PRIVATE wbvh_core CLI11::CLI11)
 enable_testing()
 file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS src/*_test.cpp tests/*_test.cpp)
 add_executable(wbvh_tests ${TEST_SOURCES})
+set_target_properties(wbvh_tests PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(wbvh_tests PRIVATE wbvh_core GTest::gtest_main SPIRV-Tools-static)
 target_include_directories(wbvh_tests PRIVATE ${SPIRV_HEADERS_INCLUDE_DIR})
 target_compile_definitions(wbvh_tests PRIVATE WBVH_BINARY="$<TARGET_FILE:wbvh>"
