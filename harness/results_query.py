@@ -13,6 +13,7 @@ from typing import Any, Iterable, Literal, Sequence
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS, Config
@@ -26,6 +27,16 @@ from harness.stats import Summary, summarize
 # What reading a damaged Parquet file raises: Arrow's errors, and Python's where its footer
 # decodes to nonsense (bytes that are no UTF-8, counts out of range).
 PARQUET_ERRORS = (OSError, ValueError, TypeError, IndexError, OverflowError, pa.ArrowException)
+
+
+def read_parquet(path: Path) -> pd.DataFrame:
+    """A Parquet table, validated whole first: a damaged text page decodes as invalid UTF-8
+    only when a value is converted, long after reading, and would surface as a traceback
+    there. Raises one of PARQUET_ERRORS."""
+    pq.read_table(path).validate(full=True)
+    return pd.read_parquet(path)
+
+
 RESULTS_FILE = "results.parquet"
 STATUS_FILE = "status.parquet"
 STUDY_FILE = "study.json"  # harness.study writes it
@@ -492,7 +503,7 @@ def _read_table(file: Path, kind: str, columns: Sequence[str], hint: str,
     if not file.is_file():
         raise FileNotFoundError(f"{file}: no such file: no {kind} table there")
     try:
-        frame = pd.read_parquet(file)
+        frame = read_parquet(file)
     except PARQUET_ERRORS as error:
         raise ValueError(f"{file}: not a readable Parquet table ({error_text(error)})") from None
     missing = [column for column in columns if column not in frame.columns]

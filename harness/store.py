@@ -44,7 +44,7 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
 from harness.record_order import RECORDED_NS, in_recording_order, latest_stamp, stamped
-from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, run_stability
+from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, read_parquet, run_stability
 from harness.runner import Outcome, Status
 from harness.stats import summarize
 
@@ -318,7 +318,7 @@ def _read_parts(paths: list[Path], warn: Callable[[str], None] = _ignore,
         if not _readable(path, warn, required):
             continue
         try:
-            frame = pd.read_parquet(path)
+            frame = read_parquet(path)
         except PARQUET_ERRORS as error:  # a footer intact over damaged pages
             warn(f"{path}: unreadable ({error_text(error)}); the run counts as not run")
             continue
