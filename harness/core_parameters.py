@@ -62,7 +62,7 @@ class Constraint:
 
 @dataclass(frozen=True)
 class Variant:
-    """A traversal variant or backend of the core's registry (src/trace/variants.json): the
+    """A traversal variant or backend of the core's registry (src/params/variants.json): the
     parameter whose value selects it, the languages it has kernels in (none: a host backend,
     or one traced by another parameter's variant, traced_by), and the values it requires."""
 

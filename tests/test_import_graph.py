@@ -41,15 +41,40 @@ def test_the_walk_finds_a_cycle_through_a_lazy_import_and_a_package(tmp_path):
     assert tool.cycles(tool.graph(tmp_path)) == [["harness.other", "harness.sub", "harness.top"]]
 
 
-def test_the_cores_stage_graph_gains_no_cycle():
-    """The core's src/ folders (tools/include_graph.py): the cycles left are the ones the
-    CMake split per stage has to cut first (bvh/bvh.h's WideBvh from nodes/, validate() of the
-    build and trace configs calling the parameter table, the device build's use of trace/'s
-    dispatch sizing); none may be added."""
+def load_include_graph():
     spec = importlib.util.spec_from_file_location("include_graph", TOOL.with_name("include_graph.py"))
     tool = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tool)
-    edges = tool.graph()
-    assert {"scene", "bvh", "nodes", "trace", "measure", "params", "cli"} <= set(edges)
-    assert "trace" in edges["cli"] and "scene" not in edges["common"]
-    assert set(tool.cycles(edges)) <= {("bvh", "nodes"), ("bvh", "params"), ("bvh", "trace"), ("params", "trace")}
+    return tool
+
+
+def test_the_cores_stages_include_only_what_cmake_declares():
+    """The core's src/ folders (tools/include_graph.py, which the build runs): every
+    include is allowed by the stages CMakeLists.txt declares, and they form no cycle."""
+    tool = load_include_graph()
+    edges, stages = tool.graph(), tool.declared()
+    assert {"scene", "bvh", "nodes", "trace", "measure", "params", "cli", "device", "common"} <= set(edges)
+    assert "trace" in edges["cli"] and "nodes" in edges["trace"]  # the walk sees real includes
+    assert stages["nodes"] == {"bvh"} and "measure" in stages["cli"]
+    assert tool.problems(edges, stages) == []
+
+
+def test_the_stage_check_names_an_undeclared_include_and_a_cycle(tmp_path):
+    tool = load_include_graph()
+    src = tmp_path / "src"
+    for folder in ("common", "bvh", "nodes"):
+        (src / folder).mkdir(parents=True)
+    (src / "common" / "error.h").write_text("")
+    (src / "bvh" / "bvh.h").write_text('#include "common/error.h"\n#include "bvh/shared_layout.h"\n')
+    (src / "nodes" / "cwbvh.h").write_text('#include "bvh/bvh.h"\n')
+    cmake = tmp_path / "CMakeLists.txt"
+    cmake.write_text("wbvh_stage(bvh common LIBRARIES embree)\nwbvh_stage(nodes bvh)\n"
+                     "target_link_libraries(wbvh PRIVATE wbvh_nodes CLI11::CLI11)\n")
+    assert tool.problems(tool.graph(src), tool.declared(cmake)) == []
+    (src / "bvh" / "wide.h").write_text('#include "nodes/cwbvh.h"\n')
+    assert tool.problems(tool.graph(src), tool.declared(cmake)) == [
+        "bvh includes nodes (bvh/wide.h), which it does not declare (CMakeLists.txt: wbvh_stage(bvh ...))"]
+    cmake.write_text("wbvh_stage(bvh common nodes)\nwbvh_stage(nodes bvh)\n")
+    found = tool.problems(tool.graph(src), tool.declared(cmake))
+    assert "cycle: bvh depends on itself through its declared stages" in found
+    assert "cycle: nodes depends on itself through its declared stages" in found

@@ -16,6 +16,14 @@ using uint = std::uint32_t;
 // few invocations: small workgroups still spread them over CPU threads.
 #define WBVH_STRIPE_WORKGROUP 32u
 
+// Specialization constants of the build kernels: a kernel has at most one, the
+// first entry of the host's PipelineDesc.specialization; its default is the
+// build's default (BuildConfig reads the same macros).
+#define WBVH_SPEC_PLOC_RADIUS 0     // ploc*.comp: the PLOC++ search radius r
+#define WBVH_SPEC_WIDEN_ARITY 0     // widen*.comp: the wide tree's arity
+#define WBVH_DEFAULT_PLOC_RADIUS 16u
+#define WBVH_DEFAULT_ARITY 4u
+
 struct CountParams {  // kernels that only need an element count
   uint count;
 };

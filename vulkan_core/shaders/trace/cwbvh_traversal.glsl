@@ -6,7 +6,7 @@
 // by octant at build time, so XOR-ing a slot with the ray's octant inverse
 // gives the hit mask near-to-far order: the highest set bit is the next
 // child. No sorting network and one stack entry per node group, not per
-// child. The cwbvh variant's kernels (src/trace/variants.json) include it in
+// child. The cwbvh variant's kernels (src/params/variants.json) include it in
 // place of traversal.glsl, with the same interface to scheduler.glsl.
 //
 // Loops are subgroup-uniform and lanes without work read the root and

@@ -16,7 +16,7 @@
 layout(local_size_x_id = kSpecWorkgroupX, local_size_y_id = kSpecWorkgroupY, local_size_z = 1) in;
 layout(constant_id = kSpecArity) const uint ARITY = 4;                      // 2, 4, 6 or 8
 // The default is the registry's entries for the kernel's variant and language
-// (CMake defines it from src/trace/variants.json; the host specializes it
+// (CMake defines it from src/params/variants.json; the host specializes it
 // anyway); the kernels without a stack of ours (generate, shade, the driver's
 // ray queries) get 1.
 #ifndef WBVH_STACK_SIZE_DEFAULT

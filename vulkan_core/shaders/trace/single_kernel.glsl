@@ -3,13 +3,13 @@
 // (generate, then per bounce traverse and shade) with a device-wide barrier
 // between stages. The barrier only makes progress among workgroups that are
 // resident at once, so the kernel finds out which are: the host launches
-// generously (trace/dispatch_size.cpp) and occupancy discovery (Sorensen,
+// generously (device/dispatch_size.cpp) and occupancy discovery (Sorensen,
 // Donaldson et al., "Portable Inter-Workgroup Barrier Synchronisation for
 // GPUs", OOPSLA 2016) admits the workgroups that arrive while its poll is
 // open; the others exit at once. All work is spread over the participants
 // by their dense ids, never by gl_WorkGroupID.
 // Included by the generated stubs of every variant, with and without the
-// shader clock (CMakeLists.txt, src/trace/variants.json).
+// shader clock (CMakeLists.txt, src/params/variants.json).
 #extension GL_GOOGLE_include_directive : require
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_KHR_shader_subgroup_vote : require

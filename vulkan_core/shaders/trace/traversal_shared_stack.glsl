@@ -1,4 +1,4 @@
-// The shared_stack variant (src/trace/variants.json): traversal.glsl with the
+// The shared_stack variant (src/params/variants.json): traversal.glsl with the
 // lane's stack in workgroup (shared) memory instead of its own, interleaved
 // by lane: entry i of lane l is word i * lanes + l, so the lanes of a
 // subgroup pushing or popping at the same depth touch consecutive words (one

@@ -1,5 +1,5 @@
 // Separated kernels, stage 2: closest hits of one launch. Included by the
-// generated stubs of every variant (CMakeLists.txt, src/trace/variants.json),
+// generated stubs of every variant (CMakeLists.txt, src/params/variants.json),
 // with and without the shader clock, so devices without VK_KHR_shader_clock
 // get a module that does not declare the capability.
 #extension GL_GOOGLE_include_directive : require

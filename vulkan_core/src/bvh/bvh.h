@@ -3,7 +3,7 @@
 #include <vector>
 
 #include "common/layout.h"
-#include "nodes/wide_bvh.h"
+#include "bvh/wide_bvh.h"
 
 namespace wbvh {
 

@@ -13,7 +13,7 @@
 #include "common/statistics.h"
 #include "device/commands.h"
 #include "device/timestamps.h"
-#include "trace/dispatch_size.h"
+#include "device/dispatch_size.h"
 
 namespace wbvh {
 namespace {

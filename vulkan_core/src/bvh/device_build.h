@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "bvh/bvh.h"
-#include "bvh/config.h"
+#include "params/build_config.h"
 #include "device/buffer.h"
 #include "device/context.h"
 #include "device/pipeline.h"

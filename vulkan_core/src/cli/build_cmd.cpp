@@ -9,7 +9,7 @@
 #include "bvh/cpu/binned_sah.h"
 #include "bvh/cpu/reference.h"
 #include "bvh/embree_build.h"
-#include "trace/dispatch_size.h"
+#include "device/dispatch_size.h"
 #include "common/statistics.h"
 #include "bvh/device_build.h"
 #include "bvh/stats.h"

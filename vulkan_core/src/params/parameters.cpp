@@ -88,7 +88,7 @@ std::vector<Parameter> make_table() {
 
   // --- BVH construction (bvh/README.md) ------------------------------------
   auto& builder = t.emplace_back(choice("builder", "--builder", S::kBuild, "Binary builder (ploc is PLOC++)",
-                                        {"ploc", "lbvh"}));
+                                        names(kBuilderNames)));
   builder.get = [](const RunParameters& v) { return Value(to_string(v.build.builder)); };
   builder.put = [](RunParameters& v, const Value& x) { v.build.builder = builder_from_string(x.get<std::string>()); };
 
@@ -140,7 +140,7 @@ std::vector<Parameter> make_table() {
   nodes.get = [](const RunParameters& v) { return Value(to_string(v.trace.nodes)); };
   nodes.put = [](RunParameters& v, const Value& x) { v.trace.nodes = node_format_from_string(x.get<std::string>()); };
 
-  // Selects the kernels (trace/variants.json), not a specialization constant.
+  // Selects the kernels (params/variants.json), not a specialization constant.
   std::string traversal_help = "How the traversal walks the BVH:";
   for (const Variant& v : variants())
     if (v.parameter == "traversal")

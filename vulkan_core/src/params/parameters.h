@@ -12,9 +12,9 @@
 #include <string_view>
 #include <vector>
 
-#include "bvh/config.h"
-#include "trace/trace_config.h"
-#include "trace/variants.h"
+#include "params/build_config.h"
+#include "params/trace_config.h"
+#include "params/variants.h"
 
 namespace wbvh {
 
@@ -76,7 +76,7 @@ std::string choices_text(const Parameter& parameter);
 std::string parameter_text(const Parameter& parameter, const ParameterValue& value);
 // Checks every parameter of `values` against the table and the rules that
 // tie several together (spp x (bounces + 1); the backend's and the traversal
-// variant's requirements, trace/variants.json); throws wbvh::Error.
+// variant's requirements, params/variants.json); throws wbvh::Error.
 void check_parameters(const RunParameters& values);
 // A variant's requirements on `values` and that it has kernels in their
 // language (else ExitCode::kUnsupported); throws wbvh::Error naming the flags.

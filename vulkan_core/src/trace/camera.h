@@ -2,7 +2,7 @@
 #include <array>
 
 #include "scene/views.h"
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 namespace wbvh {
 

@@ -1,6 +1,6 @@
 #include "trace/embree_tracer.h"
 
-#include "bvh/config.h"
+#include "params/build_config.h"
 
 #include <cmath>
 #include <limits>

@@ -6,7 +6,7 @@
 #include "scene/views.h"
 #include "trace/embree_scene.h"
 #include "trace/render_result.h"
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 namespace wbvh {
 

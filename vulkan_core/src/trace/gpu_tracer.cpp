@@ -160,7 +160,7 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
   // The ray query kernels take only the workgroup: the rest is the wide BVH's.
   const std::vector<std::uint32_t> traversal =
       ray_query ? stage : traversal_specialization(config_, arity, fetch_threshold_);
-  // The variant's kernels (trace/variants.json), with the shader clock where the device has one.
+  // The variant's kernels (params/variants.json), with the shader clock where the device has one.
   const Variant& variant = tracing_variant(run_parameters(config_, arity, ray_query));
   auto kernel = [&](const char* stage) { return variant.kernel_name(config_.language, stage, shader_clock_); };
   const std::uint32_t push = sizeof(gpu::TracePush);

@@ -9,9 +9,9 @@
 #include "device/pipeline.h"
 #include "device/timestamps.h"
 #include "scene/views.h"
-#include "trace/dispatch_size.h"
+#include "device/dispatch_size.h"
 #include "trace/render_result.h"
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 namespace wbvh {
 

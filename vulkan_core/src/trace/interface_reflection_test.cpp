@@ -21,7 +21,7 @@
 
 #include "common/layout.h"
 #include "device/embedded_shaders.h"
-#include "trace/variants.h"
+#include "params/variants.h"
 
 namespace wbvh {
 namespace {
@@ -226,7 +226,7 @@ TEST(InterfaceReflection, SpecializationIdsAreTheHeaders) {
 }
 
 // The kernels' own default stack size is the registry's for their variant and
-// language (one source: src/trace/variants.json), though the host specializes it.
+// language (one source: src/params/variants.json), though the host specializes it.
 TEST(InterfaceReflection, StackSizeDefaultsAreTheRegistrys) {
   std::size_t checked = 0;
   for (const Variant& v : variants()) {

@@ -6,7 +6,7 @@
 #include "common/error.h"
 #include "nodes/cwbvh.h"
 #include "nodes/quantize.h"
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 namespace wbvh {
 namespace {
@@ -21,7 +21,7 @@ struct HostEncoding {
   nlohmann::ordered_json json;
 };
 
-// The encoders trace/variants.json names (nodes/).
+// The encoders params/variants.json names (nodes/).
 const std::map<std::string, std::function<HostEncoding(const WideBvh&)>>& encoders() {
   static const std::map<std::string, std::function<HostEncoding(const WideBvh&)>> table{
       {"cwbvh", [](const WideBvh& wide) {

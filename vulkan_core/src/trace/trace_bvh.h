@@ -7,19 +7,19 @@
 #include <vector>
 
 #include "bvh/bvh.h"
-#include "bvh/config.h"
+#include "params/build_config.h"
 #include "bvh/device_build.h"
 #include "bvh/stats.h"
 #include "device/buffer.h"
 #include "device/context.h"
 #include "device/pipeline.h"
 #include "scene/mesh.h"
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 namespace wbvh {
 
 // Nodes a traversal variant reads in place of the build's own, encoded on the
-// host from the downloaded wide BVH by its encoder (trace/variants.json
+// host from the downloaded wide BVH by its encoder (params/variants.json
 // "encoder"), with the triangles in the order its hits index.
 struct EncodedNodes {
   Buffer nodes, triangles;
@@ -53,7 +53,7 @@ struct TraceBvh {
 // The node encodings traces need beside the build's own nodes.
 struct NodeEncodings {
   bool quantized = false;
-  std::set<std::string> encoders;  // of trace/variants.json
+  std::set<std::string> encoders;  // of params/variants.json
   void add(const TraceConfig& config);  // what the traversal of `config` reads
 };
 NodeEncodings encodings_for(const TraceConfig& config);

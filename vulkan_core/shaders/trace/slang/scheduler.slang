@@ -9,7 +9,7 @@
 // specialization constant picks the instantiation of trace_launch when the
 // pipeline is created (trace_launch_any_arity).
 // The variant's traversal (traversal.slang, ...): generated in the variant's
-// own search path (CMakeLists.txt, src/trace/variants.json).
+// own search path (CMakeLists.txt, src/params/variants.json).
 __exported import traversal_variant;
 __exported import clock;
 

@@ -2,7 +2,7 @@
 // persistent threads, the twin of trace/traverse_kernel.glsl (same bindings,
 // push constants and specialization constants; see scheduler.slang). The
 // generated stubs of every variant with Slang kernels call it, with and
-// without the shader clock (CMakeLists.txt, src/trace/variants.json).
+// without the shader clock (CMakeLists.txt, src/params/variants.json).
 __exported import scheduler;
 
 void traverse_kernel_main<Clock : IShaderClock>(uint local_index) {

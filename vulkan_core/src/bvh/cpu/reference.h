@@ -3,7 +3,7 @@
 #include <span>
 
 #include "bvh/bvh.h"
-#include "bvh/config.h"
+#include "params/build_config.h"
 #include "common/layout.h"
 
 namespace wbvh::cpu {

@@ -1,6 +1,6 @@
 #pragma once
 // The variant registry: every traversal variant (--traversal) and backend
-// (--backend) once, declared in trace/variants.json, which CMake reads too to
+// (--backend) once, declared in params/variants.json, which CMake reads too to
 // generate the trace kernels' stubs. The parameter table takes its choices and
 // rules from here, the tracer its kernels, the BVH preparation its node
 // encoding, run and verify its stack; none of them branches on a name.

@@ -1,4 +1,4 @@
-#include "trace/variants.h"
+#include "params/variants.h"
 
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-#include "trace/trace_config.h"
+#include "params/trace_config.h"
 
 #include <algorithm>
 #include <charconv>

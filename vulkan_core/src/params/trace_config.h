@@ -6,32 +6,10 @@
 #include "common/error.h"
 
 #include "device/context.h"
-#include "trace/variants.h"
+#include "params/enum_names.h"
+#include "params/variants.h"
 
 namespace wbvh {
-
-// An enumeration's names, declared once beside it: to_string, the
-// *_from_string parsers and the parameter table's choices all read them.
-template <typename E>
-struct EnumName {
-  E value;
-  const char* name;
-};
-template <typename E, std::size_t N>
-std::vector<std::string> enum_names(const EnumName<E> (&names)[N]) {
-  std::vector<std::string> result;
-  for (const EnumName<E>& n : names) result.emplace_back(n.name);
-  return result;
-}
-template <typename E, std::size_t N>
-std::string enum_name(const EnumName<E> (&names)[N], E value) {
-  for (const EnumName<E>& n : names)
-    if (n.value == value) return n.name;
-  return "";
-}
-// Throws wbvh::Error ("unknown WHAT NAME") for a name not in `names`.
-template <typename E, std::size_t N>
-E enum_value(const EnumName<E> (&names)[N], const std::string& name, const char* what);
 
 // separated: one dispatch per stage per bounce (generate, traverse, shade);
 // single: one persistent dispatch runs every stage of a view.
@@ -80,14 +58,14 @@ struct TraceConfig {
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
   std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant
-  std::string traversal = "sorting_network";  // a traversal variant (trace/variants.json): its kernels
+  std::string traversal = "sorting_network";  // a traversal variant (params/variants.json): its kernels
 
   std::uint32_t launches() const { return spp * (bounces + 1); }
   std::uint32_t pixels() const { return resolution.x * resolution.y; }
 };
 
 // Traversal stack entries per ray: stack_size, or the traversal variant's
-// default for the language (trace/variants.json).
+// default for the language (params/variants.json).
 std::uint32_t effective_stack_size(const TraceConfig& config);
 // Bytes of one stack entry of the config's traversal variant.
 std::uint32_t stack_entry_bytes(const TraceConfig& config);
@@ -103,13 +81,6 @@ void check_workgroup_supported(const Context& context, Extent2 workgroup);
 // The paper fetches rays when fewer than 20 of 32 lanes are busy; the same
 // fraction of the device's subgroup (at least 1), unless the user chose.
 std::uint32_t effective_fetch_threshold(const TraceConfig& config, std::uint32_t subgroup_size);
-
-template <typename E, std::size_t N>
-E enum_value(const EnumName<E> (&names)[N], const std::string& name, const char* what) {
-  for (const EnumName<E>& n : names)
-    if (name == n.name) return n.value;
-  throw Error(std::string("unknown ") + what + " " + name);
-}
 
 // Constants of the path tracer both backends share.
 inline constexpr float kAlbedo = 0.7f;

@@ -1,4 +1,4 @@
-#include "trace/variants.h"
+#include "params/variants.h"
 
 #include <cctype>
 
@@ -6,7 +6,7 @@
 
 namespace wbvh {
 
-// trace/variants.json as CMake embedded it (variants_declaration.cpp).
+// params/variants.json as CMake embedded it (variants_declaration.cpp).
 extern const char kVariantsDeclaration[];
 
 namespace {
@@ -21,7 +21,7 @@ std::vector<Variant> parse() {
     variant.help = v.at("help").get<std::string>();
     if (!v.at("kernel").is_null()) variant.kernel = v.at("kernel").get<std::string>();
     if (variant.kernel && variant.kernel->find("{stage}") == std::string::npos)
-      throw Error("internal: trace/variants.json: " + variant.name + "'s kernel pattern lacks {stage}");
+      throw Error("internal: params/variants.json: " + variant.name + "'s kernel pattern lacks {stage}");
     variant.kernels = v.at("kernels").get<std::map<std::string, std::string>>();
     variant.scheduler = v.at("scheduler").get<bool>();
     if (v.contains("traced_by")) variant.traced_by = v.at("traced_by").get<std::string>();

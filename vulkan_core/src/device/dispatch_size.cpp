@@ -1,4 +1,4 @@
-#include "trace/dispatch_size.h"
+#include "device/dispatch_size.h"
 
 #include <algorithm>
 #include <cstdlib>

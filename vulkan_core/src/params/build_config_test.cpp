@@ -1,4 +1,4 @@
-#include "bvh/config.h"
+#include "params/build_config.h"
 
 #include <gtest/gtest.h>
 
