@@ -212,7 +212,8 @@ def add_regress_command(commands: argparse._SubParsersAction) -> None:
 
 
 def _regress(args: argparse.Namespace) -> int:
-    from harness.regress import CoreRemeasurer, check, print_regression, write_baseline
+    from harness.regress.check import check, print_regression, write_baseline
+    from harness.regress.remeasure import CoreRemeasurer
 
     try:
         if args.write_baseline:

@@ -20,7 +20,7 @@ from rich.console import Console
 from harness.config import ConfigError, expand, load_config
 from harness.config.runs import Run, keyed
 from harness.core_parameters import CORE_PARAMETERS, Parameter
-from harness.regress import compare
+from harness.regress.check import compare
 from harness.results_query import load_results
 from harness.runner import Task, execute, find_wbvh, verify_agreement, wbvh_command
 from harness.scenes.scene_cache import prepare

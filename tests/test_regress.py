@@ -12,8 +12,9 @@ import pytest
 
 from rich.console import Console
 
-from harness.regress import (REMEASURE_ROUNDS, SPEED_FLOOR, CoreRemeasurer, RemeasureError, compare,
-                             reproduced_drop)
+from harness.regress.check import compare
+from harness.regress.remeasure import CoreRemeasurer
+from harness.regress.speed import REMEASURE_ROUNDS, SPEED_FLOOR, RemeasureError, reproduced_drop
 from harness.results_query import load_results, pooled_mrps
 
 REPO = Path(__file__).resolve().parent.parent

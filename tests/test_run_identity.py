@@ -13,7 +13,7 @@ from rich.console import Console
 
 from harness.config import expand, load_config
 from harness.config.runs import keyed
-from harness.regress import compare, print_regression
+from harness.regress.check import compare, print_regression
 from harness.results_query import VIEWS_SHA256, load_results
 from harness.sweep import SweepOptions, run_sweep
 
