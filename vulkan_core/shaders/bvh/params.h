@@ -28,15 +28,24 @@ struct MortonParams {
   uint count;
 };
 
-// LSD radix sort: each invocation owns a chunk of `chunk_size` consecutive
-// elements; counts are stored digit-major: counts[digit * chunks + chunk].
-// (A stable sort has one result, so the chunk size never changes the BVH.)
+// LSD radix sort (bvh/radix_sort.h), 8 bits a pass, in blocks of
+// consecutive keys whose digit counts are stored digit-major:
+// counts[digit * blocks + block]. GPUs: a block is a workgroup's tile of
+// WBVH_RADIX_TILE keys, WBVH_RADIX_ITEMS per invocation, and the scatter
+// keeps a 16-bit count per (subgroup, digit) in shared memory, for
+// subgroups of at least WBVH_RADIX_MIN_SUBGROUP lanes. CPU drivers: a block
+// is one invocation's chunk of `chunk_size` keys. (A stable sort has one
+// result, so the block shape never changes the BVH.)
 #define WBVH_RADIX_BITS 8u
 #define WBVH_RADIX_DIGITS 256u
+#define WBVH_RADIX_WORKGROUP 128u
+#define WBVH_RADIX_ITEMS 16u
+#define WBVH_RADIX_TILE (WBVH_RADIX_WORKGROUP * WBVH_RADIX_ITEMS)
+#define WBVH_RADIX_MIN_SUBGROUP 4u
 struct RadixParams {
   uint count;
-  uint chunks;
-  uint chunk_size;
+  uint blocks;
+  uint chunk_size;  // chunks only
   uint shift;
 };
 

@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "bvh/params.h"
+#include "bvh/radix_sort.h"
 #include "bvh/scan.h"
 #include "common/error.h"
 #include "common/statistics.h"
@@ -166,12 +167,8 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   StageTimer timer(context, result);
   auto groups = [&](std::uint64_t invocations) { return groups_for(context, invocations); };
 
-  // Long chunks suit CPU drivers (few, sequential invocations); GPUs want
-  // many invocations.
-  const uint chunk_size = cpu_driver ? 1024 : 64;
-  const uint chunks = (n + chunk_size - 1) / chunk_size;
-  Scanner scanner(context, cache, WBVH_RADIX_DIGITS * chunks);
-  Buffer totals(context, 4 * 4, "scan totals");
+  RadixSort sort(context, cache, n, options.radix_shape);
+  result.radix_shape = sort.shape();
   Buffer triangles(context, std::uint64_t(n) * sizeof(gpu::Triangle), "triangles");
   triangles.upload(input);
 
@@ -200,32 +197,15 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   commands.barrier();
   timer.mark(commands, "morton");
 
-  // 3. Stable LSD radix sort of (code, index), 8 bits a pass; 30-bit codes
-  // take four passes, ending back in the *_a buffers. Unsorted codes are
-  // kept for the tests.
+  // 3. Stable radix sort of (code, index), ending back in the *_a buffers.
+  // Unsorted codes are kept for the tests.
   std::optional<Buffer> unsorted;
   if (options.keep_intermediates) {
     unsorted.emplace(context, std::uint64_t(n) * 4, "unsorted morton codes");
     commands.copy(codes_a, *unsorted, std::uint64_t(n) * 4);
   }
-  Buffer radix_counts(context, std::uint64_t(WBVH_RADIX_DIGITS) * chunks * 4, "radix counts");
-  const auto gc = groups(chunks);
-  for (uint pass = 0; pass < 4; ++pass) {
-    const bool even = pass % 2 == 0;
-    const Buffer& keys_in = even ? codes_a : codes_b;
-    const Buffer& keys_out = even ? codes_b : codes_a;
-    const Buffer& values_in = even ? order_a : order_b;
-    const Buffer& values_out = even ? order_b : order_a;
-    const gpu::RadixParams radix{n, chunks, chunk_size, pass * WBVH_RADIX_BITS};
-    commands.dispatch(pipelines.get<gpu::RadixParams>("bvh/radix_histogram", 2), {&keys_in, &radix_counts}, radix,
-                      gc.x, gc.y);
-    commands.barrier();
-    scanner.record(commands, radix_counts, WBVH_RADIX_DIGITS * chunks, totals, 0);
-    commands.barrier();
-    commands.dispatch(pipelines.get<gpu::RadixParams>("bvh/radix_scatter", 5),
-                      {&keys_in, &values_in, &keys_out, &values_out, &radix_counts}, radix, gc.x, gc.y);
-    commands.barrier();
-  }
+  sort.record(commands, codes_a, order_a, codes_b, order_b, n);
+  commands.barrier();
   timer.mark(commands, "sort");
 
   // 4. Binary BVH and its leaf collapse (bvh/README.md, step 4): PLOC++
@@ -456,14 +436,14 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
 }
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
                        const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
-                       DeviceLoop loop) {
+                       DeviceLoop loop, RadixShape radix_shape) {
   BuildTiming timing;
   std::optional<DeviceBuildResult> last;
   for (std::uint32_t b = 0; b <= warm_builds; ++b) {
     last.reset();  // its buffers go before the next build's
     const auto start = std::chrono::steady_clock::now();
     last.emplace(build_on_device(context, pipelines, triangles, config,
-                                 {.keep_intermediates = keep_intermediates && b == warm_builds, .loop = loop}));
+                                 {.keep_intermediates = keep_intermediates && b == warm_builds, .loop = loop, .radix_shape = radix_shape}));
     const double host_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (b == 0) {
       timing.cold_host_ms = host_ms;

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "bvh/bvh.h"
+#include "bvh/radix_sort.h"
 #include "bvh/config.h"
 #include "device/buffer.h"
 #include "device/context.h"
@@ -55,6 +56,7 @@ struct DeviceBuildResult {
   std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
   std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
   DeviceLoop loop = DeviceLoop::kAuto;  // the one the build ran (never kAuto)
+  RadixShape radix_shape = RadixShape::kAuto;  // the sort's (never kAuto)
   std::map<std::string, PersistentDispatch> persistent;  // kPersistent: "ploc" (PLOC++ builds of N > 1), "widen"
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
@@ -68,6 +70,7 @@ struct DeviceBuildResult {
 struct DeviceBuildOptions {
   bool keep_intermediates = false;
   DeviceLoop loop = DeviceLoop::kAuto;
+  RadixShape radix_shape = RadixShape::kAuto;
   // The recorded loop's batches, iterations and levels per submission (0:
   // the defaults); tests make them small to run several.
   std::uint32_t batch_iterations = 0, batch_levels = 0;
@@ -94,7 +97,7 @@ struct TimedBuild {
 };
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
                        const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
-                       DeviceLoop loop = DeviceLoop::kAuto);
+                       DeviceLoop loop = DeviceLoop::kAuto, RadixShape radix_shape = RadixShape::kAuto);
 DeviceLoop device_loop_from_string(const std::string& name);  // throws wbvh::Error
 
 }  // namespace wbvh

@@ -127,6 +127,20 @@ TEST_F(DeviceBuild, EqualsCpuReferenceAt100kTriangles) {
   run_every_config(test::random_triangles(100000, 100), "random100k");
 }
 
+// The build's sort in both shapes (auto picks one per device type).
+TEST_F(DeviceBuild, BothRadixShapesEqualCpuReference) {
+  const auto triangles = test::random_triangles(30000, 30);
+  const BuildConfig config;
+  const auto cpu = cpu::build(triangles, config);
+  for (RadixShape shape : {RadixShape::kTiles, RadixShape::kChunks}) {
+    const auto device =
+        build_on_device(*context_, *pipelines_, triangles, config, {.keep_intermediates = true, .radix_shape = shape});
+    EXPECT_EQ(device.radix_shape, shape);
+    expect_equal(device, cpu, "radix shape " + to_string(shape));
+    EXPECT_EQ(device.activity.at("total").host_syncs, 2u);
+  }
+}
+
 TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {
   const auto triangles = test::random_triangles(5000, 5);
   BuildConfig config;

@@ -32,6 +32,7 @@ struct Options {
   std::string inject_fault;
   std::uint32_t repeat = 1;
   std::string device_loop = "auto";
+  std::string radix_shape = "auto";
   std::vector<std::string> compare;
 };
 
@@ -60,6 +61,11 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                  "(dispatches per iteration, recorded ahead) or auto (recorded on CPU drivers, else persistent)")
       ->check(CLI::IsMember({"auto", "persistent", "recorded"}))
       ->capture_default_str();
+  sub.add_option("--radix-shape", o->radix_shape,
+                 "How the radix sort splits the keys: tiles (a workgroup per tile, subgroup ballots), chunks (an "
+                 "invocation per chunk) or auto (chunks on CPU drivers, else tiles)")
+      ->check(CLI::IsMember({"auto", "tiles", "chunks"}))
+      ->capture_default_str();
   sub.add_option("--repeat", o->repeat, "Timed builds after one warm-up build (which compiles the kernels)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -79,7 +85,7 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     // With --repeat 1 and nothing to compare, the only build is the cold one.
     const std::uint32_t warm = o->repeat > 1 || !o->compare.empty() ? o->repeat : 0;
     TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true,
-                                   device_loop_from_string(o->device_loop));
+                                   device_loop_from_string(o->device_loop), radix_shape_from_string(o->radix_shape));
     DeviceBuildResult& result = timed.result;
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);

@@ -39,6 +39,7 @@ nlohmann::ordered_json build_json(const RunParameters& parameters, const DeviceB
   build["readbacks"] = readbacks;
   build["dispatches"] = dispatches;
   build["device_loop"] = to_string(result.loop);
+  build["radix_shape"] = to_string(result.radix_shape);
   for (const auto& [stage, d] : result.persistent)
     build["persistent"][stage] = {{"workgroups", d.workgroups}, {"discovered_workgroups", d.discovered}};
   build["stats"] = to_json(stats);

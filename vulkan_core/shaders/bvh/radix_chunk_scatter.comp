@@ -1,7 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Radix sort, pass part 2: each invocation moves its chunk's keys (in order,
-// so the sort is stable) to the offsets the digit-major scan gave it.
+// Radix sort for CPU drivers (bvh/radix_sort.h), pass part 2: each
+// invocation moves its chunk's keys (in order, so the sort is stable) to the
+// offsets the digit-major scan gave it.
 #include "bvh/common.glsl"
 
 layout(std430, binding = 0) readonly buffer KeysIn { uint keys_in[]; };
@@ -13,9 +14,9 @@ layout(push_constant) uniform Push { RadixParams p; };
 
 void main() {
   const uint chunk = global_index();
-  if (chunk >= p.chunks) return;
+  if (chunk >= p.blocks) return;
   uint next[WBVH_RADIX_DIGITS];
-  for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) next[d] = offsets[d * p.chunks + chunk];
+  for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) next[d] = offsets[d * p.blocks + chunk];
   const uint begin = chunk * p.chunk_size, end = min(begin + p.chunk_size, p.count);
   for (uint i = begin; i < end; ++i) {
     const uint key = keys_in[i];

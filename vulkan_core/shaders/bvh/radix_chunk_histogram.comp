@@ -1,7 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Radix sort, pass part 1: each invocation counts the digits of its chunk of
-// `chunk_size` consecutive keys, stored digit-major for the scan.
+// Radix sort for CPU drivers (bvh/radix_sort.h), pass part 1: each
+// invocation counts the digits of its chunk of `chunk_size` consecutive keys
+// in a private histogram, stored digit-major for the scan.
 #include "bvh/common.glsl"
 
 layout(std430, binding = 0) readonly buffer Keys { uint keys[]; };
@@ -10,10 +11,10 @@ layout(push_constant) uniform Push { RadixParams p; };
 
 void main() {
   const uint chunk = global_index();
-  if (chunk >= p.chunks) return;
+  if (chunk >= p.blocks) return;
   uint histogram[WBVH_RADIX_DIGITS];
   for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) histogram[d] = 0u;
   const uint begin = chunk * p.chunk_size, end = min(begin + p.chunk_size, p.count);
   for (uint i = begin; i < end; ++i) ++histogram[(keys[i] >> p.shift) & (WBVH_RADIX_DIGITS - 1u)];
-  for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) counts[d * p.chunks + chunk] = histogram[d];
+  for (uint d = 0; d < WBVH_RADIX_DIGITS; ++d) counts[d * p.blocks + chunk] = histogram[d];
 }
