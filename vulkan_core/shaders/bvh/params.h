@@ -9,6 +9,14 @@ namespace wbvh::gpu {
 using uint = std::uint32_t;
 #endif
 
+// Specialization constants of the build kernels (constant_id; the host's
+// PipelineDesc.specialization lists them in id order) and the defaults the
+// shaders declare, which are BuildConfig's (bvh/config.h).
+#define WBVH_SPEC_PLOC_RADIUS 0u  // bvh/ploc_nearest.glsl (ploc.comp, ploc_iteration.comp)
+#define WBVH_SPEC_WIDEN_ARITY 0u  // bvh/widen.glsl (widen.comp, widen_level.comp)
+#define WBVH_DEFAULT_PLOC_RADIUS 16u
+#define WBVH_DEFAULT_ARITY 4u
+
 // Workgroup size of every build kernel (one invocation per element unless
 // a shader says otherwise); dispatches beyond the X limit wrap into Y.
 #define WBVH_BUILD_WORKGROUP 256u
@@ -95,7 +103,7 @@ struct LeafParams {
 // PLOC++ in one persistent dispatch (ploc.comp: the list split evenly over
 // the participants' lanes, a stripe each) or two dispatches per iteration
 // recorded ahead (ploc_iteration.comp: stripes of `stripe`); the
-// radius is their specialization constant 0.
+// radius is their specialization constant WBVH_SPEC_PLOC_RADIUS.
 #define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
   uint count;  // N: the first list's clusters

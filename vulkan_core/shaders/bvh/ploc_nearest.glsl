@@ -9,7 +9,7 @@
 // reference's order (candidates by increasing position, the first taken,
 // then any strictly better one), NaN areas included. The includer declares
 // the buffers `clusters`, `nodes` and `nearest`.
-layout(constant_id = 0) const uint kRadius = 16u;
+layout(constant_id = WBVH_SPEC_PLOC_RADIUS) const uint kRadius = WBVH_DEFAULT_PLOC_RADIUS;
 
 // Past the end of the list: the last box again (see the forward candidates).
 void load_box(uint list, uint count, uint position, out vec3 lo, out vec3 hi) {

@@ -2,7 +2,7 @@
 // widen.comp (persistent) and widen_level.comp (a dispatch per level).
 // The includer defines WBVH_GLOBALS_BINDING (6) and includes
 // bvh/common.glsl first.
-layout(constant_id = 0) const uint kArity = 4u;
+layout(constant_id = WBVH_SPEC_WIDEN_ARITY) const uint kArity = WBVH_DEFAULT_ARITY;
 #define kNodeWords (kWideHeaderWords + kArity * kWideChildWords)
 
 layout(std430, binding = 0) readonly buffer Nodes { uvec4 nodes[]; };

@@ -2,6 +2,8 @@
 #include <cstdint>
 #include <string>
 
+#include "bvh/params.h"  // the defaults the build kernels declare
+
 namespace wbvh {
 
 enum class Builder { kPloc, kLbvh };
@@ -10,10 +12,10 @@ enum class Builder { kPloc, kLbvh };
 // are in the parameter table (params/parameters.h).
 struct BuildConfig {
   Builder builder = Builder::kPloc;
-  std::uint32_t arity = 4;          // 2, 4, 6 or 8
+  std::uint32_t arity = WBVH_DEFAULT_ARITY;  // 2, 4, 6 or 8
   float ct = 2.0f;                  // SAH traversal cost c_t (leaf collapse)
   float ci = 2.0f;                  // SAH intersection cost c_i per triangle
-  std::uint32_t ploc_radius = 16;   // PLOC++ search radius r
+  std::uint32_t ploc_radius = WBVH_DEFAULT_PLOC_RADIUS;  // PLOC++ search radius r
   std::uint32_t max_leaf_size = 15; // at most 15: the leaf reference has 4 count bits
 
   bool operator==(const BuildConfig&) const = default;

@@ -110,6 +110,10 @@ std::uint64_t globals_bytes(std::uint32_t workgroups) {
   return (WBVH_PG_LOOKBACK + std::uint64_t(workgroups) * WBVH_PG_LOOKBACK_WORDS) * 4;
 }
 
+// Each build kernel has one specialization constant, id 0: the one-value
+// lists below.
+static_assert(WBVH_SPEC_PLOC_RADIUS == 0 && WBVH_SPEC_WIDEN_ARITY == 0);
+
 // Iterations (levels) recorded per submission by the recorded loops: real
 // meshes take 48-70 PLOC++ iterations and 12-20 levels, so one batch
 // usually suffices; the host checks and records more where not.
