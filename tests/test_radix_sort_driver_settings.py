@@ -1,5 +1,6 @@
-"""The device radix sort against std::stable_sort (the gtest RadixSortTest.*)
-under every CPU driver setting the suite uses: lavapipe with 1, 2 and 4
+"""The device radix sort against std::stable_sort (the gtest RadixSortTest.*),
+and the build with each sort shape against the CPU reference, under every
+CPU driver setting the suite uses: lavapipe with 1, 2 and 4
 threads and subgroups of 4, 8 and 16 lanes, the widths its ballots and
 shared subgroup counts depend on. LP_* are read when the driver loads, so
 each setting is a process of its own."""
@@ -17,7 +18,7 @@ def test_radix_sort_equals_stable_sort(wbvh, threads, vector_width):
     if not tests.exists():
         pytest.fail(f"the core's tests {tests} are missing: run `make build`")
     env = {**os.environ, "LP_NUM_THREADS": str(threads), "LP_NATIVE_VECTOR_WIDTH": str(vector_width)}
-    result = subprocess.run([str(tests), "--gtest_filter=RadixSortTest.*"], capture_output=True, text=True,
+    result = subprocess.run([str(tests), "--gtest_filter=RadixSortTest.*:DeviceBuild.BothRadixShapesEqualCpuReference"], capture_output=True, text=True,
                             timeout=600, env=env)
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
-    assert "[  PASSED  ] 4 tests" in result.stdout, result.stdout[-2000:]
+    assert "[  PASSED  ] 5 tests" in result.stdout, result.stdout[-2000:]
