@@ -3,14 +3,17 @@
 #extension GL_KHR_shader_subgroup_ballot : require
 #extension GL_KHR_shader_subgroup_shuffle : require
 #extension GL_EXT_control_flow_attributes : require
-// Radix sort for GPUs (bvh/radix_sort.h), pass part 2: each workgroup moves its tile's keys to the
-// offsets the digit-major scan gave the tile, stably. Each subgroup owns a
+// Radix sort for GPUs (bvh/radix_sort.h), pass part 2: each workgroup moves
+// its tile's keys to the offsets the digit-major scan gave the tile, stably.
+// Each subgroup owns a
 // contiguous run of the tile and reads it in rows of its width (coalesced);
 // lanes with the same digit in a row find each other with ballots (the
 // multisplit of Onesweep, Adinets & Merrill 2022), the lowest of them adds
 // their count to the subgroup's count of that digit, and each lane's rank
 // is that count before the row plus its peers in lower lanes. An exclusive
-// scan over the subgroups, per digit, then orders the runs.
+// scan over the subgroups, per digit, then orders the runs. The runs tile
+// the workgroup's keys only if its subgroups are full (the host checks that
+// the subgroup size divides the workgroup; drivers fill subgroups then).
 #define WBVH_WORKGROUP WBVH_RADIX_WORKGROUP
 #include "bvh/common.glsl"
 
