@@ -9,20 +9,20 @@ namespace wbvh::gpu {
 using uint = std::uint32_t;
 #endif
 
+// Specialization constants of the build kernels (constant_id; the host's
+// PipelineDesc.specialization lists them in id order) and the defaults the
+// shaders declare, which are BuildConfig's (params/build_config.h).
+#define WBVH_SPEC_PLOC_RADIUS 0u  // bvh/ploc_nearest.glsl (ploc.comp, ploc_iteration.comp)
+#define WBVH_SPEC_WIDEN_ARITY 0u  // bvh/widen.glsl (widen.comp, widen_level.comp)
+#define WBVH_DEFAULT_PLOC_RADIUS 16u
+#define WBVH_DEFAULT_ARITY 4u
+
 // Workgroup size of every build kernel (one invocation per element unless
 // a shader says otherwise); dispatches beyond the X limit wrap into Y.
 #define WBVH_BUILD_WORKGROUP 256u
 // Kernels whose invocations each walk a stripe of elements (PLOC++) have
 // few invocations: small workgroups still spread them over CPU threads.
 #define WBVH_STRIPE_WORKGROUP 32u
-
-// Specialization constants of the build kernels: a kernel has at most one, the
-// first entry of the host's PipelineDesc.specialization; its default is the
-// build's default (BuildConfig reads the same macros).
-#define WBVH_SPEC_PLOC_RADIUS 0     // ploc*.comp: the PLOC++ search radius r
-#define WBVH_SPEC_WIDEN_ARITY 0     // widen*.comp: the wide tree's arity
-#define WBVH_DEFAULT_PLOC_RADIUS 16u
-#define WBVH_DEFAULT_ARITY 4u
 
 struct CountParams {  // kernels that only need an element count
   uint count;
@@ -36,15 +36,24 @@ struct MortonParams {
   uint count;
 };
 
-// LSD radix sort: each invocation owns a chunk of `chunk_size` consecutive
-// elements; counts are stored digit-major: counts[digit * chunks + chunk].
-// (A stable sort has one result, so the chunk size never changes the BVH.)
+// LSD radix sort (bvh/radix_sort.h), 8 bits a pass, in blocks of
+// consecutive keys whose digit counts are stored digit-major:
+// counts[digit * blocks + block]. GPUs: a block is a workgroup's tile of
+// WBVH_RADIX_TILE keys, WBVH_RADIX_ITEMS per invocation, and the scatter
+// keeps a 16-bit count per (subgroup, digit) in shared memory, for
+// subgroups of at least WBVH_RADIX_MIN_SUBGROUP lanes. CPU drivers: a block
+// is one invocation's chunk of `chunk_size` keys. (A stable sort has one
+// result, so the block shape never changes the BVH.)
 #define WBVH_RADIX_BITS 8u
 #define WBVH_RADIX_DIGITS 256u
+#define WBVH_RADIX_WORKGROUP 128u
+#define WBVH_RADIX_ITEMS 16u
+#define WBVH_RADIX_TILE (WBVH_RADIX_WORKGROUP * WBVH_RADIX_ITEMS)
+#define WBVH_RADIX_MIN_SUBGROUP 4u
 struct RadixParams {
   uint count;
-  uint chunks;
-  uint chunk_size;
+  uint blocks;
+  uint chunk_size;  // chunks only
   uint shift;
 };
 
@@ -94,7 +103,7 @@ struct LeafParams {
 // PLOC++ in one persistent dispatch (ploc.comp: the list split evenly over
 // the participants' lanes, a stripe each) or two dispatches per iteration
 // recorded ahead (ploc_iteration.comp: stripes of `stripe`); the
-// radius is their specialization constant 0.
+// radius is their specialization constant WBVH_SPEC_PLOC_RADIUS.
 #define WBVH_PLOC_MAX_RADIUS 64u
 struct PlocParams {
   uint count;  // N: the first list's clusters
