@@ -29,7 +29,7 @@ ENVIRONMENT_COLUMNS = tuple(f"{MACHINE}_before_{name.lower()}" for name in RESUL
 TOOL_TIMEOUT_S = 20.0
 # nvidia-smi --query-gpu fields, in the order of our keys; the clocks-event reasons were
 # named clocks_throttle_reasons before driver 535 (the older name is tried when the newer fails).
-NVIDIA_FIELDS = {"index": "index", "name": "name", "sm_mhz": "clocks.sm", "mem_mhz": "clocks.mem",
+NVIDIA_FIELDS = {"index": "index", "name": "name", "uuid": "uuid", "pci_bus": "pci.bus_id", "sm_mhz": "clocks.sm", "mem_mhz": "clocks.mem",
                  "sm_application_mhz": "clocks.applications.graphics",
                  "mem_application_mhz": "clocks.applications.memory", "sm_max_mhz": "clocks.max.sm",
                  "mem_max_mhz": "clocks.max.mem", "clock_control": "clocks_event_reasons.active"}
@@ -74,7 +74,7 @@ def _nvidia_gpus(executable: str) -> list[dict[str, Any]]:
         if len(values) != len(fields):
             raise ValueError(f"expected {len(fields)} fields, got {line!r}")
         gpu = {key: _reading(value) for key, value in zip(NVIDIA_FIELDS, values)}
-        gpu["index"], gpu["name"] = int(values[0]), values[1]
+        gpu["index"], gpu["name"], gpu["uuid"], gpu["pci_bus"] = int(values[0]), values[1], values[2], values[3]
         reasons = gpu["clock_control"]
         gpu["clocks_locked"] = (None if not isinstance(reasons, str) or not reasons.startswith("0x")
                                 else bool(int(reasons, 16) & NVIDIA_USER_DEFINED_CLOCKS))
@@ -83,11 +83,15 @@ def _nvidia_gpus(executable: str) -> list[dict[str, Any]]:
 
 
 def _amd_gpus(executable: str) -> list[dict[str, Any]]:
-    cards = json.loads(_output([executable, "--showclocks", "--showperflevel", "--showproductname", "--json"]))
+    cards = json.loads(_output([executable, "--showclocks", "--showperflevel", "--showproductname", "--showbus",
+                                "--json"]))
     gpus = []
     for card, fields in sorted((name, fields) for name, fields in cards.items() if name.startswith("card")):
         level = _field(fields, r"^performance level")
+        # rocm-smi's unique ID is not the Vulkan deviceUUID (RADV derives that from the PCI
+        # address): AMD GPUs are matched by their PCI bus.
         gpus.append({"index": int(card.removeprefix("card")), "name": _field(fields, r"^card (series|model)") or card,
+                     "uuid": None, "pci_bus": _field(fields, r"^pci bus"),
                      "sm_mhz": _mhz(_field(fields, r"^sclk clock speed")),
                      "mem_mhz": _mhz(_field(fields, r"^mclk clock speed")),
                      "sm_application_mhz": None, "mem_application_mhz": None, "sm_max_mhz": None, "mem_max_mhz": None,
@@ -172,21 +176,54 @@ def _one_line(error: BaseException) -> str:
     return " ".join(f"{error} {stderr or ''}".split())
 
 
-def run_columns(machine: Mapping[str, Any], device_name: str, device_type: str) -> dict[str, Any]:
+def run_columns(machine: Mapping[str, Any], device: Mapping[str, Any]) -> dict[str, Any]:
     """The results columns of a run's `machine` block: machine_before_* and machine_after_*,
-    the CPU's keys and, on a GPU device, the clocks of the GPU named as the device (the
-    first the tool lists where none is; machine_*_gpu_named_alike counts GPUs of that name,
-    where several are the clocks are the first's)."""
+    the CPU's keys and, on a GPU device, the clocks of the SMI record that is the run's
+    device (the core's `device` block): the one with its deviceUUID (NVIDIA's is the GPU
+    UUID), else its PCI bus (machine_*_gpu_matched_by says which). Never by name: two
+    cards of one model are named alike. Where no record matches, machine_*_gpu_unavailable
+    says so and no GPU's clocks are taken."""
     columns = {}
     for when in ("before", "after"):
         state = dict(machine[when])
         gpus = state.pop("gpus", None) or []
         columns.update({f"{MACHINE}_{when}_{key}": value for key, value in state.items()})
-        if device_type == "cpu" or not gpus:
+        if device.get("type") == "cpu" or not gpus:
             continue
-        named = [gpu for gpu in gpus if gpu["name"] == device_name]
-        gpu = (named or gpus)[0]
+        gpu, matched_by = matching_gpu(gpus, device)
+        if gpu is None:
+            columns[f"{MACHINE}_{when}_gpu_unavailable"] = (
+                f"no {state.get('gpu_tool')} record is the device (uuid {device.get('uuid')}, "
+                f"pci bus {device.get('pci_bus')}): {len(gpus)} GPUs listed, none with its UUID or PCI bus")
+            continue
         columns.update({f"{MACHINE}_{when}_gpu_name": gpu["name"], f"{MACHINE}_{when}_gpu_index": gpu["index"],
-                        f"{MACHINE}_{when}_gpu_named_alike": len(named),
+                        f"{MACHINE}_{when}_gpu_matched_by": matched_by,
                         **{f"{MACHINE}_{when}_gpu_{key}": gpu[key] for key in GPU_KEYS}})
     return columns
+
+
+def matching_gpu(gpus: list[Mapping[str, Any]], device: Mapping[str, Any]) -> tuple[Mapping[str, Any] | None, str]:
+    """The SMI record of the device and what matched ("uuid" or "pci_bus"), or (None, "")."""
+    uuid, bus = normalized_uuid(device.get("uuid")), normalized_bus(device.get("pci_bus"))
+    for key, wanted, normalize in (("uuid", uuid, normalized_uuid), ("pci_bus", bus, normalized_bus)):
+        if wanted is not None:
+            for gpu in gpus:
+                if normalize(gpu.get(key)) == wanted:
+                    return gpu, key
+    return None, ""
+
+
+def normalized_uuid(text: Any) -> str | None:
+    """32 lowercase hex digits from 'GPU-xxxxxxxx-...' (nvidia-smi) or 'xxxxxxxx-...' (wbvh info)."""
+    if not isinstance(text, str):
+        return None
+    digits = text.removeprefix("GPU-").replace("-", "").lower()
+    return digits if re.fullmatch(r"[0-9a-f]{32}", digits) else None
+
+
+def normalized_bus(text: Any) -> tuple[int, int, int, int] | None:
+    """(domain, bus, device, function) from '00000000:01:00.0' (nvidia-smi), '0000:03:00.0'
+    (rocm-smi, wbvh info)."""
+    match = re.fullmatch(r"\s*([0-9a-fA-F]+):([0-9a-fA-F]+):([0-9a-fA-F]+)\.([0-9a-fA-F])\s*", text or "") \
+        if isinstance(text, str) else None
+    return tuple(int(part, 16) for part in match.groups()) if match else None  # type: ignore[return-value]

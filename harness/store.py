@@ -38,8 +38,8 @@ import pyarrow.parquet as pq
 from rich.markup import escape
 
 from harness.atomic_files import atomic_write
-from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, DEVICE_NAME,
-                                 DEVICE_TYPE, IMAGE_PATH, IMAGES, PIPELINE, PIPELINE_COMPILE, RAY_KINDS, RAYS, SAMPLES,
+from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO,
+                                 IMAGE_PATH, IMAGES, PIPELINE, PIPELINE_COMPILE, RAY_KINDS, RAYS, SAMPLES,
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
                                  VIEWS, RENDERS_PER_SAMPLE)
 from harness.machine_state import MACHINE, run_columns
@@ -120,7 +120,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **(_flat(PIPELINE_COMPILE, document[PIPELINE_COMPILE]) if PIPELINE_COMPILE in document else {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)
         # The harness's own too (runner.execute); a document without it is from before it was recorded.
-        **(run_columns(document[MACHINE], device.get(DEVICE_NAME), device.get(DEVICE_TYPE))
+        **(run_columns(document[MACHINE], document.get(DEVICE) or {})
            if MACHINE in document else {}),
         **_provenance_columns(outcome, provenance),
     }

@@ -15,7 +15,7 @@ import pytest
 
 from harness.config import expand, load_config
 from harness.config.runs import keyed
-from harness.machine_state import MACHINE, cpu_state, record
+from harness.machine_state import MACHINE, cpu_state, record, run_columns
 from harness.report.setup_section import machine_warnings, setup_table
 from harness.runner import Outcome, Status, Task, execute
 from harness.scenes.scene_cache import prepare
@@ -68,7 +68,13 @@ def nvidia_smi(tmp_path):
 
 def gpu_line(sm: int, mem: int = 2619, reasons: str = "0x0000000000000002", index: int = 0, name: str = H100,
              application: str = "1755") -> str:
-    return f"{index}, {name}, {sm}, {mem}, {application}, 2619, 1980, 2619, {reasons}"
+    return f"{index}, {name}, {gpu_uuid(index)}, 00000000:{index + 1:02X}:00.0, {sm}, {mem}, {application}, 2619, 1980, " \
+           f"2619, {reasons}"
+
+
+def gpu_uuid(index: int) -> str:
+    """A GPU's UUID as nvidia-smi prints it (the run's device's is index 0's)."""
+    return f"GPU-{index:08x}-aaaa-bbbb-cccc-ddddeeeeffff"
 
 
 def test_nvidia_smi_clocks_and_their_lock_are_read_without_root(nvidia_smi):
@@ -76,13 +82,30 @@ def test_nvidia_smi_clocks_and_their_lock_are_read_without_root(nvidia_smi):
     state = record({"PATH": path})
     assert state["gpu_tool"] == "nvidia-smi"
     locked, idle = state["gpus"]
-    assert locked == {"index": 0, "name": H100, "sm_mhz": 1755.0, "mem_mhz": 2619.0, "sm_application_mhz": 1755.0,
+    assert locked == {"index": 0, "name": H100, "uuid": gpu_uuid(0), "pci_bus": "00000000:01:00.0", "sm_mhz": 1755.0, "mem_mhz": 2619.0, "sm_application_mhz": 1755.0,
                       "mem_application_mhz": 2619.0, "sm_max_mhz": 1980.0, "mem_max_mhz": 2619.0,
                       "clock_control": "0x0000000000000002", "clocks_locked": True}
     # Idle and held by no user setting: not locked; a field the GPU lacks reads None.
     assert idle["index"] == 1 and idle["sm_mhz"] == 345.0 and idle["sm_application_mhz"] is None
     assert idle["clocks_locked"] is False
-    assert "clocks_event_reasons.active" in nvidia_smi.calls()[0][0]
+    assert "uuid,pci.bus_id," in nvidia_smi.calls()[0][0] and "clocks_event_reasons.active" in nvidia_smi.calls()[0][0]
+
+
+def test_the_run_gets_the_clocks_of_its_own_device_by_uuid_or_pci_bus_never_by_name(nvidia_smi):
+    # Two cards of one model: the name tells them apart nowhere; the device is the second.
+    path = nvidia_smi(readings=[[gpu_line(1755), gpu_line(1410, index=1)]])
+    machine = {when: record({"PATH": path}) for when in ("before", "after")}
+    second = {"name": H100, "type": "discrete_gpu", "uuid": gpu_uuid(1).removeprefix("GPU-"), "pci_bus": None}
+    columns = run_columns(machine, second)
+    assert columns["machine_before_gpu_index"] == 1 and columns["machine_before_gpu_sm_mhz"] == 1410.0
+    assert columns["machine_before_gpu_matched_by"] == "uuid"
+    by_bus = run_columns(machine, {**second, "uuid": "ffffffff-0000-0000-0000-000000000000", "pci_bus": "0000:02:00.0"})
+    assert by_bus["machine_after_gpu_index"] == 1 and by_bus["machine_after_gpu_matched_by"] == "pci_bus"
+    # Neither matches (another container's GPU, say): no card's clocks, and why.
+    lost = run_columns(machine, {**second, "uuid": "ffffffff-0000-0000-0000-000000000000", "pci_bus": "0000:09:00.0"})
+    assert "machine_before_gpu_sm_mhz" not in lost
+    assert lost["machine_before_gpu_unavailable"].startswith("no nvidia-smi record is the device (uuid ffffffff-")
+    assert "2 GPUs listed, none with its UUID or PCI bus" in lost["machine_before_gpu_unavailable"]
 
 
 def test_a_driver_before_535_is_asked_for_the_throttle_reasons(nvidia_smi):
@@ -105,14 +128,20 @@ def test_a_failing_or_missing_tool_is_recorded_not_raised(nvidia_smi, tmp_path):
 
 def test_rocm_smi_clocks_and_performance_level(tmp_path):
     answer = {"card0": {"sclk clock speed:": "(2482Mhz)", "mclk clock speed:": "(1249Mhz)",
-                        "Performance Level": "manual", "Card Series": "Navi 31 [Radeon RX 7900 XT/7900 XTX]"},
+                        "Performance Level": "manual", "Card Series": "Navi 31 [Radeon RX 7900 XT/7900 XTX]",
+                        "PCI Bus": "0000:03:00.0"},
               "card1": {"sclk clock speed:": "(500Mhz)", "mclk clock speed:": "(96Mhz)", "Performance Level": "auto",
-                        "Card Series": "Raphael"}, "system": {"Driver version": "6.8"}}
+                        "Card Series": "Raphael", "PCI Bus": "0000:7C:00.0"}, "system": {"Driver version": "6.8"}}
     fake_tool(tmp_path / "bin", "rocm-smi", f"import json\nprint(json.dumps({answer!r}))\n")
     gpus = record({"PATH": str(tmp_path / "bin")})["gpus"]
     assert [(g["index"], g["sm_mhz"], g["mem_mhz"], g["clock_control"], g["clocks_locked"]) for g in gpus] == [
         (0, 2482.0, 1249.0, "manual", True), (1, 500.0, 96.0, "auto", False)]
     assert gpus[0]["name"] == "Navi 31 [Radeon RX 7900 XT/7900 XTX]"
+    # RADV's deviceUUID is not rocm-smi's unique ID: the device is found by its PCI bus.
+    machine = {when: {"gpu_tool": "rocm-smi", "gpus": gpus} for when in ("before", "after")}
+    integrated = run_columns(machine, {"name": "AMD Radeon Graphics (RADV RAPHAEL_MENDOCINO)", "type": "integrated_gpu",
+                                       "uuid": "00000000-7c00-0000-0000-000000000000", "pci_bus": "0000:7c:00.0"})
+    assert integrated["machine_before_gpu_index"] == 1 and integrated["machine_before_gpu_matched_by"] == "pci_bus"
 
 
 def fake_root(tmp_path: Path, cpufreq: bool) -> Path:
@@ -188,7 +217,8 @@ def test_a_lavapipe_run_records_the_cpu_state_before_and_after(wbvh, tmp_path, m
 
 def gpu_document(machine: dict) -> dict:
     measured = {"rays": 4096, "ms": [2.0, 2.1, 2.2], "mrps": [4096 / (m * 1e3) for m in (2.0, 2.1, 2.2)]}
-    return {"schema_version": 1, "device": {"name": H100, "driver": "nvidia", "type": "discrete_gpu"},
+    return {"schema_version": 1, "device": {"name": H100, "driver": "nvidia", "type": "discrete_gpu",
+                                            "uuid": gpu_uuid(0).removeprefix("GPU-"), "pci_bus": "0000:01:00.0"},
             "scene": {"path": "s.ply", "sha256": "ab" * 32, "triangles": 2000},
             "trace": {"language": "glsl", "views": [{"view": "view0", "primary": measured}]}, MACHINE: machine}
 
@@ -217,7 +247,7 @@ def test_clocks_that_moved_or_were_not_locked_are_warned_about_with_the_count(nv
     assert list(runs["machine_before_gpu_sm_mhz"]) == [1755.0, 1755.0, 345.0]
     assert list(runs["machine_after_gpu_sm_mhz"]) == [1755.0, 1590.0, 1980.0]
     assert list(runs["machine_after_gpu_clocks_locked"]) == [True, True, False]
-    assert (runs["machine_before_gpu_named_alike"] == 1).all() and (runs["machine_before_gpu_index"] == 0).all()
+    assert (runs["machine_before_gpu_matched_by"] == "uuid").all() and (runs["machine_before_gpu_index"] == 0).all()
     warnings = machine_warnings(rows)
     assert f"{H100}: the GPU clocks moved between before and after 2 of 3 runs." in warnings
     assert any(warning.startswith(f"{H100}: the GPU clocks were not locked in 1 of 3 runs (the paper locked them")
