@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: install setup build test test-core test-python test-regress fuzz demo readme-images report baseline clean
+.PHONY: install setup build test gpu-check test-core test-python test-regress fuzz demo readme-images report baseline clean
 
 # System packages and the Python environment (idempotent).
 install:
@@ -99,3 +99,15 @@ bench-build: setup
 # Traversal benchmark: every arity and kernel mode vs Embree, same run (figures, not a test).
 bench-trace: setup
 	$(PYTHON) tools/bench_trace.py --wbvh $(WBVH)
+
+# The one check to run on a machine with a GPU (tools/gpu_check.py; not part of `make test`, CI
+# does not run it): build, wbvh info, selftest under validation, every variant against Embree,
+# the staged study of configs/gpu_check.yaml, Table 1, Table 5, Figure 5 and the PDF into
+# GPU_CHECK_OUT. On lavapipe: GPU_CHECK_TRIANGLES=20000 GPU_CHECK_RESOLUTION=96x96 GPU_CHECK_DEVICE_TYPE=cpu.
+GPU_CHECK_TRIANGLES ?= 1000000
+GPU_CHECK_RESOLUTION ?=
+GPU_CHECK_DEVICE_TYPE ?= discrete
+GPU_CHECK_OUT ?= results/gpu-check
+gpu-check: install
+	$(PYTHON) tools/gpu_check.py --triangles $(GPU_CHECK_TRIANGLES) --device-type $(GPU_CHECK_DEVICE_TYPE) \
+	  --out $(GPU_CHECK_OUT) $(if $(GPU_CHECK_RESOLUTION),--resolution $(GPU_CHECK_RESOLUTION))

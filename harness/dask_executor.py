@@ -3,12 +3,15 @@ task that asks for the worker's one GPU resource, so no two runs share a device 
 timed. Outcomes come back to the driver as they finish; the driver alone writes the store.
 
 A worker runs its own `wbvh` ($WBVH, build/wbvh or PATH where it started) on its own
-device ($WBVH_DEVICE, an index or name substring, else the core's choice), and keeps the
+device ($WBVH_DEVICE: on a machine of several GPUs each worker's deviceUUID, as `wbvh info`
+or nvidia-smi print it; else the core's choice), and keeps the
 scene files the driver ships it by sha256 in $WBVH_WORKER_CACHE. Before the first run the
 driver checks every worker: one whose wbvh differs from the driver's, reads another
 JSON schema, or runs with other values of the variables that change what a run measures
 (machine_state.RESULT_ENVIRONMENT, which the driver's run keys cover), is refused and runs
-nothing.
+nothing. So is a worker bound to the same GPU (by deviceUUID) as an earlier one: two
+workers would time their runs on one GPU at once (CPU devices are exempt: the local
+cluster's workers share lavapipe).
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from rich.markup import escape
 
 from harness.core_output import IMAGES, SCENE, TRACE
 from harness.hashing import sha256_file
-from harness.machine_state import environment_text, result_environment
+from harness.machine_state import environment_text, normalized_uuid, result_environment
 from harness.preflight import Device
 from harness.runner import ExecutorUnavailable, Outcome, Status, Task, execute, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
@@ -60,6 +63,8 @@ class WorkerInfo:
     schema_version: int
     device_index: int
     device_name: str
+    device_uuid: str | None
+    device_type: str | None
     environment: dict[str, str | None]  # the variables that change what a run measures (RESULT_ENVIRONMENT)
 
 
@@ -81,9 +86,12 @@ def describe_worker() -> dict[str, Any]:
     binary_sha256, schema_version = core_identity(wbvh)
     selector = os.environ.get(DEVICE_ENV)
     info = _core_json(wbvh, *(["--device", selector] if selector else []), "--json", "info")
+    if info.get("selected_device") is None:
+        raise RuntimeError(f"{DEVICE_ENV}={selector}: {info.get('selection_error', 'no device selected')}")
     device = info["devices"][info["selected_device"]]
     return {"wbvh": str(wbvh), "binary_sha256": binary_sha256, "schema_version": schema_version,
-            "device_index": device["index"], "device_name": device["name"], "environment": result_environment()}
+            "device_index": device["index"], "device_name": device["name"], "device_uuid": device.get("uuid"),
+            "device_type": device.get("type"), "environment": result_environment()}
 
 
 @dataclass(frozen=True)
@@ -96,9 +104,11 @@ class WorkerRun:
 
 
 @functools.cache
-def _device_index() -> int:
-    """This worker's device, found once per worker process."""
-    return describe_worker()["device_index"]
+def _device_selector() -> int | str:
+    """This worker's device, found once per worker process: its deviceUUID (the same device
+    whatever order the loader lists devices in), its index from a core that gives none."""
+    worker = describe_worker()
+    return worker["device_uuid"] or worker["device_index"]
 
 
 def dashboard_runs(dask_scheduler: Any) -> bool:
@@ -149,7 +159,7 @@ def run_on_worker(task: Task, ply_sha256: str, views_sha256: str) -> tuple[Worke
     files; images come back as bytes. Returns where it ran and the outcome, which reads as
     if the run had run on the driver (its run, scene and image paths)."""
     wbvh = find_wbvh(None)
-    device = _device_index()
+    device = _device_selector()
     cache = _worker_cache()
     scene = replace(task.scene, ply=cache / ply_sha256, views=cache / views_sha256)
     with tempfile.TemporaryDirectory(prefix="wbvh-images-") as images:
@@ -224,6 +234,7 @@ class DaskExecutor:
             raise ExecutorUnavailable(f"the Dask scheduler {address} has no workers; start them with: dask worker "
                                       f'{address} --resources "{GPU}=1" --nworkers 1')
         names = {address: str(worker["name"]) for address, worker in self._client.scheduler_info()["workers"].items()}
+        bound: dict[str, str] = {}  # a GPU's deviceUUID -> the worker that has it
         for address, answer in sorted(answers.items()):
             name = names.get(address, address)
             if isinstance(answer, BaseException):
@@ -243,7 +254,14 @@ class DaskExecutor:
                 self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): it runs with "
                                    f"{environment_text(worker.environment)}, the driver with "
                                    f"{environment_text(result_environment())}", highlight=False)
+            elif worker.device_type != "cpu" and worker.device_uuid in bound:
+                self.console.print(f"[red]refused[/] worker {escape(name)} ({address}): bound to the same GPU as "
+                                   f"worker {escape(bound[worker.device_uuid])} ({escape(worker.device_name)}, uuid "
+                                   f"{worker.device_uuid}): start one worker per GPU, each with {DEVICE_ENV} set "
+                                   "to its GPU's UUID (docs/several_machines.md)", highlight=False)
             else:
+                if worker.device_uuid is not None:
+                    bound[worker.device_uuid] = name
                 self.workers.append(worker)
         if not self.workers:
             raise ExecutorUnavailable("no worker passed the check: every worker's wbvh must be the driver's build")
@@ -252,13 +270,16 @@ class DaskExecutor:
 
     def devices(self) -> list[Device]:
         """The devices of the checked workers, each once."""
-        return list(dict.fromkeys(Device(worker.device_index, worker.device_name) for worker in self.workers))
+        return list(dict.fromkeys(Device(worker.device_index, worker.device_name, worker.device_type,
+                                         worker.device_uuid) for worker in self.workers))
 
     def _workers_for(self, device: int | str | None) -> list[str]:
         """The addresses of the checked workers that may run a run pinned to device: those
-        with that device index, or whose device name contains it (the core's rule)."""
+        with that device index or deviceUUID, or whose device name contains it (the core's rule)."""
+        uuid = normalized_uuid(device) if isinstance(device, str) else None
         return [w.address for w in self.workers
-                if device is None or (w.device_index == device if isinstance(device, int) else device in w.device_name)]
+                if device is None or (w.device_index == device if isinstance(device, int) else
+                                      normalized_uuid(w.device_uuid) == uuid if uuid else device in w.device_name)]
 
     def _ship_scenes(self, files: dict[str, Path]) -> None:
         """Copies to each checked worker the scene files (sha256 -> driver path) it lacks."""

@@ -10,6 +10,10 @@ run is refused whole (a ConfigError naming the key) and no run starts.
   this machine (`wbvh --json info`) or, with Dask, on a checked worker. A name that more
   than one different device contains is refused too: its runs would land on whichever
   the core or the scheduler takes first.
+- A config's `device_type:` is a device of that type being there (and each device it
+  selects being one): a sweep for a discrete GPU never runs on lavapipe because the GPU's
+  driver did not load. The refusal names the devices found and, here, the Vulkan drivers
+  that gave none (harness.vulkan_drivers).
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import json
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import yaml
 
@@ -25,6 +30,7 @@ from harness.config import ConfigError
 from harness.config.schema import LoadedConfig
 from harness.config.source import Problem, located, read_source
 from harness.core_parameters import TABLE_FILE
+from harness.machine_state import normalized_uuid
 
 CORE_TIMEOUT_S = 120
 
@@ -33,12 +39,22 @@ class CoreUnusable(Exception):
     """The core binary cannot describe itself, or is another build than the harness's table."""
 
 
+# A config's device_type -> the type `wbvh info` names.
+DEVICE_TYPES = {"discrete": "discrete_gpu", "integrated": "integrated_gpu", "cpu": "cpu"}
+
+
 @dataclass(frozen=True)
 class Device:
-    """A device the runs may be placed on: its index (as `--device` takes it) and name."""
+    """A device the runs may be placed on: its index (as `--device` takes it), name, type
+    (as `wbvh info` names it) and deviceUUID (None where its source does not say)."""
 
     index: int
     name: str
+    type: str | None = None
+    uuid: str | None = None
+
+    def text(self) -> str:
+        return self.name + (f" ({self.type}, uuid {self.uuid})" if self.type and self.uuid else "")
 
 
 def core_json(wbvh: Path, *arguments: str) -> dict:
@@ -59,7 +75,8 @@ def core_json(wbvh: Path, *arguments: str) -> dict:
 
 def local_devices(wbvh: Path) -> list[Device]:
     """The devices this machine's wbvh sees."""
-    return [Device(int(device["index"]), str(device["name"])) for device in core_json(wbvh, "info")["devices"]]
+    return [Device(int(device["index"]), str(device["name"]), device.get("type"), device.get("uuid"))
+            for device in core_json(wbvh, "info")["devices"]]
 
 
 def check_core_table(wbvh: Path) -> None:
@@ -87,30 +104,50 @@ def table_difference(wbvh: Path) -> str | None:
     return None
 
 
-def device_problems(loaded: LoadedConfig, devices: list[Device], where: str) -> list[Problem]:
+def device_problems(loaded: LoadedConfig, devices: list[Device], where: str,
+                    drivers: Callable[[], str] | None = None) -> list[Problem]:
     """The config's device selectors that select no device, or several different ones,
-    of the devices there are (where: whose they are, for the message)."""
+    of the devices there are (where: whose they are, for the message), and a device_type
+    that no device there, or a device selected, is not of. drivers(), where given, says
+    which Vulkan drivers gave no device; it is asked only where a device is missing."""
     config = loaded.config
     names = list(dict.fromkeys(device.name for device in devices))
-    present = f"{where}: {', '.join(names) or 'none'}"
+    present = f"{where}: {'; '.join(dict.fromkeys(device.text() for device in devices)) or 'none'}"
+    wanted = DEVICE_TYPES.get(config.device_type) if config.device_type else None
     problems = []
     selectors = [(("device",), config.device)] if config.device is not None else []
     if isinstance(config.devices, list):
         selectors += [(("devices", index), name) for index, name in enumerate(config.devices)]
     elif config.devices == "all" and not devices:
         problems.append(Problem(("devices",), f"no device to run on ({present})"))
+    if wanted and not any(device.type == wanted for device in devices):
+        problems.append(Problem(("device_type",), f"no {config.device_type} device ({present})"))
     for key, selector in selectors:
         if isinstance(selector, int):
-            if not any(device.index == selector for device in devices):
+            selected = [device for device in devices if device.index == selector]
+            if not selected:
                 indices = ", ".join(str(device.index) for device in devices) or "none"
                 problems.append(Problem(key, f"no device has index {selector} (indices {indices}; {present})"))
-            continue
-        matching = [name for name in names if selector in name]
-        if not matching:
-            problems.append(Problem(key, f"no device name contains {selector!r} ({present})"))
-        elif len(matching) > 1:
-            problems.append(Problem(key, f"{selector!r} is in the names of {len(matching)} different devices "
-                                         f"({', '.join(matching)}): give a part of the name that only one has"))
+        elif (uuid := normalized_uuid(selector)) is not None:
+            selected = [device for device in devices if normalized_uuid(device.uuid) == uuid]
+            if not selected:
+                problems.append(Problem(key, f"no device has the UUID {selector} ({present})"))
+        else:
+            matching = [name for name in names if selector in name]
+            selected = [device for device in devices if selector in device.name]
+            if not matching:
+                problems.append(Problem(key, f"no device name contains {selector!r} ({present})"))
+            elif len(matching) > 1:
+                problems.append(Problem(key, f"{selector!r} is in the names of {len(matching)} different devices "
+                                             f"({', '.join(matching)}): give a part of the name that only one has"))
+                continue
+        for device in selected[:1]:
+            if wanted and device.type != wanted:
+                problems.append(Problem(key, f"{selector!r} selects {device.name}, a {device.type} device, where "
+                                             f"device_type asks for {config.device_type}"))
+    if problems and drivers is not None:
+        report = drivers()
+        problems = [Problem(problem.path, f"{problem.message}; {report}", problem.line) for problem in problems]
     return problems
 
 

@@ -99,6 +99,7 @@ def core_command(wbvh: Path, task: Task, command: str, values: dict[str, Any], j
     flags the command takes), on the run's device and within its time limit."""
     run = task.run
     line = [str(wbvh)] + (["--device", str(run.device)] if run.device is not None else [])
+    line += ["--device-type", run.device_type] if run.device_type is not None else []
     line += ["--timeout-s", repr(float(run.timeout_s)), *(["--json"] if json_output else []), command,
              "--scene", str(task.scene.ply), "--views", str(task.scene.views), *wbvh_flags(values, command)]
     return line

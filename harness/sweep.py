@@ -24,7 +24,7 @@ from harness.config.runs import Run, expand, keyed
 from harness.config.schema import METHOD_PARAMETERS, LoadedConfig, Stage
 from harness.core_output import DEVICE_NAME
 from harness.hashing import sha256_file
-from harness.preflight import check_core_table, device_problems, local_devices, refuse
+from harness.preflight import DEVICE_TYPES, check_core_table, device_problems, local_devices, refuse
 from harness.results_query import (PICTURES_FILE, RUN_IDENTITY, read_pictures_file, read_study_file, resolve,
                                    results_file, study_records, with_identity_columns)
 from harness.runner import Executor, LocalExecutor, Outcome, Status, Task, core_command, find_wbvh
@@ -34,6 +34,7 @@ from harness.store import Provenance, ResultStore, flatten_run
 from harness.study import (STUDY_FILE, MixedDevices, StagePlan, choose_on_device, is_cpu_backend, method_values,
                            plan_stage, runs_core_traversal, stage_count, stage_parameter, study_record, study_reference,
                            write_study)
+from harness.vulkan_drivers import driver_report
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -120,12 +121,14 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
         if devices is not None:
             device_list, where = devices(), "the checked Dask workers' devices"
         else:
-            selects = config.device is not None or config.devices is not None
+            selects = config.device is not None or config.devices is not None or config.device_type is not None
             device_list, where = (local_devices(wbvh) if selects else []), "the devices here (wbvh info)"
-        problems = device_problems(loaded, device_list, where)
+        drivers = None if devices is not None else lambda: driver_report(wbvh)  # a worker's drivers are its own
+        problems = device_problems(loaded, device_list, where, drivers)
         if problems:
             raise refuse(loaded, problems)
-        names = list(dict.fromkeys(device.name for device in device_list))
+        names = list(dict.fromkeys(device.name for device in device_list
+                                   if config.device_type is None or device.type == DEVICE_TYPES[config.device_type]))
         with ResultStore(options.results_dir / config.name) as store:
             batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
             try:

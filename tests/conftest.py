@@ -14,6 +14,14 @@ from harness.core_parameters import TABLE_FILE
 
 REPO = Path(__file__).resolve().parent.parent
 
+# Every test runs the core on the CPU driver (lavapipe), whatever this machine's default
+# device is: exact counters, images and Embree agreement assume it (a GPU's approximate
+# divides and flushed denormals are no bugs). WBVH_DEVICE_TYPE reaches every wbvh the tests
+# start, those of their sweeps and Dask workers too; WBVH_DEVICE, which would point them
+# elsewhere, is cleared. Tests of device choice set their own (tests/test_device_choice.py).
+os.environ["WBVH_DEVICE_TYPE"] = "cpu"
+os.environ.pop("WBVH_DEVICE", None)
+
 
 @pytest.fixture(scope="session")
 def wbvh() -> Path:
@@ -41,7 +49,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
             parser.add_argument(parameter["flag"], action="store_true")
         else:
             parser.add_argument(parameter["flag"])
-    for flag in ("--device", "--timeout-s", "--scene", "--views", "--image-dir"):
+    for flag in ("--device", "--device-type", "--timeout-s", "--scene", "--views", "--image-dir"):
         parser.add_argument(flag)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("command")

@@ -5,8 +5,6 @@ import re
 import subprocess
 import time
 
-import pytest
-
 
 def run(wbvh, *args, timeout=60):
     return subprocess.run([str(wbvh), *args], capture_output=True, text=True, timeout=timeout)
@@ -38,12 +36,11 @@ def test_info_json_matches_vulkaninfo(wbvh):
     assert selected["subgroup_size"] > 0 and selected["max_workgroup_invocations"] >= 128
 
 
-def test_default_device_is_lavapipe_from_mesa_25(wbvh):
+def test_the_tests_device_is_lavapipe_from_mesa_25(wbvh):
+    # The tests pin the CPU driver (conftest.py: WBVH_DEVICE_TYPE=cpu), also where a GPU is the default.
     doc = json.loads(run(wbvh, "info", "--json").stdout)
     device = doc["devices"][doc["selected_device"]]
-    if device["type"] != "cpu":
-        pytest.skip("a GPU is present: the default device is not lavapipe")
-    assert device["driver"] == "llvmpipe"
+    assert device["type"] == "cpu" and device["driver"] == "llvmpipe"
     mesa = re.search(r"Mesa (\d+)\.", device["driver_info"])
     assert mesa and int(mesa.group(1)) >= 25, device["driver_info"]
 

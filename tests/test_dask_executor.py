@@ -160,3 +160,43 @@ def test_devices_repeat_the_study_on_each_device(tmp_path):
     path.write_text(yaml.safe_dump({**config, "devices": ["GPU A"], "device": 0}))
     with pytest.raises(ConfigError, match="device and devices exclude each other"):
         load_config(path)
+
+
+class _AnsweringClient:
+    """A Dask client whose workers answer describe_worker with the given answers."""
+
+    def __init__(self, answers: dict[str, dict]):
+        self.answers = answers
+
+    def run(self, function, on_error=None):
+        return self.answers
+
+    def scheduler_info(self):
+        return {"workers": {address: {"name": address.rsplit(":", 1)[-1]} for address in self.answers}}
+
+
+def test_two_workers_bound_to_one_gpu_are_refused_and_runs_go_by_uuid(wbvh):
+    from harness.dask_executor import core_identity
+    from harness.machine_state import result_environment
+
+    binary_sha256, schema_version = core_identity(wbvh)
+    h100 = {"wbvh": str(wbvh), "binary_sha256": binary_sha256, "schema_version": schema_version,
+            "device_index": 0, "device_name": "NVIDIA H100 80GB HBM3", "device_type": "discrete_gpu",
+            "device_uuid": "0aa1b2c3-0000-1111-2222-333344445555", "environment": result_environment()}
+    other = {**h100, "device_index": 1, "device_uuid": "0aa1b2c3-0000-1111-2222-666677778888"}
+    output = io.StringIO()
+    executor = DaskExecutor(wbvh, "tcp://nowhere:8786", Console(file=output, width=400))
+    executor._client = _AnsweringClient({"tcp://a:1": h100, "tcp://a:2": h100, "tcp://a:3": other})
+    executor._check_workers()
+    assert [worker.address for worker in executor.workers] == ["tcp://a:1", "tcp://a:3"]
+    assert ("refused worker 2 (tcp://a:2): bound to the same GPU as worker 1 (NVIDIA H100 80GB HBM3, uuid "
+            "0aa1b2c3-0000-1111-2222-333344445555)") in output.getvalue()
+    # A run pinned by UUID (nvidia-smi's spelling) goes to that GPU's worker only; by name, to both.
+    assert executor._workers_for("GPU-0AA1B2C3-0000-1111-2222-666677778888") == ["tcp://a:3"]
+    assert executor._workers_for("H100") == ["tcp://a:1", "tcp://a:3"]
+    # Workers sharing the CPU driver (the local cluster's) are not refused.
+    cpu = {**h100, "device_type": "cpu", "device_name": "llvmpipe"}
+    executor.workers = []
+    executor._client = _AnsweringClient({"tcp://b:1": cpu, "tcp://b:2": cpu})
+    executor._check_workers()
+    assert len(executor.workers) == 2

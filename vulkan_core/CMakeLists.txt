@@ -248,7 +248,7 @@ enable_testing()
 file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS src/*_test.cpp tests/*_test.cpp)
 add_executable(wbvh_tests ${TEST_SOURCES})
 set_target_properties(wbvh_tests PROPERTIES UNITY_BUILD OFF)
-target_link_libraries(wbvh_tests PRIVATE wbvh_core GTest::gtest_main SPIRV-Tools-static)
+target_link_libraries(wbvh_tests PRIVATE wbvh_core GTest::gtest SPIRV-Tools-static)
 target_include_directories(wbvh_tests PRIVATE ${SPIRV_HEADERS_INCLUDE_DIR})
 target_compile_definitions(wbvh_tests PRIVATE WBVH_BINARY="$<TARGET_FILE:wbvh>"
                                               WBVH_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")

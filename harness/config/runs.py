@@ -50,6 +50,9 @@ class Run:
     views_sha256: str | None = None  # set by keyed: the content of the views file the core reads
     min_sample_ms: int = 0
     build_repeat: int = 3
+    # The config's device_type, as --device-type: the core refuses a device of another type.
+    # Not part of the run key: a constraint on the device, which the key names already.
+    device_type: str | None = None
 
     def columns(self) -> dict[str, Any]:
         """The run's identity as flat table columns."""
@@ -90,7 +93,7 @@ def expand(loaded: LoadedConfig) -> list[Run]:
                                resolution=tuple(config.resolution), spp=config.spp, bounces=config.bounces,
                                repetitions=config.repetitions, device=config.device, timeout_s=config.timeout_s,
                                verify=config.verify, min_sample_ms=config.min_sample_ms,
-                               build_repeat=config.build_repeat)
+                               build_repeat=config.build_repeat, device_type=config.device_type)
                     runs.append(Run(**run))
     return runs
 

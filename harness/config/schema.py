@@ -291,7 +291,11 @@ class Config(BaseModel):
     resolution: Resolution = [1920, 1080]
     spp: _render_setting("spp") = 15  # type: ignore[valid-type]
     bounces: _render_setting("bounces") = 8  # type: ignore[valid-type]
-    device: Annotated[int, Field(ge=0)] | str | None = None  # index or name substring; None: the core picks
+    # index, deviceUUID (as `wbvh info` or nvidia-smi print it) or name substring; None: the core picks
+    device: Annotated[int, Field(ge=0)] | str | None = None
+    # Only a device of this type: a sweep refuses to start without one (naming the devices and the
+    # Vulkan drivers that gave none), and every run passes it to the core (--device-type). None: any.
+    device_type: Literal["discrete", "integrated", "cpu"] | None = None
     # The devices to run the whole study on, each by a substring of its name (`wbvh info --json`; with
     # --executor dask, each worker's device), or all: once on every device there is. None: on one device.
     devices: Annotated[list[Annotated[str, Field(min_length=1)]], Field(min_length=1)] | Literal["all"] | None = None

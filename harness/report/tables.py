@@ -8,8 +8,9 @@ workgroup 32x2, c_t = c_i = 2, where measured)."""
 
 from __future__ import annotations
 
+import functools
 import json
-import re
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -26,14 +27,11 @@ from harness.results_query import (RUN_IDENTITY, Settings, Study, configuration_
 from harness.study import best_value, pick_best, relative_to_scene_best
 
 ALARM_BELOW = 0.9  # Table 3: the paper's red values
-# Statistic names of VK_KHR_pipeline_executable_properties differ by driver (NVIDIA,
-# RADV's VGPRs and LDS, ANV's scratch and workgroup memory); the largest over a
-# pipeline's executables counts.
-RESOURCE_STATISTICS = {
-    "registers": re.compile(r"register|^vgprs?$", re.IGNORECASE),
-    "local_bytes": re.compile(r"local memory|scratch|private memory", re.IGNORECASE),
-    "shared_bytes": re.compile(r"shared memory|\blds\b|workgroup memory", re.IGNORECASE),
-}
+# Table 1's columns from each driver's statistic names (VK_KHR_pipeline_executable_properties),
+# with the source of every name; the statistics it does not map are shown raw.
+STATISTICS_FILE = Path(__file__).with_name("pipeline_statistics.json")
+RESOURCE_COLUMNS = ("registers", "local_bytes", "shared_bytes")
+OTHER_STATISTICS = "other_statistics"
 NOT_REPORTED = "not reported by this driver"
 NO_EXTENSION = "not reported: the driver lacks VK_KHR_pipeline_executable_properties"
 CPU_REFERENCE = "CPU reference (Embree)"
@@ -70,19 +68,20 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
         if resources is not None:
             measured.append({"source": run["source"], "method": run["method"], "kernel": run["kernel"],
                              "workgroup": run["workgroup"], **resources})
-    ours = pd.DataFrame(measured, columns=["source", "method", "kernel", "workgroup", *RESOURCE_STATISTICS])
+    shown_columns = [*RESOURCE_COLUMNS, OTHER_STATISTICS]
+    ours = pd.DataFrame(measured, columns=["source", "method", "kernel", "workgroup", *shown_columns])
     shown = []
     for (source, method, kernel), rows in ours.groupby(["source", "method", "kernel"], sort=False):
         at_reference = rows[rows["workgroup"] == reference[(source, method)]["workgroup"]]
-        base = at_reference[list(RESOURCE_STATISTICS)].to_numpy()
-        differs = [len(base) == 0 or not np.array_equal(values, base[0], equal_nan=True)
-                   for values in rows[list(RESOURCE_STATISTICS)].to_numpy()]
+        base = [tuple(map(str, values)) for values in at_reference[shown_columns].to_numpy()]
+        differs = [not base or tuple(map(str, values)) != base[0] for values in rows[shown_columns].to_numpy()]
         shown.append(pd.concat([at_reference, rows[differs]]).drop_duplicates())
     data = pd.concat([*shown, _paper_rows(paper_resources(), frame)], ignore_index=True)
     data = _ordered(data, frame, ["kernel", "workgroup"], key={"kernel": {"single": 0, "separated": 1}.get,
                                                                "workgroup": workgroup_order(data["workgroup"]).index})
     rows = [Row(cells(row.method, row.kernel, row.workgroup, row.source,
-                      *(_integer(getattr(row, name)) for name in RESOURCE_STATISTICS)),
+                      *(_resource(getattr(row, name)) for name in RESOURCE_COLUMNS),
+                      _resource(getattr(row, OTHER_STATISTICS, None))),
                 paper=row.source == PAPER_SOURCE) for row in data.itertuples()]
     for source in sources(frame):
         if source in set(ours["source"]):
@@ -96,21 +95,25 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
         ran = ran[[row.workgroup == reference[(source, row.method)]["workgroup"] for row in ran.itertuples()]]
         for row in _ordered(ran, frame, ["kernel"], key={"kernel": {"single": 0, "separated": 1}.get}).itertuples():
             if row.backend == "embree":
-                rows.append(Row((*cells(row.method, "—", "—", source), Cell(f"{CPU_REFERENCE}: no shader", colspan=3))))
+                rows.append(Row((*cells(row.method, "—", "—", source), Cell(f"{CPU_REFERENCE}: no shader", colspan=4))))
             elif row.backend == DRIVER_BACKEND:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
-                                 Cell(f"{why} (the driver traverses: no stack of ours)", colspan=3))))
+                                 Cell(f"{why} (the driver traverses: no stack of ours)", colspan=4))))
             else:
                 rows.append(Row((*cells(row.method, row.kernel, row.workgroup, source),
-                                 Cell(f"{why} ({_stack_text(row)})", colspan=3))))
+                                 Cell(f"{why} ({_stack_text(row)})", colspan=4))))
     return Table(
         "Table 1",
-        "Shader usage of registers, local and shared memory of the traversal shader, gathered via the "
-        "Pipeline Executable Properties extension (`VK_KHR_pipeline_executable_properties`; the statistic names "
-        "differ by driver, the largest value over a pipeline's executables is shown). At each method's reference "
-        "workgroup size, and at another size only where the numbers differ. "
+        "Shader usage of registers, local and shared memory of the traversal shader the timed runs used, gathered "
+        "via the Pipeline Executable Properties extension (`VK_KHR_pipeline_executable_properties`). The statistic "
+        "names differ by driver: each column takes only the names mapped for the run's driver in "
+        "`harness/report/pipeline_statistics.json` (from the drivers' sources)"
+        + _statistics_units(set(ours["source"]), frame) + "; every other statistic is listed as the driver "
+        "names it under Other statistics (where a pipeline has several executables, their values are joined by /). "
+        "At each method's reference workgroup size, and at another size only where the numbers differ. "
         + settings_caption(frame, studies, None),
-        ("Method", "Kernel", "Workgroup", "Source", "Registers", "Local memory (bytes)", "Shared memory (bytes)"),
+        ("Method", "Kernel", "Workgroup", "Source", "Registers", "Local memory (bytes)", "Shared memory (bytes)",
+         "Other statistics"),
         tuple(rows), labels=4, merged=2)
 
 
@@ -273,21 +276,73 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
          "Primary rays (MRps)", "Secondary rays (MRps)"), tuple(rows), labels=3, merged=2)
 
 
-def pipeline_resources(run: pd.Series) -> dict[str, float] | None:
+@functools.cache
+def statistic_names() -> dict[str, dict[str, dict]]:
+    """driverName -> {statistic name -> {column, unit}} from STATISTICS_FILE."""
+    drivers = json.loads(STATISTICS_FILE.read_text())["drivers"]
+    return {name: driver["statistics"] for driver in drivers.values() for name in driver["driver_names"]}
+
+
+def pipeline_resources(run: pd.Series) -> dict[str, float | str] | None:
     """Registers, local and shared memory of the run's traversal pipeline from the
-    store's pipeline columns; None where the driver reports no statistics."""
+    store's pipeline columns, by the names mapped for its driver (NaN where it reports
+    none of them), and every other statistic as the driver names it (other_statistics);
+    None where the driver reports no statistics. Several executables' values join by /."""
     if not is_true(run.get(PIPELINE_AVAILABLE)):
         return None
     executables = [executable for column, value in run.items()
                    if str(column).startswith(f"{PIPELINE_PIPELINES}_") and isinstance(value, str)
                    for executable in json.loads(value)]
-    resources = {}
-    for name, pattern in RESOURCE_STATISTICS.items():
-        found = [float(value) for executable in executables
-                 for statistic, value in executable.get("statistics", {}).items()
-                 if pattern.search(statistic) and isinstance(value, (int, float)) and not isinstance(value, bool)]
-        resources[name] = max(found) if found else float("nan")
+    mapped = statistic_names().get(str(run.get(DEVICE_DRIVER)), {})
+    values: dict[str, list[str]] = {column: [] for column in RESOURCE_COLUMNS}
+    other: dict[str, list[str]] = {}
+    for executable in executables:
+        for statistic, value in executable.get("statistics", {}).items():
+            text = _statistic_text(value)
+            if statistic in mapped:
+                values[mapped[statistic]["column"]].append(text)
+            else:
+                other.setdefault(statistic, []).append(text)
+    resources: dict[str, float | str] = {}
+    for column, found in values.items():
+        distinct = list(dict.fromkeys(found))
+        resources[column] = float("nan") if not distinct else float(distinct[0]) if len(distinct) == 1 and \
+            _is_number(distinct[0]) else " / ".join(distinct)
+    resources[OTHER_STATISTICS] = "; ".join(f"{name} {' / '.join(dict.fromkeys(texts))}"
+                                            for name, texts in other.items()) or float("nan")
     return resources
+
+
+def _statistic_text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _resource(value) -> str:
+    """A Table 1 cell: a count as an integer, joined values as they are, — where none."""
+    if isinstance(value, str):
+        return value
+    return _integer(value) if value is not None else "—"
+
+
+def _statistics_units(measured_sources: set[str], frame: pd.DataFrame) -> str:
+    """' (radv: VGPRs: VGPRs allocated per subgroup, ...)' for the drivers of the sources with statistics."""
+    drivers = dict.fromkeys(frame[frame["source"].isin(measured_sources)][DEVICE_DRIVER].dropna().astype(str))
+    parts = [f"{driver}: " + ", ".join(f"{name} ({entry['unit']})" for name, entry in statistic_names()[driver].items())
+             for driver in drivers if statistic_names().get(driver)]
+    unmapped = [driver for driver in drivers if not statistic_names().get(driver)]
+    text = "; ".join(parts) + ("; " if parts and unmapped else "") + (
+        f"none mapped for {', '.join(unmapped)}" if unmapped else "")
+    return f" ({text})" if text else ""
 
 
 def settings_caption(frame: pd.DataFrame, studies: Sequence[Study], parameter: str | None) -> str:

@@ -1,11 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cctype>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "common/error.h"
 #include "device/commands.h"
 #include "device/context.h"
+#include "device/info.h"
 #include "device/pipeline.h"
 #include "device/timestamps.h"
 
@@ -71,6 +75,54 @@ TEST(Device, SelectsByIndexAndNameAndRejectsUnknown) {
             select_device(devices, std::string(props.deviceName)));
   EXPECT_THROW(select_device(devices, "no-such-device-name"), std::exception);
   EXPECT_THROW(select_device(devices, "99"), std::exception);
+  vkDestroyInstance(instance, nullptr);
+}
+
+std::string error_of(const std::vector<VkPhysicalDevice>& devices, const std::string& selector,
+                     const std::string& type) {
+  try {
+    select_device(devices, selector, type);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Device, SelectsByUuidInEitherSpellingAndRefusesOtherTypes) {
+  VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
+  VkInstance instance = create_instance(false, &messenger);
+  const auto devices = enumerate_devices(instance);
+  const std::uint32_t last = static_cast<std::uint32_t>(devices.size() - 1);
+  const DeviceIdentity identity = device_identity(devices[last]);
+  ASSERT_EQ(identity.uuid.size(), 36u);
+  std::string nvidia_smi = "GPU-" + identity.uuid;  // nvidia-smi's spelling, upper case
+  std::transform(nvidia_smi.begin() + 4, nvidia_smi.end(), nvidia_smi.begin() + 4,
+                 [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+  std::string undashed = identity.uuid;
+  undashed.erase(std::remove(undashed.begin(), undashed.end(), '-'), undashed.end());
+  for (const std::string& selector : {identity.uuid, nvidia_smi, undashed})
+    EXPECT_EQ(select_device(devices, selector), last) << selector;
+  // The device's own type selects it; a UUID no device has, and a type no device has, are
+  // refused with the list of the devices present (no fallback to another device).
+  const std::string own_type = identity.type == "cpu" ? "cpu" : identity.type.substr(0, identity.type.find('_'));
+  EXPECT_EQ(select_device(devices, identity.uuid, own_type), last);
+  const std::string unknown = error_of(devices, "00000000-0000-0000-0000-000000000000", "");
+  EXPECT_NE(unknown.find("no device has that UUID (present: [0] "), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find(identity.uuid), std::string::npos) << unknown;
+  std::string absent;
+  for (const char* type : kDeviceTypes) {
+    const std::string name = type == std::string("cpu") ? "cpu" : std::string(type) + "_gpu";
+    bool present = false;
+    for (const auto& device : devices) present = present || device_identity(device).type == name;
+    if (!present) absent = type;
+  }
+  ASSERT_FALSE(absent.empty()) << "every device type is present: nothing to refuse";
+  const std::string refused = error_of(devices, "", absent);
+  EXPECT_NE(refused.find("--device-type " + absent + ": no device of that type (present: "), std::string::npos)
+      << refused;
+  const std::string mismatched = error_of(devices, std::to_string(last), absent);
+  EXPECT_NE(mismatched.find("not the " + absent + " device asked for"), std::string::npos) << mismatched;
+  EXPECT_NE(error_of(devices, "", "gpu").find("not a device type"), std::string::npos);
   vkDestroyInstance(instance, nullptr);
 }
 

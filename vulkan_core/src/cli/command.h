@@ -8,7 +8,8 @@ namespace wbvh::cli {
 
 // Options every subcommand shares (device choice, validation, fence timeout).
 struct GlobalOptions {
-  std::string device;      // index or name substring; empty = best device
+  std::string device;      // index, deviceUUID or name substring; empty = best device ($WBVH_DEVICE)
+  std::string device_type; // discrete, integrated, virtual or cpu; empty = any ($WBVH_DEVICE_TYPE)
   bool validate = false;   // enable VK_LAYER_KHRONOS_validation; errors fail the run
   double timeout_s = 120;  // every fence wait
   bool json = false;       // one JSON document on stdout

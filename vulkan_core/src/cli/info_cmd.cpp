@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "cli/command.h"
+#include "common/error.h"
 #include "common/json_output.h"
 #include "device/context.h"
 #include "device/info.h"
@@ -16,6 +17,9 @@ void print_text(const nlohmann::ordered_json& d, bool is_default) {
   std::printf("    vendor %s (0x%04x), type %s, Vulkan %s\n", d["vendor"].get<std::string>().c_str(),
               d["vendor_id"].get<unsigned>(), d["type"].get<std::string>().c_str(),
               d["api_version"].get<std::string>().c_str());
+  std::printf("    uuid %s, driver uuid %s, pci %s\n", d["uuid"].get<std::string>().c_str(),
+              d["driver_uuid"].get<std::string>().c_str(),
+              d["pci_bus"].is_null() ? "unknown (no VK_EXT_pci_bus_info)" : d["pci_bus"].get<std::string>().c_str());
   std::printf("    driver %s: %s\n", d["driver"].get<std::string>().c_str(),
               d["driver_info"].get<std::string>().c_str());
   const auto& sc = d["subgroup_size_control"];
@@ -41,14 +45,25 @@ CommandAction setup(CLI::App&, GlobalOptions& global) {
     VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
     VkInstance instance = create_instance(false, &messenger);
     const auto devices = enumerate_devices(instance);
-    const std::uint32_t chosen = select_device(devices, global.device);
+    // A listing is still printed where the selection (--device, --device-type or their
+    // variables) matches nothing: selected_device is then null and selection_error says why.
+    nlohmann::ordered_json chosen = nullptr;
+    std::string selection_error;
+    try {
+      chosen = select_device(devices, global.device, global.device_type);
+    } catch (const Error& e) {
+      selection_error = e.what();
+    }
     nlohmann::ordered_json list = nlohmann::ordered_json::array();
     for (std::uint32_t i = 0; i < devices.size(); ++i) list.push_back(describe_device(devices[i], i));
     vkDestroyInstance(instance, nullptr);
     if (global.json) {
-      emit_json({{"selected_device", chosen}, {"devices", list}});
+      nlohmann::ordered_json document{{"selected_device", chosen}, {"devices", list}};
+      if (!selection_error.empty()) document["selection_error"] = selection_error;
+      emit_json(document);
     } else {
       for (const auto& d : list) print_text(d, d["index"] == chosen);
+      if (!selection_error.empty()) std::printf("no device selected: %s\n", selection_error.c_str());
     }
     return 0;
   };

@@ -21,7 +21,14 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();
   cli::GlobalOptions global;
-  app.add_option("--device", global.device, "Device index or name substring (default: best present)");
+  app.add_option("--device", global.device,
+                 "Device index, deviceUUID (as wbvh info or nvidia-smi print it) or name substring "
+                 "(default: best present)")
+      ->envname("WBVH_DEVICE");
+  app.add_option("--device-type", global.device_type,
+                 "Only a device of this type: discrete, integrated, virtual or cpu; none present is an error")
+      ->envname("WBVH_DEVICE_TYPE")
+      ->check(CLI::IsMember(std::vector<std::string>(std::begin(kDeviceTypes), std::end(kDeviceTypes))));
   app.add_flag("--validate", global.validate, "Enable the Khronos validation layer; any message fails the run");
   app.add_option("--timeout-s", global.timeout_s, "Seconds to wait for any dispatch before giving up, in (0, 1e6]");
   app.add_flag("--json", global.json, "Print one JSON document on stdout");

@@ -9,7 +9,7 @@ namespace wbvh::cli {
 // `ray_query` enables the driver's ray tracing (--backend ray_query).
 struct DeviceSession {
   explicit DeviceSession(const GlobalOptions& global, bool ray_query = false)
-      : context({global.validate, global.device, global.timeout_s, ray_query}), pipelines(context) {}
+      : context({global.validate, global.device, global.timeout_s, ray_query, global.device_type}), pipelines(context) {}
   Context context;
   PipelineCache pipelines;
 };

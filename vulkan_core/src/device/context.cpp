@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "device/info.h"
 #include "device/vk_check.h"
 
 namespace wbvh {
@@ -92,27 +93,89 @@ std::vector<VkPhysicalDevice> enumerate_devices(VkInstance instance) {
   return devices;
 }
 
-std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector) {
+namespace {
+
+std::string g_pinned_device_type;  // pin_device_type()
+
+// `wbvh info`'s name of a requested type (--device-type), or empty for an unknown one.
+std::string type_of_request(const std::string& requested) {
+  for (const char* type : kDeviceTypes)
+    if (requested == type) return requested == std::string("cpu") ? requested : requested + "_gpu";
+  return "";
+}
+
+bool is_hex(char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F'); }
+
+// A deviceUUID as `wbvh info` prints it (lowercase 8-4-4-4-12), from a selector that is
+// one: 32 hex digits, with or without the dashes and nvidia-smi's "GPU-" prefix; else empty.
+std::string uuid_of_selector(const std::string& selector) {
+  std::string text = selector.rfind("GPU-", 0) == 0 ? selector.substr(4) : selector;
+  std::string digits;
+  for (char c : text) {
+    if (c == '-') continue;
+    if (!is_hex(c)) return "";
+    digits += static_cast<char>(c >= 'A' && c <= 'F' ? c - 'A' + 'a' : c);
+  }
+  if (digits.size() != 2 * VK_UUID_SIZE) return "";
+  return digits.substr(0, 8) + "-" + digits.substr(8, 4) + "-" + digits.substr(12, 4) + "-" + digits.substr(16, 4) +
+         "-" + digits.substr(20);
+}
+
+}  // namespace
+
+void pin_device_type(std::string type) { g_pinned_device_type = std::move(type); }
+
+std::string device_list_text(const std::vector<VkPhysicalDevice>& devices) {
+  std::string text;
+  for (std::uint32_t i = 0; i < devices.size(); ++i) {
+    const DeviceIdentity d = device_identity(devices[i]);
+    text += (i ? "; " : "") + std::string("[") + std::to_string(i) + "] " + d.name + " (" + d.type + ", uuid " +
+            d.uuid + (d.pci_bus.empty() ? "" : ", pci " + d.pci_bus) + ")";
+  }
+  return text.empty() ? "none" : text;
+}
+
+std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector,
+                            const std::string& requested_type) {
+  const std::string requested = requested_type.empty() && selector.empty() ? g_pinned_device_type : requested_type;
+  const std::string type = type_of_request(requested);
+  if (!requested.empty() && type.empty())
+    throw Error("--device-type '" + requested + "': not a device type (discrete, integrated, virtual or cpu)");
   std::vector<VkPhysicalDeviceProperties> props(devices.size());
-  for (std::size_t i = 0; i < devices.size(); ++i) vkGetPhysicalDeviceProperties(devices[i], &props[i]);
+  std::vector<DeviceIdentity> identities;
+  for (std::size_t i = 0; i < devices.size(); ++i) {
+    vkGetPhysicalDeviceProperties(devices[i], &props[i]);
+    identities.push_back(device_identity(devices[i]));
+  }
+  const std::string present = " (present: " + device_list_text(devices) + ")";
+  auto allowed = [&](std::uint32_t i) { return type.empty() || identities[i].type == type; };
+  auto checked = [&](std::uint32_t i) {
+    if (!allowed(i))
+      throw Error("--device " + selector + " selects " + identities[i].name + ", a " + identities[i].type +
+                  " device, not the " + requested + " device asked for by --device-type" + present);
+    return i;
+  };
   if (selector.empty()) {
-    std::uint32_t best = 0;
-    for (std::uint32_t i = 1; i < devices.size(); ++i)
-      if (type_rank(props[i].deviceType) < type_rank(props[best].deviceType)) best = i;
-    return best;
+    std::int64_t best = -1;
+    for (std::uint32_t i = 0; i < devices.size(); ++i)
+      if (allowed(i) && (best < 0 || type_rank(props[i].deviceType) < type_rank(props[best].deviceType))) best = i;
+    if (best < 0) throw Error("--device-type " + requested + ": no device of that type" + present);
+    return static_cast<std::uint32_t>(best);
   }
   if (std::all_of(selector.begin(), selector.end(), [](char c) { return c >= '0' && c <= '9'; })) {
     const unsigned long index = std::stoul(selector);
     if (index >= devices.size())
-      throw Error("--device " + selector + ": only " + std::to_string(devices.size()) + " device(s) present");
-    return static_cast<std::uint32_t>(index);
+      throw Error("--device " + selector + ": only " + std::to_string(devices.size()) + " device(s)" + present);
+    return checked(static_cast<std::uint32_t>(index));
   }
-  std::string names;
-  for (std::uint32_t i = 0; i < devices.size(); ++i) {
-    if (std::strstr(props[i].deviceName, selector.c_str())) return i;
-    names += std::string(names.empty() ? "" : ", ") + props[i].deviceName;
+  if (const std::string uuid = uuid_of_selector(selector); !uuid.empty()) {
+    for (std::uint32_t i = 0; i < devices.size(); ++i)
+      if (identities[i].uuid == uuid) return checked(i);
+    throw Error("--device " + selector + ": no device has that UUID" + present);
   }
-  throw Error("--device '" + selector + "': no device name contains it (present: " + names + ")");
+  for (std::uint32_t i = 0; i < devices.size(); ++i)
+    if (std::strstr(props[i].deviceName, selector.c_str())) return checked(i);
+  throw Error("--device '" + selector + "': no device name contains it" + present);
 }
 
 bool has_device_extension(VkPhysicalDevice device, const char* name) {
@@ -148,7 +211,7 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   }
   instance_ = create_instance(config.validate, &messenger_);
   const auto devices = enumerate_devices(instance_);
-  device_index_ = select_device(devices, config.device);
+  device_index_ = select_device(devices, config.device, config.device_type);
   physical_device_ = devices[device_index_];
   vkGetPhysicalDeviceProperties(physical_device_, &properties_);
   vkGetPhysicalDeviceMemoryProperties(physical_device_, &memory_properties_);

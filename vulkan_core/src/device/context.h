@@ -15,13 +15,18 @@ inline constexpr double kMaxTimeoutS = 1e6;
 // What the instance is created with and how a physical device is chosen.
 struct ContextConfig {
   bool validate = false;      // Khronos validation layer; messages are counted
-  std::string device;         // index or name substring; empty = best present
+  std::string device;         // index, deviceUUID or name substring; empty = best present
   double timeout_s = 120.0;   // every fence wait, in (0, kMaxTimeoutS]
   // Enable the driver's ray tracing (--backend ray_query); a device without
   // it is refused (ExitCode::kUnsupported). Off, runs enable exactly what
   // they did before it existed.
   bool ray_query = false;
+  // discrete, integrated, virtual or cpu: only a device of this type is taken (empty: any).
+  std::string device_type;
 };
+
+// The device types --device-type and ContextConfig::device_type take.
+inline constexpr const char* kDeviceTypes[] = {"discrete", "integrated", "virtual", "cpu"};
 
 // Optional capabilities found on the chosen device (and enabled when present).
 struct DeviceCapabilities {
@@ -96,9 +101,18 @@ class Context {
 // Instance without a device, for listing devices (`wbvh info`).
 VkInstance create_instance(bool validate, VkDebugUtilsMessengerEXT* messenger);
 std::vector<VkPhysicalDevice> enumerate_devices(VkInstance instance);
-// Index of the device `selector` names (index or name substring), or the
-// best one present when it is empty: discrete, then integrated, virtual, CPU.
-std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector);
+// Index of the device `selector` names (index, deviceUUID with or without nvidia-smi's
+// "GPU-" prefix, or name substring), or the best one present when it is empty: discrete,
+// then integrated, virtual, CPU; `type` (kDeviceTypes, empty: any) restricts both. No
+// fallback: where nothing matches, an Error lists the devices present.
+std::uint32_t select_device(const std::vector<VkPhysicalDevice>& devices, const std::string& selector,
+                            const std::string& type = "");
+// "[0] NAME (TYPE, uuid UUID, pci BUS); [1] ...", for messages.
+std::string device_list_text(const std::vector<VkPhysicalDevice>& devices);
+// The type a selection that names neither device nor type asks for (initially none: the
+// best present). The core's tests pin "cpu" (vulkan_core/tests/test_main.cpp): their exact
+// counters, images and Embree agreement assume the CPU driver whatever the default device.
+void pin_device_type(std::string type);
 bool has_device_extension(VkPhysicalDevice device, const char* name);
 // What --backend ray_query needs that `device` lacks (the first missing
 // extension or feature, by its Vulkan name), or empty when it has it all:

@@ -1,5 +1,6 @@
 #include "device/info.h"
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,33 @@ std::string driver_version_string(std::uint32_t vendor, std::uint32_t v) {
 }
 
 }  // namespace
+
+std::string uuid_string(const std::uint8_t (&bytes)[VK_UUID_SIZE]) {
+  static const char* kHex = "0123456789abcdef";
+  std::string text;
+  for (std::size_t i = 0; i < VK_UUID_SIZE; ++i) {
+    if (i == 4 || i == 6 || i == 8 || i == 10) text += '-';
+    text += kHex[bytes[i] >> 4];
+    text += kHex[bytes[i] & 0xF];
+  }
+  return text;
+}
+
+DeviceIdentity device_identity(VkPhysicalDevice device) {
+  const bool has_pci = has_device_extension(device, VK_EXT_PCI_BUS_INFO_EXTENSION_NAME);
+  VkPhysicalDevicePCIBusInfoPropertiesEXT pci{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PCI_BUS_INFO_PROPERTIES_EXT};
+  VkPhysicalDeviceIDProperties ids{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ID_PROPERTIES, has_pci ? &pci : nullptr};
+  VkPhysicalDeviceProperties2 props2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2, &ids};
+  vkGetPhysicalDeviceProperties2(device, &props2);
+  DeviceIdentity identity{props2.properties.deviceName, type_name(props2.properties.deviceType),
+                          uuid_string(ids.deviceUUID), uuid_string(ids.driverUUID), ""};
+  if (has_pci) {
+    char bus[32];
+    std::snprintf(bus, sizeof bus, "%04x:%02x:%02x.%x", pci.pciDomain, pci.pciBus, pci.pciDevice, pci.pciFunction);
+    identity.pci_bus = bus;
+  }
+  return identity;
+}
 
 std::string version_string(std::uint32_t v) {
   return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
@@ -88,6 +116,10 @@ nlohmann::ordered_json describe_device(VkPhysicalDevice device, std::uint32_t in
   d["vendor"] = vendor_name(p.vendorID);
   d["device_id"] = p.deviceID;
   d["type"] = type_name(p.deviceType);
+  const DeviceIdentity identity = device_identity(device);
+  d["uuid"] = identity.uuid;
+  d["driver_uuid"] = identity.driver_uuid;
+  d["pci_bus"] = identity.pci_bus.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(identity.pci_bus);
   d["driver"] = driver.driverName;
   d["driver_info"] = driver.driverInfo;
   d["driver_version"] = driver_version_string(p.vendorID, p.driverVersion);
