@@ -50,7 +50,7 @@ def sweep(tmp_path: Path, wbvh: Path, config: Path):
 
 @pytest.mark.parametrize("extra, line", [
     ("devices: [nonexistent-gpu]\n", r":12: devices\[0\]: no device name contains 'nonexistent-gpu' \(the devices "
-                                     r"here \(wbvh info\): GPU A, GPU B\)"),
+                                     r"here \(wbvh info\): GPU A; GPU B\)"),
     ("device: nonexistent-gpu\n", r":12: device: no device name contains 'nonexistent-gpu'"),
     ("device: 2\n", r":12: device: no device has index 2 \(indices 0, 1;"),
     ("devices: [GPU A, GPU]\n", r":12: devices\[1\]: 'GPU' is in the names of 2 different devices \(GPU A, GPU B\)"),
@@ -91,7 +91,7 @@ def test_dask_workers_devices_are_checked_alike():
     assert ambiguous.path == ("devices", 0) and "2 different devices (NVIDIA A100, NVIDIA L4)" in ambiguous.message
     [missing] = device_problems(pinned(device=3), workers, "the checked Dask workers' devices")
     assert missing.message == ("no device has index 3 (indices 0, 0, 1; the checked Dask workers' devices: "
-                               "NVIDIA A100, NVIDIA L4)")
+                               "NVIDIA A100; NVIDIA L4)")
 
 
 def test_a_core_of_another_parameter_table_is_refused_before_any_run(tmp_path, fake_wbvh):
