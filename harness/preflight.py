@@ -19,6 +19,7 @@ run is refused whole (a ConfigError naming the key) and no run starts.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +34,7 @@ from harness.core_parameters import TABLE_FILE
 from harness.machine_state import normalized_uuid
 
 CORE_TIMEOUT_S = 120
+SELECTION_VARIABLES = ("WBVH_DEVICE", "WBVH_DEVICE_TYPE")  # the core's defaults of --device, --device-type
 
 
 class CoreUnusable(Exception):
@@ -57,11 +59,11 @@ class Device:
         return self.name + (f" ({self.type}, uuid {self.uuid})" if self.type and self.uuid else "")
 
 
-def core_json(wbvh: Path, *arguments: str) -> dict:
+def core_json(wbvh: Path, *arguments: str, environment: dict[str, str] | None = None) -> dict:
     """A `wbvh --json` command's document; CoreUnusable naming the command where it fails."""
     command = [str(wbvh), "--json", *arguments]
     try:
-        result = subprocess.run(command, capture_output=True, text=True, timeout=CORE_TIMEOUT_S)
+        result = subprocess.run(command, capture_output=True, text=True, timeout=CORE_TIMEOUT_S, env=environment)
     except (OSError, subprocess.TimeoutExpired) as error:
         raise CoreUnusable(f"{' '.join(command)}: {error}") from None
     if result.returncode != 0:
@@ -74,9 +76,12 @@ def core_json(wbvh: Path, *arguments: str) -> dict:
 
 
 def local_devices(wbvh: Path) -> list[Device]:
-    """The devices this machine's wbvh sees."""
+    """Every device this machine's wbvh sees, whatever WBVH_DEVICE and WBVH_DEVICE_TYPE
+    select (a selection that matches none fails each run, naming the devices, as this
+    check cannot know which of them the variables meant)."""
+    listing = {name: value for name, value in os.environ.items() if name not in SELECTION_VARIABLES}
     return [Device(int(device["index"]), str(device["name"]), device.get("type"), device.get("uuid"))
-            for device in core_json(wbvh, "info")["devices"]]
+            for device in core_json(wbvh, "info", environment=listing)["devices"]]
 
 
 def check_core_table(wbvh: Path) -> None:

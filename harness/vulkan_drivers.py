@@ -24,9 +24,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
+from harness.preflight import SELECTION_VARIABLES
+
 TRY_TIMEOUT_S = 60
 # What a process that tries one driver must not inherit: other driver lists and our own device choice.
-NOT_INHERITED = ("VK_DRIVER_FILES", "VK_ICD_FILENAMES", "VK_ADD_DRIVER_FILES", "WBVH_DEVICE", "WBVH_DEVICE_TYPE")
+NOT_INHERITED = ("VK_DRIVER_FILES", "VK_ICD_FILENAMES", "VK_ADD_DRIVER_FILES", *SELECTION_VARIABLES)
 
 
 @dataclass(frozen=True)

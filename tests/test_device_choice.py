@@ -12,6 +12,7 @@ import re
 import subprocess
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from rich.console import Console
 
@@ -78,7 +79,9 @@ def test_the_core_refuses_rather_than_falls_back(wbvh, drivers, arguments, envir
     result = core(wbvh, environment, *arguments, "--json", "selftest")
     assert result.returncode == 1 and re.search(message, result.stderr), result.stderr
     assert result.stdout == ""  # no document of a run on another device
-    info = json.loads(core(wbvh, environment, *arguments, "--json", "info").stdout)
+    listed = core(wbvh, environment, *arguments, "--json", "info")
+    assert listed.returncode == 1 and re.search(message, listed.stderr), listed.stderr
+    info = json.loads(listed.stdout)  # the devices are listed all the same
     assert info["selected_device"] is None and re.search(message, info["selection_error"])
     assert [device["name"] for device in info["devices"]] == [info["devices"][0]["name"]]  # still listed
 
@@ -102,14 +105,21 @@ def test_a_sweep_for_a_discrete_gpu_is_refused_naming_the_devices_and_the_driver
     assert not (tmp_path / "results" / "typed").exists()  # nothing ran
 
 
-def test_a_sweep_for_the_cpu_runs_there_and_passes_the_type_to_the_core(wbvh, drivers, tmp_path, monkeypatch):
+def test_a_sweep_for_the_cpu_runs_there_and_passes_the_type_to_the_core(wbvh, drivers, tmp_path, monkeypatch,
+                                                                         fake_wbvh):
     for name, value in drivers.items():
         monkeypatch.setenv(name, value)
     config = tmp_path / "typed.yaml"
     config.write_text(CONFIG + "device_type: cpu\n")
     summary = run_sweep(load_config(config), SweepOptions(wbvh=wbvh, results_dir=tmp_path / "results",
                                                           cache_dir=tmp_path / "cache"), Console(file=io.StringIO()))
-    assert dict(summary.counts) == {"done": 1}
+    assert summary.ok and summary.counts["done"] == 1
+    rows = pd.read_parquet(tmp_path / "results" / "typed" / "results.parquet")
+    assert (rows["device_type"] == "cpu").all() and rows["device_uuid"].map(UUID.match).all()
+    # Each run hands the type to the core, which refuses another device itself.
+    run_sweep(load_config(config), SweepOptions(wbvh=fake_wbvh.path, results_dir=tmp_path / "fake",
+                                                cache_dir=tmp_path / "cache"), Console(file=io.StringIO()))
+    assert [call["device_type"] for call in fake_wbvh.calls() if call["command"] == "run"] == ["cpu"]
 
 
 def test_a_selector_of_the_wrong_type_and_a_uuid_are_checked_against_the_devices_listed(tmp_path):

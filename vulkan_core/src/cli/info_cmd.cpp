@@ -45,8 +45,9 @@ CommandAction setup(CLI::App&, GlobalOptions& global) {
     VkDebugUtilsMessengerEXT messenger = VK_NULL_HANDLE;
     VkInstance instance = create_instance(false, &messenger);
     const auto devices = enumerate_devices(instance);
-    // A listing is still printed where the selection (--device, --device-type or their
-    // variables) matches nothing: selected_device is then null and selection_error says why.
+    // Where the selection (--device, --device-type or their variables) matches nothing, the
+    // listing is printed all the same (selected_device null, selection_error saying why),
+    // and the exit code is an error's, as every other command's would be.
     nlohmann::ordered_json chosen = nullptr;
     std::string selection_error;
     try {
@@ -63,9 +64,10 @@ CommandAction setup(CLI::App&, GlobalOptions& global) {
       emit_json(document);
     } else {
       for (const auto& d : list) print_text(d, d["index"] == chosen);
-      if (!selection_error.empty()) std::printf("no device selected: %s\n", selection_error.c_str());
     }
-    return 0;
+    if (selection_error.empty()) return 0;
+    std::fprintf(stderr, "wbvh: error: %s\n", selection_error.c_str());
+    return static_cast<int>(ExitCode::kError);
   };
 }
 
