@@ -45,12 +45,14 @@ test-core:
 test-python:
 	WBVH=$(WBVH) $(PYTHON) -m pytest -q
 
-# configs/ci.yaml on this machine's default device against the committed
-# baseline: exact BVH statistics and counters, generous speed check.
+# configs/ci.yaml against the committed baseline: exact BVH statistics and counters, generous
+# speed check. On the CPU driver, as the baseline was measured, whatever the default device is
+# (WBVH_DEVICE_TYPE=cpu; WBVH_DEVICE cleared); the tests pin it likewise.
+ON_CPU_DRIVER := env -u WBVH_DEVICE WBVH_DEVICE_TYPE=cpu
 test-regress:
 	rm -rf $(BUILD_DIR)/ci-results
-	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
-	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
 
 # libFuzzer on the core's PLY and views readers, FUZZ_SECONDS (60) each; not
 # part of `make test` (installs clang's fuzzer runtime when missing).
@@ -84,8 +86,8 @@ report:
 # Rewrites the CI regression baseline on purpose (commit the result).
 baseline: setup
 	rm -rf results/ci
-	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH)
-	$(PYTHON) -m harness regress results/ci --baseline results/baselines/ci.parquet --write-baseline
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH)
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness regress results/ci --baseline results/baselines/ci.parquet --write-baseline
 
 clean:
 	rm -rf $(BUILD_DIR)

@@ -86,8 +86,6 @@ def describe_worker() -> dict[str, Any]:
     binary_sha256, schema_version = core_identity(wbvh)
     selector = os.environ.get(DEVICE_ENV)
     info = _core_json(wbvh, *(["--device", selector] if selector else []), "--json", "info")
-    if info.get("selected_device") is None:
-        raise RuntimeError(f"{DEVICE_ENV}={selector}: {info.get('selection_error', 'no device selected')}")
     device = info["devices"][info["selected_device"]]
     return {"wbvh": str(wbvh), "binary_sha256": binary_sha256, "schema_version": schema_version,
             "device_index": device["index"], "device_name": device["name"], "device_uuid": device.get("uuid"),
