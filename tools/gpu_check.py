@@ -215,7 +215,7 @@ def tables_text(results: Path) -> str:
                  "|" + "---|" * len(table.header)]
         for row in table.rows:
             cells = [cell.text + " |" * (cell.colspan - 1) for cell in row.cells]
-            lines.append("| " + " | ".join(cells) + " |" + (" (paper)" if row.paper else ""))
+            lines.append("| " + " | ".join(cells) + " |")
         parts.append("\n".join(lines))
     return "\n\n".join(parts) + "\n"
 
