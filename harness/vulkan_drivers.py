@@ -8,8 +8,8 @@ a missing library, a driver that loads but finds no GPU, and a broken manifest a
 whatever the loader version; the loader's own VK_LOADER_DEBUG lines differ between loader
 versions and mix every driver's messages. It runs only where a sweep is refused.
 
-The manifests are those the loader reads (docs of the Vulkan-Loader, "Driver Discovery on
-Linux"): VK_DRIVER_FILES, else its older name VK_ICD_FILENAMES (colon-separated files or
+The manifests are those the loader reads (the Vulkan-Loader's LoaderDriverInterface,
+"Driver Discovery on Linux", https://vulkan.lunarg.com/doc/view/latest/mac/LoaderDriverInterface.html): VK_DRIVER_FILES, else its older name VK_ICD_FILENAMES (colon-separated files or
 folders), replacing the search; else VK_ADD_DRIVER_FILES and the folders vulkan/icd.d under
 XDG_CONFIG_DIRS (/etc/xdg), /etc, XDG_DATA_HOME (~/.local/share) and XDG_DATA_DIRS
 (/usr/local/share:/usr/share).
