@@ -4,7 +4,8 @@
 two scenes, runs configs/gpu_check.yaml (the staged study on one scene, about 1M triangles by
 default) and writes Table 1, Table 5, Figure 5 and the PDF report into one folder, --out
 (default results/gpu-check), with the wall time of each step in summary.txt. Sized to finish in
-at most 8 minutes on an H100; it passes on lavapipe with a smaller scene:
+at most 8 minutes on an H100 (not yet timed on one); it passes on lavapipe with a smaller scene
+(154 s on 2 shared vCPUs):
 
     make gpu-check                                                   # a GPU: 1M triangles, 1920x1080
     make gpu-check GPU_CHECK_TRIANGLES=20000 GPU_CHECK_RESOLUTION=96x96 GPU_CHECK_DEVICE_TYPE=cpu
