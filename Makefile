@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: install setup build test test-core test-python test-regress fuzz demo readme-images report baseline clean
+.PHONY: install setup build test gpu-check test-core test-python test-regress fuzz demo readme-images report baseline clean
 
 # System packages and the Python environment (idempotent).
 install:
@@ -45,12 +45,14 @@ test-core:
 test-python:
 	WBVH=$(WBVH) $(PYTHON) -m pytest -q
 
-# configs/ci.yaml on this machine's default device against the committed
-# baseline: exact BVH statistics and counters, generous speed check.
+# configs/ci.yaml against the committed baseline: exact BVH statistics and counters, generous
+# speed check. On the CPU driver, as the baseline was measured, whatever the default device is
+# (WBVH_DEVICE_TYPE=cpu; WBVH_DEVICE cleared); the tests pin it likewise.
+ON_CPU_DRIVER := env -u WBVH_DEVICE WBVH_DEVICE_TYPE=cpu
 test-regress:
 	rm -rf $(BUILD_DIR)/ci-results
-	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
-	$(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH) --results-dir $(BUILD_DIR)/ci-results --fail-fast
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness regress $(BUILD_DIR)/ci-results/ci --baseline results/baselines/ci.parquet --wbvh $(WBVH)
 
 # libFuzzer on the core's PLY and views readers, FUZZ_SECONDS (60) each; not
 # part of `make test` (installs clang's fuzzer runtime when missing).
@@ -84,8 +86,8 @@ report:
 # Rewrites the CI regression baseline on purpose (commit the result).
 baseline: setup
 	rm -rf results/ci
-	$(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH)
-	$(PYTHON) -m harness regress results/ci --baseline results/baselines/ci.parquet --write-baseline
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness sweep configs/ci.yaml --wbvh $(WBVH)
+	$(ON_CPU_DRIVER) $(PYTHON) -m harness regress results/ci --baseline results/baselines/ci.parquet --write-baseline
 
 clean:
 	rm -rf $(BUILD_DIR)
@@ -99,3 +101,15 @@ bench-build: setup
 # Traversal benchmark: every arity and kernel mode vs Embree, same run (figures, not a test).
 bench-trace: setup
 	$(PYTHON) tools/bench_trace.py --wbvh $(WBVH)
+
+# The one check to run on a machine with a GPU (tools/gpu_check.py; not part of `make test`, CI
+# does not run it): build, wbvh info, selftest under validation, every variant against Embree,
+# the staged study of configs/gpu_check.yaml, Table 1, Table 5, Figure 5 and the PDF into
+# GPU_CHECK_OUT. On lavapipe: GPU_CHECK_TRIANGLES=20000 GPU_CHECK_RESOLUTION=96x96 GPU_CHECK_DEVICE_TYPE=cpu.
+GPU_CHECK_TRIANGLES ?= 1000000
+GPU_CHECK_RESOLUTION ?=
+GPU_CHECK_DEVICE_TYPE ?= discrete
+GPU_CHECK_OUT ?= results/gpu-check
+gpu-check: install
+	$(PYTHON) tools/gpu_check.py --triangles $(GPU_CHECK_TRIANGLES) --device-type $(GPU_CHECK_DEVICE_TYPE) \
+	  --out $(GPU_CHECK_OUT) $(if $(GPU_CHECK_RESOLUTION),--resolution $(GPU_CHECK_RESOLUTION))
