@@ -1,6 +1,6 @@
 """The one script to run on a machine with a GPU (`make gpu-check`): builds the core, prints
 `wbvh info`, runs `wbvh --validate selftest`, verifies every registered traversal variant
-(vulkan_core/src/trace/variants.json, each language and both kernel modes) against Embree on
+(vulkan_core/src/params/variants.json, each language and both kernel modes) against Embree on
 two scenes, runs configs/gpu_check.yaml (the staged study on one scene, about 1M triangles by
 default) and writes Table 1, Table 5, Figure 5 and the PDF report into one folder, --out
 (default results/gpu-check), with the wall time of each step in summary.txt. Sized to finish in
@@ -45,7 +45,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))  # the harness, imported for the driver report and the tables
 CONFIG = REPO / "configs" / "gpu_check.yaml"
-VARIANTS = REPO / "vulkan_core" / "src" / "trace" / "variants.json"
+VARIANTS = REPO / "vulkan_core" / "src" / "params" / "variants.json"
 VERIFY_SCENES = (("interior", 1), ("forest", 2))  # kind, seed
 KERNELS = "single,separated"
 
