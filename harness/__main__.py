@@ -1,4 +1,4 @@
-"""python -m harness: scenes | sweep | report | regress.
+"""python -m harness: scenes | sweep | report | regress | compare.
 
 A command is one function that adds its subparser and sets `handler` (args -> exit
 code); COMMANDS lists them.
@@ -226,7 +226,32 @@ def _regress(args: argparse.Namespace) -> int:
     return EXIT_OK if regression.passed else EXIT_FAILURES
 
 
-COMMANDS = [add_scenes_command, add_sweep_command, add_report_command, add_regress_command]
+def add_compare_command(commands: argparse._SubParsersAction) -> None:
+    from harness.compare import DEFAULT_TOLERANCE
+
+    parser = commands.add_parser("compare", help="whether two sweeps of one config agree: study choices, Figure 5 "
+                                                 "ratios and their intervals (runs nothing)")
+    parser.add_argument("results_a", type=Path, help="a results/<sweep> folder")
+    parser.add_argument("results_b", type=Path, help="another results folder of the same config")
+    parser.add_argument("--tolerance", type=float, default=DEFAULT_TOLERANCE,
+                        help="largest relative difference of a Figure 5 ratio that still agrees "
+                             f"(default {DEFAULT_TOLERANCE})")
+    parser.set_defaults(handler=_compare)
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from harness.compare import compare, print_comparison
+
+    try:
+        comparison = compare(args.results_a, args.results_b, args.tolerance)
+    except (FileNotFoundError, ValueError) as error:
+        error_console.print(str(error), markup=False)
+        return EXIT_USAGE
+    print_comparison(comparison, console)
+    return EXIT_OK if comparison.agree else EXIT_FAILURES
+
+
+COMMANDS = [add_scenes_command, add_sweep_command, add_report_command, add_regress_command, add_compare_command]
 
 
 def main(argv: list[str] | None = None) -> int:

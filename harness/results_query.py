@@ -22,7 +22,7 @@ from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, 
                                  VIEW_RENDERS)
 from harness.machine_state import ENVIRONMENT_COLUMNS
 from harness.record_order import RECORDED_NS, in_recording_order, stamped
-from harness.stats import Summary, summarize
+from harness.stats import Ratio, Summary, paired_ratio, summarize, unpaired_ratio
 
 # What reading a damaged Parquet file raises: Arrow's errors, and Python's where its footer
 # decodes to nonsense (bytes that are no UTF-8, counts out of range).
@@ -284,11 +284,47 @@ def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
     """MRays/s of each repetition over all given rows (views, ray kinds): their rays over
     their summed traversal time. A repetition the core could not time in some row is left
     out."""
+    rates = sample_mrps(rows)
+    return rates[np.isfinite(rates)]
+
+
+def sample_mrps(rows: pd.DataFrame) -> np.ndarray:
+    """pooled_mrps of every repetition in the order taken, nan where some row could not
+    time it (so that the i-th is the i-th sample, of round ROUND_INDICES[i])."""
     ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows[VIEW_MS]], dtype=float)
     # Results from before samples repeated a view count one render per sample.
     renders = rows[VIEW_RENDERS].fillna(1) if VIEW_RENDERS in rows else 1
-    rates = (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
-    return rates[np.isfinite(rates)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
+
+
+# The harness's rounds block (harness.rounds): which round set a run was measured in, and
+# the round of each of its samples. Absent or empty: not interleaved (older results, Dask).
+ROUND_SET, ROUND_INDICES = "rounds_round_set", "rounds_rounds"
+
+
+def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int]] | None:
+    """A run's round set and the round of each sample; None when it was not interleaved."""
+    if ROUND_SET not in rows.columns:
+        return None
+    first = rows.iloc[0]
+    round_set, indices = first[ROUND_SET], first[ROUND_INDICES]
+    if not isinstance(round_set, str) or indices is None:
+        return None
+    return round_set, [int(i) for i in indices]
+
+
+def run_ratio(run: pd.DataFrame, base: pd.DataFrame) -> Ratio:
+    """The speed of run over base (each the rows of one run, of the ray kinds compared):
+    paired (the median of per-round ratios) over the rounds both took part in where they
+    were measured in one round set, else unpaired (the ratio of their medians)."""
+    mine, theirs = rounds_of(run), rounds_of(base)
+    if mine is not None and theirs is not None and mine[0] == theirs[0]:
+        top = dict(zip(mine[1], sample_mrps(run)))
+        bottom = dict(zip(theirs[1], sample_mrps(base)))
+        shared = sorted(set(top) & set(bottom))
+        return paired_ratio([top[r] for r in shared], [bottom[r] for r in shared])
+    return unpaired_ratio(pooled_mrps(run), pooled_mrps(base))
 
 
 def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:

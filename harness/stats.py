@@ -12,6 +12,9 @@ import numpy as np
 # The range of a run's run-level samples over their median above which it is unstable
 # (docs/measurement.md, "The instability flag", says why 25%).
 DEFAULT_UNSTABLE_THRESHOLD = 0.25
+# The share of the machine's CPU time stolen by the hypervisor over a run's samples above
+# which it is unstable (docs/measurement.md, "Interference").
+DEFAULT_MAX_STEAL_SHARE = 0.2
 CONFIDENCE = 0.95
 BOOTSTRAP_RESAMPLES = 2000
 # Fixed, so that the same samples always give the same interval (results are reproducible).
@@ -64,3 +67,58 @@ def ratio_interval(samples: Sequence[float], reference: Sequence[float]) -> tupl
     tail = (1 - CONFIDENCE) / 2 * 100
     low, high = np.percentile(ratios, [tail, 100 - tail])
     return float(low), float(high)
+
+
+@dataclass(frozen=True)
+class Ratio:
+    """A ratio of two runs' speeds with its percentile-bootstrap 95% interval; paired: from
+    samples of the same rounds (the median of per-round ratios, rounds resampled), else
+    the ratio of the medians, each run's samples resampled on their own."""
+
+    value: float
+    low: float
+    high: float
+    paired: bool
+    rounds: int  # paired rounds, or the fewer samples of the two
+
+    @property
+    def half_width(self) -> float:
+        """The interval's half-width relative to the ratio (nan without one)."""
+        return (self.high - self.low) / 2 / abs(self.value) if self.value else float("nan")
+
+    def contains(self, value: float) -> bool:
+        return bool(self.low <= value <= self.high)
+
+
+def paired_ratio(samples: Sequence[float], reference: Sequence[float]) -> Ratio:
+    """The median over rounds of samples[i] / reference[i] (both taken in round i, so
+    that interference of that round falls on both), with a percentile-bootstrap 95%
+    interval resampling whole rounds; rounds where either is not a finite number are left
+    out."""
+    values, base = np.asarray(samples, dtype=np.float64), np.asarray(reference, dtype=np.float64)
+    if values.shape != base.shape:
+        raise ValueError(f"paired samples of different lengths ({values.size} and {base.size})")
+    ratios = values / base
+    ratios = ratios[np.isfinite(ratios)]
+    nan = float("nan")
+    if ratios.size == 0:
+        return Ratio(nan, nan, nan, True, 0)
+    median = float(np.median(ratios))
+    if ratios.size == 1:
+        return Ratio(median, median, median, True, 1)
+    rng = np.random.Generator(np.random.PCG64(BOOTSTRAP_SEED))
+    resampled = np.median(rng.choice(ratios, size=(BOOTSTRAP_RESAMPLES, ratios.size)), axis=1)
+    tail = (1 - CONFIDENCE) / 2 * 100
+    low, high = (float(x) for x in np.percentile(resampled, [tail, 100 - tail]))
+    return Ratio(median, low, high, True, int(ratios.size))
+
+
+def unpaired_ratio(samples: Sequence[float], reference: Sequence[float]) -> Ratio:
+    """median(samples) / median(reference) with ratio_interval: for runs that were not
+    interleaved (results from before rounds, the paper's reference data)."""
+    values, base = np.asarray(samples, dtype=np.float64), np.asarray(reference, dtype=np.float64)
+    if values.size == 0 or base.size == 0:
+        nan = float("nan")
+        return Ratio(nan, nan, nan, False, 0)
+    low, high = ratio_interval(values, base)
+    return Ratio(float(np.median(values) / np.median(base)), low, high, False, int(min(values.size, base.size)))

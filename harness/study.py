@@ -39,7 +39,7 @@ from harness.config.runs import Run, expand
 from harness.config.schema import BUILTIN_DEFAULTS, Config, LoadedConfig, Stage
 from harness.config.stages import stage_parameter
 from harness.core_output import DEVICE_NAME
-from harness.results_query import CORE_BACKEND, CPU_BACKEND, STUDY_FILE, run_throughput
+from harness.results_query import CORE_BACKEND, CPU_BACKEND, STUDY_FILE, run_ratio, run_throughput
 
 TIE_TOLERANCE = 1e-9
 
@@ -191,15 +191,61 @@ def choose_on_device(plan: StagePlan, rows: pd.DataFrame) -> tuple[str | None, d
     return names[0], choose(plan, run_throughput(mine))
 
 
+TIE_RULE = ("the best value and the runner-up tie when the runner-up's MRps over the best's (primary and secondary "
+            "rays together; per scene the paired ratio of the rounds both took part in, else the ratio of the medians; "
+            "averaged over the scenes, the interval the average of the scenes' 95% intervals) has an interval "
+            "reaching 1; a tie is resolved by the first of the two in the stage's listed values")
+
+
+def resolve_ties(plan: StagePlan, rows: pd.DataFrame, chosen: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The ties among chosen (method -> the stage's best value, as choose gives it), from
+    the stored rows of the plan's runs: method -> {values: [best, runner-up], ratio,
+    interval, paired, resolved}; chosen then holds each tie's resolution (TIE_RULE)."""
+    ties = {}
+    listed = _values(plan.stage)
+    for method in sorted(plan.varied):
+        if method not in chosen:
+            continue
+        runs = {(run.scene.label, _plain(getattr(run.parameters, plan.parameter))): run.run_key
+                for run in plan.runs if run.method == method}
+        mine = rows[rows["run_key"].isin(set(runs.values()))]
+        if mine.empty:
+            continue
+        per_scene = run_throughput(mine).pivot_table(index="scene", columns=plan.parameter, values="mrps")
+        best = chosen[method]
+        others = [value for value in listed if value != best]
+        runner_up = best_value(per_scene.drop(columns=[best], errors="ignore"), plan.stage.best, others)
+        if runner_up is None:
+            continue
+        ratios = []
+        for scene in per_scene.index:
+            top, bottom = runs.get((scene, _plain(runner_up))), runs.get((scene, best))
+            if top is None or bottom is None:
+                continue
+            ratios.append(run_ratio(mine[mine["run_key"] == top], mine[mine["run_key"] == bottom]))
+        if not ratios:
+            continue
+        ratio = float(np.mean([r.value for r in ratios]))
+        low, high = float(np.mean([r.low for r in ratios])), float(np.mean([r.high for r in ratios]))
+        if not high >= 1:
+            continue
+        resolved = next(value for value in listed if value in (best, runner_up))
+        ties[method] = {"values": [_plain(best), _plain(runner_up)], "ratio": ratio, "interval": [low, high],
+                        "paired": all(r.paired for r in ratios), "resolved": _plain(resolved)}
+        chosen[method] = _plain(resolved)
+    return ties
+
+
 def _plain(value: Any) -> Any:
     """A value as JSON and the config models hold it (numpy scalars to Python)."""
     return value.item() if isinstance(value, np.generic) else value
 
 
 def study_record(config: Config, plans: list[StagePlan], chosen: dict[str, dict[str, Any]],
-                 attempted: dict[str, str]) -> dict[str, Any]:
+                 attempted: dict[str, str], ties: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """What study.json holds: per stage its parameter, rule, values, what each method
     held fixed, what it chose, and its runs with their status (missing: not attempted);
+    the ties its choices resolved (stage -> method -> resolve_ties' record, with the rule);
     and each method's reference: its values with the choices of the stages that later
     stages use (the paper's best c_t and workgroup), and which stage each came from."""
     used = {name for stage in config.stages for name in stage.using}
@@ -217,6 +263,7 @@ def study_record(config: Config, plans: list[StagePlan], chosen: dict[str, dict[
             "name": plan.stage.name, "parameter": plan.parameter, "rule": plan.stage.best,
             "values": _values(plan.stage), "using": plan.stage.using, "varied": sorted(plan.varied),
             "held": plan.held, "chosen": chosen.get(plan.stage.name, {}), "waiting": plan.waiting,
+            "ties": (ties or {}).get(plan.stage.name, {}), "tie_rule": TIE_RULE,
             "runs": [{"run_key": run.run_key, "method": run.method, "scene": run.scene.label,
                       plan.parameter: getattr(run.parameters, plan.parameter),
                       "status": attempted.get(run.run_key, "missing")} for run in plan.runs],

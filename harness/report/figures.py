@@ -16,9 +16,9 @@ from harness.config.schema import BUILTIN_DEFAULTS
 from harness.core_output import RAY_KINDS
 from harness.report.paper import PAPER_SOURCE, paper_scene_methods
 from harness.results_query import (CONFIGURATION, RUN_IDENTITY, Study, configuration_slice, configuration_text, is_cpu,
-                                   is_true, method_order, pooled_mrps, reference_method, scene_method_summary,
-                                   scene_order, sources, study_settings)
-from harness.stats import ratio_interval, summarize
+                                   is_true, method_order, pooled_mrps, reference_method, run_ratio,
+                                   scene_method_summary, scene_order, sources, study_settings)
+from harness.stats import summarize, unpaired_ratio
 
 # Fixed ids and no date in the SVG: the same results give the same file.
 _REPRODUCIBLE = {"svg.hashsalt": "widebvh", "svg.fonttype": "path"}
@@ -27,7 +27,9 @@ _REPRODUCIBLE = {"svg.hashsalt": "widebvh", "svg.fonttype": "path"}
 ALWAYS_SHOWN = ("backend", "arity", "language", "kernel", "workgroup", "ct", "ci")
 CAPTION = ("The relative MRps (the ratio of MRps to the {reference} variant's of the same scene) of primary and "
            "secondary rays for the wide BVH variants, at each method's best values of the study; error bars: the "
-           "95% bootstrap interval of that ratio (each run's repetitions resampled on their own); black diamonds: "
+           "95% bootstrap interval of that ratio: of runs measured in interleaved rounds, the median of per-round "
+           "ratios with the rounds resampled; of others (results from before rounds), the ratio of the medians with "
+           "each run's repetitions resampled on their own; black diamonds: "
            "the paper's for its scene of the same name. The CPU reference (Embree) has a panel and scale of its own, "
            "so that it does not squeeze the device's bars.")
 
@@ -55,13 +57,13 @@ def figure5_data(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> pd.DataF
             run = runs[(row.source, row.scene, row.method)]
             samples = pooled_mrps(run)
             base = runs.get((row.source, row.scene, reference))
-            low, high = ratio_interval(samples, pooled_mrps(base) if base is not None else [])
+            relative = run_ratio(run, base) if base is not None else unpaired_ratio(samples, [])
             stats = summarize(samples)
             first = run.iloc[0]
             records.append({
                 "source": row.source, "scene": row.scene, "method": row.method, "ray_kind": kind,
-                "cpu": row.method in cpu, "mrps": getattr(row, kind), "rel": getattr(row, f"{kind}_rel"),
-                "rel_low": low, "rel_high": high, "mrps_low": stats.ci_low, "mrps_high": stats.ci_high,
+                "cpu": row.method in cpu, "mrps": getattr(row, kind), "rel": relative.value,
+                "rel_low": relative.low, "rel_high": relative.high, "paired": relative.paired, "mrps_low": stats.ci_low, "mrps_high": stats.ci_high,
                 "samples": [float(value) for value in samples], "stability": stability_text(first),
                 "unstable": is_true(first.get("unstable")), "parameters": parameters_text(first),
                 "run_key": str(first["run_key"]),

@@ -1,0 +1,358 @@
+"""Interleaved rounds (docs/measurement.md, "Interleaved rounds"): the runs of one scene in
+one stage, prepared side by side in one `wbvh serve` process, take their timed samples in
+rounds, each round in an order shuffled with a fixed seed, so that a burst of interference
+falls on all of them alike and the ratios between them can be taken round by round
+(stats.paired_ratio). After the config's `repetitions` rounds, rounds go on until every
+ratio the round set feeds has a 95% interval within `precision`, or the round set has spent
+`round_budget_s` on rounds beyond the minimum.
+
+A round set ends as one outcome per run, each with the document `wbvh run --json` prints
+(its samples those of the rounds) and the harness's `rounds` block: the round set's id and
+members, each sample's round, the order of every round, the ratio reference, the reached
+half-width and whether it converged. A run that fails leaves the round set (its outcome
+says why); where the serve process died with it, the others are prepared again in a new
+one and measured from their first round. A round set is stored when it finished: a sweep
+interrupted inside one runs it again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import select
+import subprocess
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Hashable, Iterable, Iterator, Sequence
+
+import numpy as np
+
+from harness import machine_state
+from harness.core_output import RAY_KINDS
+from harness.core_parameters import wbvh_flags
+from harness.results_query import CORE_BACKEND, CPU_BACKEND, PAPER_REFERENCE_METHOD
+from harness.runner import (EXIT_CODE_NAMES, EXIT_UNSUPPORTED, STDERR_TAIL_CHARS, Outcome, Status, Task,
+                            _die_with_parent, _kill_group, verify_agreement)
+from harness.stats import paired_ratio
+
+ROUNDS = "rounds"  # the run document's block (the harness's own)
+
+
+@dataclass(frozen=True)
+class RoundPolicy:
+    """When a round set stops: at least min_rounds rounds (None: the runs' repetitions),
+    then until every ratio's 95% interval has a half-width of at most precision, or
+    budget_s seconds of rounds beyond the minimum are spent."""
+
+    precision: float
+    budget_s: float
+    seed: int
+    min_rounds: int | None = None
+
+    @classmethod
+    def of(cls, config: Any) -> "RoundPolicy":
+        return cls(config.precision, config.round_budget_s, config.round_seed)
+
+
+def round_order(count: int, round_index: int, seed: int) -> list[int]:
+    """The order in which round round_index samples count runs: a permutation that only
+    the seed and the round's index decide."""
+    rng = np.random.Generator(np.random.PCG64([seed, round_index]))
+    return [int(i) for i in rng.permutation(count)]
+
+
+def is_reference(task: Task) -> bool:
+    return task.run.method == PAPER_REFERENCE_METHOD and task.run.parameters.backend == CORE_BACKEND
+
+
+def compared_pairs(tasks: Sequence[Task]) -> list[tuple[int, int]]:
+    """(numerator, denominator) indices of the ratios a round set feeds: every run over
+    the reference method's first run (Figure 5, Table 5), and every run of a method over
+    that method's first run (the stage's choice among its values)."""
+    reference = next((i for i, task in enumerate(tasks) if is_reference(task)), 0)
+    pairs = [(i, reference) for i in range(len(tasks)) if i != reference]
+    first_of: dict[str, int] = {}
+    for i, task in enumerate(tasks):
+        first = first_of.setdefault(task.run.method, i)
+        if first != i and (i, first) not in pairs:
+            pairs.append((i, first))
+    return pairs
+
+
+def reached_half_widths(mrps: dict[int, dict[str, list[float]]],
+                        pairs: Sequence[tuple[int, int]]) -> dict[int, float]:
+    """Per run, the widest relative half-width of the 95% intervals of the ratios it is
+    the numerator of (0 where it is none's), over both ray kinds; nan while a ratio has
+    no interval."""
+    widths = {index: 0.0 for index in mrps}
+    for numerator, denominator in pairs:
+        for kind in RAY_KINDS:
+            top, bottom = mrps[numerator][kind], mrps[denominator][kind]
+            if not any(np.isfinite(top)) or not any(np.isfinite(bottom)):
+                continue  # a ray kind the runs do not trace (no bounces)
+            width = paired_ratio(top, bottom).half_width
+            widths[numerator] = max(widths[numerator], width) if np.isfinite(width) else float("nan")
+            widths[numerator] = float(widths[numerator])
+    return widths
+
+
+def should_stop(rounds_done: int, min_rounds: int, widths: dict[int, float], precision: float,
+                beyond_minimum_s: float, budget_s: float) -> bool:
+    """The stopping rule: never before min_rounds; then when every reached half-width is
+    within precision, or the budget for rounds beyond the minimum is spent."""
+    if rounds_done < min_rounds:
+        return False
+    converged = all(np.isfinite(w) and w <= precision for w in widths.values())
+    return converged or beyond_minimum_s >= budget_s
+
+
+class ServeFailed(Exception):
+    """A request failed: exit_code is the core's (None: no reply within the time limit),
+    died whether the serve process is gone with it."""
+
+    def __init__(self, reason: str, exit_code: int | None, died: bool, stderr: str = ""):
+        super().__init__(reason)
+        self.reason, self.exit_code, self.died, self.stderr = reason, exit_code, died, stderr
+
+
+class ServeProcess:
+    """One `wbvh serve` child in its own process group (killed with the harness), asked
+    one request at a time, each answered within a time limit."""
+
+    def __init__(self, wbvh: Path, device: int | str | None, timeout_s: float):
+        command = [str(wbvh), *(["--device", str(device)] if device is not None else []),
+                   "--timeout-s", repr(float(timeout_s)), "serve"]
+        self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                        stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True,
+                                        preexec_fn=_die_with_parent)
+        self._stderr: list[str] = []
+
+    def request(self, message: dict[str, Any], timeout_s: float) -> dict[str, Any]:
+        """The reply's fields past ok; raises ServeFailed for a failed request."""
+        try:
+            self.process.stdin.write(json.dumps(message) + "\n")
+            self.process.stdin.flush()
+        except (BrokenPipeError, OSError):
+            raise self._died() from None
+        ready, _, _ = select.select([self.process.stdout], [], [], timeout_s)
+        if not ready:
+            self.close()
+            raise ServeFailed(f"no result within {timeout_s:g} s: killed", None, True, self.stderr_tail())
+        line = self.process.stdout.readline()
+        if not line:
+            raise self._died()
+        reply = json.loads(line)
+        if not reply.get("ok"):
+            code = reply.get("exit_code")
+            died = self.process.poll() is not None or code in (10, 11)
+            if died:
+                self.close()
+            raise ServeFailed(f"exit {code} ({EXIT_CODE_NAMES.get(code, 'unknown')}): {reply.get('error')}", code,
+                              died, self.stderr_tail())
+        return reply
+
+    def _died(self) -> ServeFailed:
+        self.close()
+        code = self.process.returncode
+        tail = self.stderr_tail()
+        last = next((line for line in reversed(tail.strip().splitlines()) if line.strip()), "")
+        return ServeFailed(f"wbvh serve ended (exit {code})" + (f": {last}" if last else ""), code, True, tail)
+
+    def stderr_tail(self) -> str:
+        if self.process.poll() is not None and self.process.stderr is not None and not self._stderr:
+            self._stderr.append(self.process.stderr.read() or "")
+        return "".join(self._stderr)[-STDERR_TAIL_CHARS:]
+
+    @property
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def close(self) -> None:
+        if self.alive:
+            _kill_group(self.process)
+        self.process.wait()
+
+
+def prepare_arguments(task: Task) -> list[str]:
+    """The flags of `wbvh run` for the task (runner.wbvh_command's, without the global ones)."""
+    arguments = ["--scene", str(task.scene.ply), "--views", str(task.scene.views),
+                 *wbvh_flags(task.run.core_parameters(), "run")]
+    if task.image_dir is not None:
+        arguments += ["--image-dir", str(task.image_dir)]
+    return arguments
+
+
+def round_set_id(tasks: Sequence[Task]) -> str:
+    return hashlib.sha256("|".join(task.run.run_key for task in tasks).encode()).hexdigest()[:16]
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="milliseconds")
+
+
+@dataclass
+class _Member:
+    index: int  # in the round set's tasks (its run's id in the serve process)
+    task: Task
+    mrps: dict[str, list[float]] = field(default_factory=lambda: {kind: [] for kind in RAY_KINDS})
+    rounds: list[int] = field(default_factory=list)
+    positions: list[int] = field(default_factory=list)
+
+
+class ServePool:
+    """The serve processes of a sweep, one per device selector and time limit, started on
+    first use and started again after one died; their caches (scenes, BVHs, pipelines)
+    serve every round set of the sweep."""
+
+    def __init__(self, wbvh: Path):
+        self.wbvh = wbvh
+        self.processes: dict[tuple[str, float], ServeProcess] = {}
+
+    def get(self, task: Task) -> ServeProcess:
+        key = (str(task.run.device), float(task.run.timeout_s))
+        process = self.processes.get(key)
+        if process is None or not process.alive:
+            process = self.processes[key] = ServeProcess(self.wbvh, task.run.device, task.run.timeout_s)
+        return process
+
+    def close(self) -> None:
+        for process in self.processes.values():
+            try:
+                process.request({"request": "quit"}, 1) if process.alive else None
+            except ServeFailed:
+                pass
+            process.close()
+        self.processes.clear()
+
+
+def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -> Iterator[Outcome]:
+    """Outcomes of the tasks (runs of one scene on one device) measured in rounds: the
+    failed ones as they fail, the done ones when the round set finished."""
+    tasks = list(tasks)
+    if not tasks:
+        return
+    started = time.monotonic(), _now()
+    before = machine_state.record()
+    members: list[_Member] = []
+    for index, task in enumerate(tasks):
+        try:
+            pool.get(task).request({"request": "prepare", "run": str(index), "arguments": prepare_arguments(task)},
+                                   task.run.timeout_s)
+            members.append(_Member(index, task))
+        except ServeFailed as failure:
+            yield _failed(task, failure, started)
+            if failure.died:  # the others prepared so far are gone with it
+                yield from run_round_set(pool, [m.task for m in members] + tasks[index + 1:], policy)
+                return
+    min_rounds = policy.min_rounds or max((m.task.run.repetitions for m in members), default=1)
+    pairs = compared_pairs([m.task for m in members])
+    orders: list[list[int]] = []
+    widths: dict[int, float] = {}
+    minimum_reached_at: float | None = None
+    round_index = 0
+    while members:
+        order = round_order(len(members), round_index, policy.seed)
+        orders.append([members[i].index for i in order])
+        dropped = []
+        for position, i in enumerate(order):
+            member = members[i]
+            try:
+                reply = pool.get(member.task).request({"request": "sample", "run": str(member.index)},
+                                                      member.task.run.timeout_s)
+            except ServeFailed as failure:
+                yield _failed(member.task, failure, started)
+                if failure.died:  # the others' samples are gone with the process: measured again
+                    yield from run_round_set(pool, [m.task for m in members if m is not member], policy)
+                    return
+                dropped.append(member)
+                continue
+            sample = reply["sample"]
+            for kind in RAY_KINDS:
+                rays, ms = sample[kind]["rays"], sample[kind]["ms"]
+                member.mrps[kind].append(rays / (ms * 1e3) if ms else float("nan"))
+            member.rounds.append(round_index)
+            member.positions.append(position)
+        if dropped:  # its ratios go with it; the others' rounds stay paired
+            members = [m for m in members if m not in dropped]
+            pairs = compared_pairs([m.task for m in members])
+        round_index += 1
+        if round_index == min_rounds:
+            minimum_reached_at = time.monotonic()
+        widths = reached_half_widths({i: m.mrps for i, m in enumerate(members)}, pairs)
+        beyond = 0.0 if minimum_reached_at is None else time.monotonic() - minimum_reached_at
+        if should_stop(round_index, min_rounds, widths, policy.precision, beyond, policy.budget_s):
+            break
+    after = machine_state.record()
+    reference = dict((numerator, denominator) for numerator, denominator in reversed(pairs))
+    for i, member in enumerate(members):
+        task = member.task
+        try:
+            reply = pool.get(task).request({"request": "finish", "run": str(member.index)}, task.run.timeout_s)
+        except ServeFailed as failure:
+            yield _failed(task, failure, started)
+            continue
+        document = reply["document"]
+        document[machine_state.MACHINE] = {"before": before, "after": after}
+        width = widths.get(i, float("nan"))
+        document[ROUNDS] = {
+            "round_set": round_set_id(tasks), "members": [t.run.run_key for t in tasks], "seed": policy.seed,
+            "rounds": member.rounds, "positions": member.positions, "orders": orders,
+            "reference": members[reference[i]].task.run.run_key if i in reference else None,
+            "precision": policy.precision, "budget_s": policy.budget_s, "min_rounds": min_rounds,
+            "half_width": width if np.isfinite(width) else None,
+            "converged": bool(np.isfinite(width) and width <= policy.precision)}
+        if task.run.verify and task.run.parameters.backend != CPU_BACKEND:
+            document["verify"] = verify_agreement(pool.wbvh, task)
+            if not document["verify"]["passed"]:
+                yield _outcome(task, Status.FAILED, 0, f"verify: {document['verify']['detail']}", "", None, started)
+                continue
+        yield _outcome(task, Status.DONE, 0, "", "", document, started)
+
+
+def _failed(task: Task, failure: ServeFailed, started: tuple[float, str]) -> Outcome:
+    if failure.exit_code is None:
+        return _outcome(task, Status.TIMEOUT, None, failure.reason, failure.stderr, None, started)
+    status = Status.UNSUPPORTED if failure.exit_code == EXIT_UNSUPPORTED else Status.FAILED
+    return _outcome(task, status, failure.exit_code, failure.reason, failure.stderr, None, started)
+
+
+def _outcome(task: Task, status: Status, code: int | None, reason: str, stderr: str, document: Any,
+             started: tuple[float, str]) -> Outcome:
+    return Outcome(task.run, status, code, reason, (stderr or "")[-STDERR_TAIL_CHARS:], document,
+                   round(time.monotonic() - started[0], 3), _now(), started[1])
+
+
+def round_set_key(task: Task) -> Hashable:
+    """Which round set a task belongs to: the runs of one scene (with its views) on one
+    device, of one batch (a stage, or a config without stages)."""
+    return task.run.scene.label, repr(task.run.views), str(task.run.device)
+
+
+class InterleavingExecutor:
+    """The local executor of interleaved sweeps: each batch's tasks in round sets (one
+    per scene and device, in the order their first task came), one after another, by
+    serve processes kept for the whole sweep (so that a BVH built for one stage serves
+    the next). A context manager: leaving it ends the serve processes."""
+
+    def __init__(self, wbvh: Path, policy: RoundPolicy):
+        self.wbvh, self.policy = wbvh, policy
+        self.pool = ServePool(wbvh)
+
+    def run(self, tasks: Iterable[Task]) -> Iterator[Outcome]:
+        groups: dict[Hashable, list[Task]] = {}
+        for task in tasks:
+            groups.setdefault(round_set_key(task), []).append(task)
+        try:
+            for group in groups.values():
+                yield from run_round_set(self.pool, group, self.policy)
+        except BaseException:
+            self.pool.close()  # an interrupted round set: its runs are not stored, their processes end
+            raise
+
+    def __enter__(self) -> "InterleavingExecutor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.pool.close()

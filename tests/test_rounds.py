@@ -1,0 +1,111 @@
+"""Interleaved rounds: the order of each round, the ratios a round set feeds, the stopping
+rule, paired ratio intervals and the tie rule (harness.rounds, harness.stats,
+harness.study.resolve_ties)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from harness.rounds import compared_pairs, reached_half_widths, round_order, should_stop
+from harness.stats import paired_ratio, unpaired_ratio
+
+
+def test_round_order_is_a_permutation_decided_by_seed_and_round_alone():
+    orders = [round_order(6, r, seed=0) for r in range(8)]
+    assert all(sorted(order) == list(range(6)) for order in orders)
+    assert orders == [round_order(6, r, seed=0) for r in range(8)]  # the same sweep again: the same order
+    assert len({tuple(order) for order in orders}) > 1  # shuffled per round
+    assert [round_order(6, r, seed=1) for r in range(8)] != orders
+
+
+def _task(method: str, backend: str = "gpu") -> SimpleNamespace:
+    return SimpleNamespace(run=SimpleNamespace(method=method, parameters=SimpleNamespace(backend=backend)))
+
+
+def test_a_round_set_feeds_ratios_to_the_reference_and_within_each_method():
+    tasks = [_task("Wide4"), _task("Binary"), _task("Wide4"), _task("Binary"), _task("Embree", "embree")]
+    pairs = compared_pairs(tasks)
+    assert (0, 1) in pairs and (2, 1) in pairs and (3, 1) in pairs and (4, 1) in pairs  # Figure 5: over Binary
+    assert (2, 0) in pairs  # Wide4's second value over its first: the stage's choice
+    assert all(denominator != numerator for numerator, denominator in pairs)
+    assert compared_pairs([_task("Wide4"), _task("Wide8")]) == [(1, 0)]  # no Binary: the first run
+
+
+def test_paired_ratio_cancels_what_falls_on_both_runs_of_a_round():
+    rng = np.random.default_rng(3)
+    drift = rng.uniform(0.5, 1.5, 12)  # interference per round, shared by both runs
+    reference = 10 * drift
+    samples = 11 * drift * rng.normal(1, 0.005, 12)
+    paired = paired_ratio(samples, reference)
+    unpaired = unpaired_ratio(samples, reference)
+    assert paired.paired and not unpaired.paired
+    assert paired.value == pytest.approx(1.1, rel=0.01)
+    assert paired.low <= 1.1 <= paired.high and paired.half_width < 0.01
+    assert unpaired.half_width > 5 * paired.half_width  # resampled apart, the drift widens it
+    with pytest.raises(ValueError):
+        paired_ratio([1, 2], [1, 2, 3])
+    gap = paired_ratio([1.0, np.nan, 2.0], [1.0, 1.0, 1.0])  # a round one could not time is left out
+    assert gap.rounds == 2
+
+
+def test_the_stopping_rule_takes_the_minimum_then_precision_or_budget():
+    widths = {0: 0.0, 1: 0.02, 2: 0.05}
+    assert not should_stop(2, 3, {0: 0.0}, 0.03, 0.0, 10)  # before the minimum: never
+    assert not should_stop(3, 3, widths, 0.03, 1.0, 10)  # one ratio too wide, budget left
+    assert should_stop(3, 3, widths, 0.03, 10.0, 10)  # budget spent
+    assert should_stop(3, 3, {0: 0.0, 1: 0.02}, 0.03, 0.0, 10)  # converged
+    assert not should_stop(3, 3, {0: float("nan")}, 0.03, 0.0, 10)  # no interval yet
+
+
+def test_reached_half_widths_are_the_widest_over_ray_kinds():
+    steady = {"primary": [1.0, 1.0, 1.0, 1.0], "secondary": [1.0, 1.0, 1.0, 1.0]}
+    noisy = {"primary": [2.0, 2.0, 2.0, 2.0], "secondary": [0.5, 1.5, 0.8, 1.2]}
+    widths = reached_half_widths({0: steady, 1: noisy}, [(1, 0)])
+    assert widths[0] == 0.0 and widths[1] > 0.1
+
+
+def _plan(values, runs):
+    from harness.study import StagePlan
+    stage = SimpleNamespace(best="average", vary=SimpleNamespace(model_dump=lambda exclude_none: {"ct": values}))
+    return StagePlan(stage, "ct", runs, {"Wide4": {}}, {"Wide4"}, {})
+
+
+def _run(key, scene, ct):
+    return SimpleNamespace(run_key=key, method="Wide4", scene=SimpleNamespace(label=scene),
+                           parameters=SimpleNamespace(ct=ct))
+
+
+def _rows(mrps_by_key, rounds=True):
+    """Stored rows of one view and ray kind per run: samples as view times of 1e6 rays."""
+    from harness.results_query import RUN_IDENTITY
+    rows = []
+    for key, (scene, ct, mrps) in mrps_by_key.items():
+        row = {column: None for column in RUN_IDENTITY}
+        row.update({"run_key": key, "scene": scene, "method": "Wide4", "ct": ct, "source": "dev", "ray_kind": "primary",
+                    "rays": 1_000_000, "ms": [1e3 / x for x in mrps], "renders_per_sample": 1,
+                    "rounds_round_set": f"set-{scene}" if rounds else None,
+                    "rounds_rounds": list(range(len(mrps))) if rounds else None})
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def test_a_tie_is_resolved_by_the_first_listed_value_and_a_clear_best_is_kept():
+    from harness.study import resolve_ties
+    runs = [_run("a2", "s", 2.0), _run("a4", "s", 4.0)]
+    drift = [1.0, 0.6, 1.4, 0.9, 1.2]
+    close = _rows({"a2": ("s", 2.0, [10 * d for d in drift]),
+                   "a4": ("s", 4.0, [10 * d * f for d, f in zip(drift, [1.02, 0.99, 1.03, 0.98, 1.01])])})
+    chosen = {"Wide4": 4.0}  # the higher median
+    ties = resolve_ties(_plan([2.0, 4.0], runs), close, chosen)
+    assert ties["Wide4"]["values"] == [4.0, 2.0] and ties["Wide4"]["paired"]
+    low, high = ties["Wide4"]["interval"]
+    assert low <= 1 <= high
+    assert chosen == {"Wide4": 2.0}  # the first listed
+    clear = _rows({"a2": ("s", 2.0, [10 * d for d in drift]), "a4": ("s", 4.0, [13 * d for d in drift])})
+    chosen = {"Wide4": 4.0}
+    assert resolve_ties(_plan([2.0, 4.0], runs), clear, chosen) == {}
+    assert chosen == {"Wide4": 4.0}
