@@ -22,6 +22,7 @@ VIEWS, VIEW, COUNTERS, IMAGES = "views", "view", "counters", "images"
 RAY_KINDS = ("primary", "secondary")
 RAYS = "rays"
 RENDERS_PER_SAMPLE = "renders_per_sample"
+INTERFERENCE = "interference"  # trace.interference: wall, process CPU and stolen time per sample
 SAMPLES = ("ms", "mrps")
 
 

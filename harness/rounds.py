@@ -143,7 +143,11 @@ class ServeProcess:
         line = self.process.stdout.readline()
         if not line:
             raise self._died()
-        reply = json.loads(line)
+        try:
+            reply = json.loads(line)
+        except json.JSONDecodeError as error:
+            self.close()
+            raise ServeFailed(f"exit 0 but stdout is not JSON ({error})", 0, True, self.stderr_tail()) from None
         if not reply.get("ok"):
             code = reply.get("exit_code")
             died = self.process.poll() is not None or code in (10, 11)

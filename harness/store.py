@@ -41,12 +41,12 @@ from harness.atomic_files import atomic_write
 from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, DEVICE_NAME,
                                  DEVICE_TYPE, IMAGE_PATH, IMAGES, PIPELINE, PIPELINE_COMPILE, RAY_KINDS, RAYS, SAMPLES,
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
-                                 VIEWS, RENDERS_PER_SAMPLE)
+                                 VIEWS, RENDERS_PER_SAMPLE, INTERFERENCE)
 from harness.machine_state import MACHINE, run_columns
 from harness.record_order import RECORDED_NS, in_recording_order, latest_stamp, stamped
 from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, read_parquet, run_stability
 from harness.runner import Outcome, Status
-from harness.stats import summarize
+from harness.stats import DEFAULT_MAX_STEAL_SHARE, summarize
 
 
 KEY_COLUMNS = ("run_key", "binary_sha256", "status")  # what names a part's run: text in every part
@@ -89,11 +89,13 @@ def mesa_version(driver_info: str | None) -> str | None:
     return match[1] if match else None
 
 
-def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: float) -> list[dict[str, Any]]:
+def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: float,
+                max_steal_share: float = DEFAULT_MAX_STEAL_SHARE) -> list[dict[str, Any]]:
     """The rows of one finished run: one per view and ray kind, with every parameter, all
     repetition samples (list columns) and their statistics, the run's stability (`spread`
     and `unstable` of its run-level samples of the row's ray kind, the same on each of its
-    views' rows), the build statistics, each pipeline's compile time, the machine's state
+    views' rows; also unstable when the run lost more than max_steal_share of the
+    machine's CPU time to steal, `unstable_reason` saying why), the build statistics, each pipeline's compile time, the machine's state
     before and after and the provenance. The fields of `wbvh run --json` it reads are named
     in harness.core_output."""
     document = outcome.document
@@ -123,7 +125,11 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **(run_columns(document[MACHINE], device.get(DEVICE_NAME), device.get(DEVICE_TYPE))
            if MACHINE in document else {}),
         **_provenance_columns(outcome, provenance),
+        **interference_columns(trace.get(INTERFERENCE)),
     }
+    steal = common["steal_share"]
+    steal_reason = (f"steal {steal:.0%} > {max_steal_share:.0%}"
+                    if steal is not None and steal > max_steal_share else None)
     rows = []
     for view, image in zip(views, images):
         for ray_kind in RAY_KINDS:
@@ -150,10 +156,28 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         of_kind = [row for row in rows if row["ray_kind"] == ray_kind]
         if of_kind:
             stability = run_stability(pd.DataFrame(of_kind), unstable_threshold)
+            reasons = [*([steal_reason] if steal_reason else []),
+                       *([f"{ray_kind} spread {stability.spread:.0%} > {unstable_threshold:.0%}"]
+                         if stability.unstable else [])]
             for row in of_kind:
-                row.update({"spread": stability.spread, "unstable": stability.unstable,
-                            "unstable_threshold": unstable_threshold})
+                row.update({"spread": stability.spread, "unstable": bool(reasons),
+                            "unstable_reason": "; ".join(reasons) or None, "unstable_threshold": unstable_threshold,
+                            "max_steal_share": max_steal_share})
     return rows
+
+
+def interference_columns(interference: dict[str, Any] | None) -> dict[str, Any]:
+    """A run's interference over all its samples (the core's trace.interference): the
+    share of the machine's CPU time stolen (None where not recorded: older results, or no
+    steal counter), its own CPU time over its wall time, and the samples taken."""
+    if not interference:
+        return {"steal_share": None, "process_cpu_share": None, "repetitions_used": None}
+    wall = sum(interference["wall_ms"])
+    steal = [x for x in interference["steal_ms"] if x is not None]
+    known = len(steal) == len(interference["steal_ms"]) and wall > 0
+    return {"steal_share": sum(steal) / (wall * interference["cpus"]) if known else None,
+            "process_cpu_share": sum(interference["process_cpu_ms"]) / wall if wall > 0 else None,
+            "repetitions_used": len(interference["wall_ms"])}
 
 
 def status_row(outcome: Outcome, provenance: Provenance) -> dict[str, Any]:

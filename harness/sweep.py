@@ -21,19 +21,21 @@ from rich.table import Table
 
 from harness.atomic_files import atomic_write
 from harness.config.runs import Run, expand, keyed
-from harness.config.schema import METHOD_PARAMETERS, LoadedConfig, Stage
+from harness.config.schema import METHOD_PARAMETERS, Config, LoadedConfig, Stage
 from harness.core_output import DEVICE_NAME
 from harness.hashing import sha256_file
 from harness.preflight import check_core_table, device_problems, local_devices, refuse
+from harness.rounds import InterleavingExecutor, RoundPolicy
 from harness.results_query import (PICTURES_FILE, RUN_IDENTITY, read_pictures_file, read_study_file, resolve,
                                    results_file, study_records, with_identity_columns)
 from harness.runner import Executor, LocalExecutor, Outcome, Status, Task, core_command, find_wbvh
 from harness.scenes import DEFAULT_CACHE_DIR
 from harness.scenes.scene_cache import PreparedScene, prepare
+from harness.stats import DEFAULT_MAX_STEAL_SHARE
 from harness.store import Provenance, ResultStore, flatten_run
 from harness.study import (STUDY_FILE, MixedDevices, StagePlan, choose_on_device, is_cpu_backend, method_values,
-                           plan_stage, runs_core_traversal, stage_count, stage_parameter, study_record, study_reference,
-                           write_study)
+                           plan_stage, resolve_ties, runs_core_traversal, stage_count, stage_parameter, study_record,
+                           study_reference, write_study)
 
 FAILURES = (Status.FAILED, Status.TIMEOUT)
 
@@ -114,7 +116,7 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     check_core_table(wbvh)
     provenance = Provenance.collect(sha256_file(wbvh), loaded.sha256)
     summary = SweepSummary()
-    with _open_executor(options, wbvh, console) as executor:
+    with _open_executor(options, wbvh, console, config) as executor:
         # The devices the runs may use, known before the first run: the checked workers', else this machine's.
         devices = getattr(executor, "devices", None)
         if devices is not None:
@@ -127,7 +129,8 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
             raise refuse(loaded, problems)
         names = list(dict.fromkeys(device.name for device in device_list))
         with ResultStore(options.results_dir / config.name) as store:
-            batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary)
+            batch = _Batch(store, executor, wbvh, provenance, options, config.unstable_threshold, console, summary,
+                           config.max_steal_share)
             try:
                 if config.stages:
                     _run_study(loaded, batch, study_devices(loaded, names))
@@ -144,10 +147,14 @@ def run_sweep(loaded: LoadedConfig, options: SweepOptions, console: Console) -> 
     return summary
 
 
-def _open_executor(options: SweepOptions, wbvh: Path, console: Console) -> ContextManager[Executor]:
+def _open_executor(options: SweepOptions, wbvh: Path, console: Console, config: Config) -> ContextManager[Executor]:
+    """Dask runs each run alone (its repetitions back to back, docs/several_machines.md);
+    here, interleaved rounds by `wbvh serve` unless the config says interleave: false."""
     if options.executor == "dask":
         from harness.dask_executor import DaskExecutor  # distributed loads slowly: only when asked for
         return DaskExecutor(wbvh, options.scheduler, console, worker_cache=options.cache_dir / "by-sha256")
+    if config.interleave:
+        return InterleavingExecutor(wbvh, RoundPolicy.of(config))
     return contextlib.nullcontext(LocalExecutor(wbvh))
 
 
@@ -179,6 +186,7 @@ class _Batch:
     unstable_threshold: float
     console: Console
     summary: SweepSummary
+    max_steal_share: float = DEFAULT_MAX_STEAL_SHARE
 
     def prepare(self, runs: list[Run]) -> tuple[list[Run], dict[tuple[str, str], PreparedScene]]:
         """The runs keyed by their prepared scenes (in the same order), and those scenes."""
@@ -205,7 +213,7 @@ class _Batch:
         try:
             if pending:
                 _run_all(pending, scenes, self.executor, self.store, self.provenance, self.options,
-                         self.unstable_threshold, self.console, self.summary, on_outcome)
+                         (self.unstable_threshold, self.max_steal_share), self.console, self.summary, on_outcome)
         finally:
             self.store.consolidate()  # also after a sweep that was killed before it could
         final = self.store.attempted(self.provenance.binary_sha256)
@@ -224,12 +232,13 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
     config = loaded.config
     on = {device: pinned_to(loaded, device) for device in ([None] if devices is None else devices)}
     chosen: dict[str | None, dict[str, dict]] = {device: {} for device in on}  # device -> stage -> method -> value
+    ties: dict[str | None, dict[str, dict]] = {device: {} for device in on}  # device -> stage -> method -> tie
     plans: dict[str | None, list] = {device: [] for device in on}
     device_names: dict[str | None, str | None] = dict.fromkeys(on)  # the core's name of each one's device
     attempted = batch.store.attempted(batch.provenance.binary_sha256)  # run_key -> status, as the store holds them
 
     def write() -> None:
-        records = {device: study_record(config, plans[device], chosen[device], attempted) for device in on}
+        records = {device: study_record(config, plans[device], chosen[device], attempted, ties[device]) for device in on}
         write_study(batch.store.directory, records[None] if devices is None else {"devices": [
             {"device": device, "device_name": device_names[device], **records[device]} for device in devices]})
 
@@ -251,7 +260,7 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
             batch.run(f"{config.name}, stage {stage.name} ({stage_parameter(stage)})", runs, scenes, stored)
             if batch.summary.stopped:
                 break
-            _choose(batch, stage, stage_plans, chosen, device_names)
+            _choose(batch, stage, stage_plans, chosen, device_names, ties)
             write()
     finally:
         attempted = batch.store.attempted(batch.provenance.binary_sha256)
@@ -259,10 +268,11 @@ def _run_study(loaded: LoadedConfig, batch: _Batch, devices: list[str] | None) -
 
 
 def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], chosen: dict[str | None, dict],
-            device_names: dict[str | None, str | None]) -> None:
+            device_names: dict[str | None, str | None], ties: dict[str | None, dict]) -> None:
     """Each device's choices of a stage (into chosen: device -> stage -> method -> value),
-    each from its own runs' stored rows; device_names learns the core's name of each
-    device from its first done runs."""
+    each from its own runs' stored rows, ties resolved by study.TIE_RULE (into ties:
+    device -> stage -> method -> tie); device_names learns the core's name of each device
+    from its first done runs."""
     rows = _stored_rows(batch, [run for plan in plans.values() for run in plan.runs])
     for device, plan in plans.items():
         try:
@@ -271,6 +281,12 @@ def _choose(batch: _Batch, stage: Stage, plans: dict[str | None, StagePlan], cho
             batch.console.print(f"[red]stage {stage.name}{_on(device)}[/]: {escape(str(error))}")
             chosen[device][stage.name] = {}
             continue
+        ties[device][stage.name] = resolve_ties(plan, rows, chosen[device][stage.name])
+        for method, tie in ties[device][stage.name].items():
+            batch.console.print(f"[yellow]stage {stage.name}{_on(device)}[/]: {escape(method)}: {plan.parameter} "
+                                f"{tie['values'][0]} and {tie['values'][1]} tie (ratio {tie['ratio']:.3f}, 95% "
+                                f"interval {tie['interval'][0]:.3f}-{tie['interval'][1]:.3f}): chose "
+                                f"{tie['resolved']}, the first listed", highlight=False)
         if device_names[device] is None and name is not None:
             device_names[device] = name
             twin = next((other for other, known in device_names.items() if other != device and known == name), None)
@@ -391,7 +407,7 @@ def _prepare_scenes(runs: list[Run], cache_dir: Path,
 
 
 def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], executor: Executor, store: ResultStore,
-             provenance: Provenance, options: SweepOptions, unstable_threshold: float, console: Console,
+             provenance: Provenance, options: SweepOptions, limits: tuple[float, float], console: Console,
              summary: SweepSummary, on_outcome: Callable[[Outcome], None] | None) -> None:
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                TextColumn("ETA"), TimeRemainingColumn())
@@ -413,7 +429,7 @@ def _run_all(runs: list[Run], scenes: dict[tuple[str, str], PreparedScene], exec
             rows = None
             if outcome.status == Status.DONE:
                 try:
-                    rows = flatten_run(outcome, ran, unstable_threshold)
+                    rows = flatten_run(outcome, ran, *limits)  # (unstable_threshold, max_steal_share)
                 except (KeyError, TypeError, ValueError) as error:
                     outcome = outcome.failed_instead(f"unreadable wbvh JSON: {type(error).__name__}: {error}")
             store.record(outcome, ran, rows)

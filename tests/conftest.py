@@ -34,6 +34,43 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     import argparse, hashlib, json, os, pathlib, sys, time
     here = pathlib.Path(__file__).parent
     plan = json.loads((here / "plan.json").read_text()) if (here / "plan.json").exists() else {}
+    def document_of(args, repeat):
+        views = [v["name"] for v in json.loads(pathlib.Path(args.views).read_text())["views"]]
+        arity = int(args.arity)
+        def kind(base):
+            ms = [base * (1 + 0.01 * r) for r in range(repeat)]
+            return {"rays": 4096, "ms": ms, "mrps": [4096 / (m * 1e3) for m in ms]}
+        document = {
+            "schema_version": 1,
+            "device": {"name": "llvmpipe (LLVM 15.0.6, 256 bits)", "driver": "llvmpipe",
+                       "driver_info": "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)", "api_version": "1.4.305",
+                       "type": "cpu", "subgroup_size": 8},
+            "scene": {"path": args.scene, "sha256": hashlib.sha256(pathlib.Path(args.scene).read_bytes()).hexdigest(), "triangles": 10000, "degenerate": 0,
+                      "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}},
+            "build": {"builder": args.builder, "arity": arity, "ct": float(args.ct), "ci": float(args.ci),
+                      "ploc_radius": int(args.ploc_radius), "max_leaf_size": int(args.max_leaf_size),
+                      "times_ms": {"morton": 0.1, "sort": 0.2, "ploc": 0.3, "collapse": 0.1, "widen": 0.1, "total": 0.8},
+                      "ploc_iterations": 12,
+                      "stats": {"internal_nodes": 100, "leaves": 300, "avg_children_per_node": arity - 0.5,
+                                "avg_prims_per_leaf": 2.1, "sah_cost": 40.0, "max_leaf_depth": 12, "avg_leaf_depth": 8.5,
+                                "node_bytes": 6400, "triangle_bytes": 480000, "leaf_size_histogram": [0, 10, 20, 5]}},
+            "trace": {"language": args.language or "glsl", "kernel": args.kernel,
+                      "workgroup": [int(x) for x in args.workgroup.split("x")], "stack_size": int(args.stack_size),
+                      "spp": int(args.spp), "bounces": int(args.bounces),
+                      "resolution": [int(x) for x in args.resolution.split("x")],
+                      "views": [{"view": v, "primary": kind(1.0 + arity / 10), "secondary": kind(2.0 + arity / 10)}
+                                for v in views],
+                      "rays_issued": 8192 * len(views) * repeat, "rays_finished": 8192 * len(views) * repeat,
+                      "counters": {"primary": {"nodes_visited": 10, "boxes_tested": 40, "triangles_tested": 20},
+                                   "secondary": {"nodes_visited": 30, "boxes_tested": 90, "triangles_tested": 50}}},
+            "pipeline": {"available": False},
+        }
+        if repeat:
+            document["trace"]["interference"] = {"cpus": 2, "wall_ms": [5.0] * repeat,
+                                                 "process_cpu_ms": [4.0] * repeat, "steal_ms": [0.0] * repeat,
+                                                 "steal_share": [0.0] * repeat}
+        return document
+
     parser = argparse.ArgumentParser()
     # The core's flags: its parameter table's (the harness's checked copy), and the others.
     for parameter in json.loads(pathlib.Path(TABLE_FILE).read_text())["parameters"]:
@@ -46,6 +83,44 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     parser.add_argument("--json", action="store_true")
     parser.add_argument("command")
     args = parser.parse_args()
+    if args.command == "serve":  # the run's steps on request, as `wbvh serve` answers them
+        prepared = {}
+        for line in sys.stdin:
+            request = json.loads(line)
+            if request["request"] == "quit":
+                break
+            run_id = request.get("run")
+            if request["request"] == "prepare":
+                run_args = parser.parse_args([*request["arguments"], "run"])
+                run_args.device, run_args.timeout_s = args.device, args.timeout_s
+                with open(here / "calls.jsonl", "a") as log:
+                    call = sum(1 for _ in open(here / "calls.jsonl")) + 1 if (here / "calls.jsonl").exists() else 1
+                    log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(run_args)}) + "\\n")
+                code = plan.get("exit_by_arity", {}).get(run_args.arity)
+                if code is not None:
+                    print(json.dumps({"ok": False, "run": run_id, "exit_code": code,
+                                      "error": f"arity {run_args.arity} refused by the plan"}), flush=True)
+                    continue
+                prepared[run_id] = {"args": run_args, "call": call, "samples": 0}
+                print(json.dumps({"ok": True, "run": run_id}), flush=True)
+            elif request["request"] == "sample":
+                run = prepared[run_id]
+                if plan.get("hang_on_call") == run["call"] or plan.get("hang"):
+                    time.sleep(3600)
+                run["samples"] += 1
+                arity = int(run["args"].arity)
+                print(json.dumps({"ok": True, "run": run_id, "sample": {
+                    "primary": {"rays": 4096, "ms": 1.0 + arity / 10},
+                    "secondary": {"rays": 4096, "ms": 2.0 + arity / 10},
+                    "wall_ms": 5.0, "process_cpu_ms": 4.0, "steal_ms": 0.0}}), flush=True)
+            elif request["request"] == "finish":
+                run = prepared.pop(run_id)
+                if plan.get("garbage"):
+                    print("this is not JSON", flush=True)
+                    continue
+                print(json.dumps({"ok": True, "run": run_id, "document": document_of(run["args"], run["samples"])}),
+                      flush=True)
+        sys.exit(0)
     # Not logged as calls. params: the fixture's copy of the harness's table, unless a test changed it.
     if args.command == "params":
         print((here / "params.json").read_text())
@@ -77,38 +152,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
     if plan.get("garbage"):
         print("this is not JSON")
         sys.exit(0)
-    views = [v["name"] for v in json.loads(pathlib.Path(args.views).read_text())["views"]]
-    repeat = int(args.repeat)
-    arity = int(args.arity)
-    def kind(base):
-        ms = [base * (1 + 0.01 * r) for r in range(repeat)]
-        return {"rays": 4096, "ms": ms, "mrps": [4096 / (m * 1e3) for m in ms]}
-    document = {
-        "schema_version": 1,
-        "device": {"name": "llvmpipe (LLVM 15.0.6, 256 bits)", "driver": "llvmpipe",
-                   "driver_info": "Mesa 25.0.7-2~bpo12+1 (LLVM 15.0.6)", "api_version": "1.4.305",
-                   "type": "cpu", "subgroup_size": 8},
-        "scene": {"path": args.scene, "sha256": hashlib.sha256(pathlib.Path(args.scene).read_bytes()).hexdigest(), "triangles": 10000, "degenerate": 0,
-                  "bounds": {"min": [0, 0, 0], "max": [1, 1, 1]}},
-        "build": {"builder": args.builder, "arity": arity, "ct": float(args.ct), "ci": float(args.ci),
-                  "ploc_radius": int(args.ploc_radius), "max_leaf_size": int(args.max_leaf_size),
-                  "times_ms": {"morton": 0.1, "sort": 0.2, "ploc": 0.3, "collapse": 0.1, "widen": 0.1, "total": 0.8},
-                  "ploc_iterations": 12,
-                  "stats": {"internal_nodes": 100, "leaves": 300, "avg_children_per_node": arity - 0.5,
-                            "avg_prims_per_leaf": 2.1, "sah_cost": 40.0, "max_leaf_depth": 12, "avg_leaf_depth": 8.5,
-                            "node_bytes": 6400, "triangle_bytes": 480000, "leaf_size_histogram": [0, 10, 20, 5]}},
-        "trace": {"language": args.language or "glsl", "kernel": args.kernel,
-                  "workgroup": [int(x) for x in args.workgroup.split("x")], "stack_size": int(args.stack_size),
-                  "spp": int(args.spp), "bounces": int(args.bounces),
-                  "resolution": [int(x) for x in args.resolution.split("x")],
-                  "views": [{"view": v, "primary": kind(1.0 + arity / 10), "secondary": kind(2.0 + arity / 10)}
-                            for v in views],
-                  "rays_issued": 8192 * len(views) * repeat, "rays_finished": 8192 * len(views) * repeat,
-                  "counters": {"primary": {"nodes_visited": 10, "boxes_tested": 40, "triangles_tested": 20},
-                               "secondary": {"nodes_visited": 30, "boxes_tested": 90, "triangles_tested": 50}}},
-        "pipeline": {"available": False},
-    }
-    print(json.dumps(document))
+    print(json.dumps(document_of(args, int(args.repeat))))
 ''')
 
 

@@ -139,7 +139,10 @@ def test_fail_fast_stops_at_the_first_failure(tmp_path, fake_wbvh):
     options = SweepOptions(wbvh=fake_wbvh.path, results_dir=tmp_path / "results", cache_dir=tmp_path / "cache",
                            fail_fast=True)
     summary = run_sweep(load_config(config_file(tmp_path)), options, Console(file=open(os.devnull, "w")))
-    assert summary.counts == {"done": 1, "failed": 1, "skipped": 0}
+    # Wide4 fails as the first scene's round set is prepared: the sweep stops before any
+    # run of it is finished (a round set is stored when it finished).
+    assert summary.counts == {"failed": 1, "skipped": 0}
+    assert summary.stopped
 
 
 def sweep_process(tmp_path: Path, fake_wbvh, *extra: str) -> subprocess.Popen:

@@ -37,6 +37,7 @@ from harness.core_parameters import CONSTRAINTS, CORE_PARAMETERS, Parameter, par
 from harness.scenes.kinds import kinds
 from harness.scenes.registry_meshes import REGISTRY_MESHES
 from harness.scenes.views import DEFAULT_FOV_Y_DEG
+from harness.stats import DEFAULT_MAX_STEAL_SHARE
 
 _STRICT = ConfigDict(extra="forbid", strict=True, frozen=True)
 CORE_MAX_TIMEOUT_S = 1e6  # the largest --timeout-s the core takes
@@ -302,6 +303,18 @@ class Config(BaseModel):
     build_repeat: _render_setting("build_repeat") = 3  # type: ignore[valid-type]
     timeout_s: Annotated[float, Field(gt=0, le=CORE_MAX_TIMEOUT_S)] = 600.0
     unstable_threshold: Annotated[float, Field(gt=0)] = 0.25
+    # A run that lost more than this share of the machine's CPU time to the hypervisor (steal,
+    # over its samples) is unstable (docs/measurement.md, "Interference").
+    max_steal_share: Annotated[float, Field(gt=0, le=1)] = DEFAULT_MAX_STEAL_SHARE
+    # Interleaved rounds (docs/measurement.md): the runs of one scene in one stage take their
+    # samples in rounds, in an order shuffled per round (round_seed); after `repetitions` rounds,
+    # rounds go on until every ratio the round set feeds has a 95% interval of half-width at most
+    # `precision` (relative to the ratio), or `round_budget_s` seconds of rounds beyond the
+    # minimum are spent. interleave: false runs each run alone, its repetitions back to back.
+    interleave: bool = True
+    precision: Annotated[float, Field(gt=0, lt=1)] = 0.03
+    round_budget_s: Annotated[float, Field(ge=0)] = 20.0
+    round_seed: Annotated[int, Field(ge=0)] = 0
     verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
     defaults: MethodOverrides = MethodOverrides()  # type: ignore[valid-type]
     methods: Annotated[dict[str, MethodOverrides], Field(min_length=1)]  # type: ignore[valid-type]

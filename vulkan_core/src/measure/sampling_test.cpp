@@ -30,30 +30,35 @@ TEST(Sampling, TheProbeSizesEverySampleAndEveryRenderIsChecked) {
     EXPECT_EQ(s.issued, 100u);
     ++checks;
   };
-  const ViewSamples out = sample_view(render, check, kView, 2, 0, TimingSource::kTimestamps, 10);
+  ViewSampler out(render, check, kView, 0, TimingSource::kTimestamps, 10);
+  EXPECT_EQ(renders, 1);  // the probe only
+  EXPECT_EQ(out.renders_per_sample(), 3u);
+  out.sample();
+  out.sample();
   EXPECT_EQ(renders, 1 + 2 * 3);
   EXPECT_EQ(checks, renders);
-  ASSERT_EQ(out.samples.size(), 2u);
-  for (const RenderSummary& s : out.samples) {
+  ASSERT_EQ(out.samples().size(), 2u);
+  for (const RenderSummary& s : out.samples()) {
     EXPECT_EQ(s.renders, 3u);
     EXPECT_EQ(s.primary.rays, 300u);
     EXPECT_DOUBLE_EQ(*s.primary.ms, 12.0);
   }
-  EXPECT_TRUE(out.images_identical);
-  EXPECT_EQ(out.first_image, std::vector<float>(3, 0.5f));
+  EXPECT_TRUE(out.images_identical());
+  EXPECT_EQ(out.first_image(), std::vector<float>(3, 0.5f));
 }
 
 TEST(Sampling, ADifferentImageIsNotedAndACheckStopsTheRun) {
   int renders = 0;
   const RenderFunction render = [&](const View&, std::uint32_t) { return fake_render(1.0, renders++ == 2 ? 1.0f : 0.5f); };
   const RenderCheck accept = [](const RenderResult&, const RenderSummary&, const View&) {};
-  const ViewSamples out = sample_view(render, accept, kView, 3, 0, TimingSource::kTimestamps, 0);
+  ViewSampler out(render, accept, kView, 0, TimingSource::kTimestamps, 0);
+  for (int i = 0; i < 3; ++i) out.sample();
   EXPECT_EQ(renders, 1 + 3);  // min_sample_ms 0: one render per sample
-  EXPECT_FALSE(out.images_identical);
+  EXPECT_FALSE(out.images_identical());
   const RenderCheck refuse = [](const RenderResult&, const RenderSummary&, const View&) {
     throw Error("stack overflow", ExitCode::kCheckFailed);
   };
-  EXPECT_THROW(sample_view(render, refuse, kView, 3, 0, TimingSource::kTimestamps, 0), Error);
+  EXPECT_THROW(ViewSampler(render, refuse, kView, 0, TimingSource::kTimestamps, 0), Error);  // the probe is checked
 }
 
 }  // namespace
