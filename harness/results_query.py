@@ -300,7 +300,8 @@ def sample_mrps(rows: pd.DataFrame) -> np.ndarray:
 
 # The harness's rounds block (harness.rounds): which round set a run was measured in, and
 # the round of each of its samples. Absent or empty: not interleaved (older results, Dask).
-ROUND_SET, ROUND_INDICES = "rounds_round_set", "rounds_rounds"
+ROUNDS = "rounds"  # the run document's block (harness.rounds), flattened as rounds_* columns
+ROUND_SET, ROUND_INDICES = f"{ROUNDS}_round_set", f"{ROUNDS}_rounds"
 
 
 def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int]] | None:

@@ -32,12 +32,11 @@ import numpy as np
 from harness import machine_state
 from harness.core_output import RAY_KINDS
 from harness.core_parameters import wbvh_flags
-from harness.results_query import CORE_BACKEND, CPU_BACKEND, PAPER_REFERENCE_METHOD
+from harness.results_query import CORE_BACKEND, CPU_BACKEND, PAPER_REFERENCE_METHOD, ROUNDS
 from harness.runner import (EXIT_CODE_NAMES, EXIT_UNSUPPORTED, STDERR_TAIL_CHARS, Outcome, Status, Task,
                             _die_with_parent, _kill_group, verify_agreement)
 from harness.stats import paired_ratio
 
-ROUNDS = "rounds"  # the run document's block (the harness's own)
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,8 @@ from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVI
                                  VIEWS, RENDERS_PER_SAMPLE, INTERFERENCE)
 from harness.machine_state import MACHINE, run_columns
 from harness.record_order import RECORDED_NS, in_recording_order, latest_stamp, stamped
-from harness.results_query import PARQUET_ERRORS, RESULTS_COLUMNS, STATUS_COLUMNS, error_text, read_parquet, run_stability
+from harness.results_query import (PARQUET_ERRORS, RESULTS_COLUMNS, ROUNDS, STATUS_COLUMNS, error_text, read_parquet,
+                                   run_stability)
 from harness.runner import Outcome, Status
 from harness.stats import DEFAULT_MAX_STEAL_SHARE, summarize
 
@@ -121,6 +122,8 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
         **(_flat(PIPELINE_COMPILE, document[PIPELINE_COMPILE]) if PIPELINE_COMPILE in document else {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)
+        # The harness's own: the interleaved rounds the run was measured in (harness.rounds).
+        **_flat(ROUNDS, document.get(ROUNDS) or {}),
         # The harness's own too (runner.execute); a document without it is from before it was recorded.
         **(run_columns(document[MACHINE], device.get(DEVICE_NAME), device.get(DEVICE_TYPE))
            if MACHINE in document else {}),

@@ -109,3 +109,53 @@ def test_a_tie_is_resolved_by_the_first_listed_value_and_a_clear_best_is_kept():
     chosen = {"Wide4": 4.0}
     assert resolve_ties(_plan([2.0, 4.0], runs), clear, chosen) == {}
     assert chosen == {"Wide4": 4.0}
+
+
+SWEEP = """\
+name: small
+scenes:
+  - {kind: interior, triangles: 2000, seed: 1}
+  - {kind: forest, triangles: 2000, seed: 1}
+views: {count: 2}
+resolution: [16, 16]
+spp: 1
+bounces: 2
+repetitions: 3
+timeout_s: 30
+methods:
+  Binary: {arity: 2}
+  Wide4: {arity: 4}
+  Wide8: {arity: 8}
+"""
+
+
+def _sweep(tmp_path, fake_wbvh, results):
+    import os
+
+    from rich.console import Console
+
+    from harness.config import load_config
+    from harness.sweep import SweepOptions, run_sweep
+    config = tmp_path / "small.yaml"
+    config.write_text(SWEEP)
+    options = SweepOptions(wbvh=fake_wbvh.path, results_dir=tmp_path / results, cache_dir=tmp_path / "cache")
+    summary = run_sweep(load_config(config), options, Console(file=open(os.devnull, "w")))
+    return summary, pd.read_parquet(tmp_path / results / "small" / "results.parquet").drop_duplicates("run_key")
+
+
+def test_a_sweep_measures_each_scene_in_rounds_whose_order_the_seed_decides(tmp_path, fake_wbvh):
+    import json
+    summary, runs = _sweep(tmp_path, fake_wbvh, "a")
+    assert summary.counts["done"] == 6
+    assert runs.groupby("scene")["rounds_round_set"].nunique().eq(1).all()  # one round set per scene
+    assert runs["rounds_round_set"].nunique() == 2
+    for run in runs.itertuples():
+        assert list(run.rounds_rounds) == [0, 1, 2]  # the fake's samples do not vary: the minimum converges
+        assert run.repetitions_used == 3 and run.rounds_converged
+        orders = json.loads(run.rounds_orders)
+        assert [sorted(order) for order in orders] == [[0, 1, 2]] * 3
+    binary = runs[runs["method"] == "Binary"]
+    assert binary["rounds_reference"].isna().all()  # the reference method is every other run's reference
+    assert set(runs.loc[runs["method"] != "Binary", "rounds_reference"]) == set(binary["run_key"])
+    _, again = _sweep(tmp_path, fake_wbvh, "b")
+    assert (runs.set_index("run_key")["rounds_orders"] == again.set_index("run_key")["rounds_orders"]).all()
