@@ -153,17 +153,20 @@ def sweep_process(tmp_path: Path, fake_wbvh, *extra: str) -> subprocess.Popen:
 
 
 def test_a_killed_sweep_resumes_without_losing_or_repeating_runs(tmp_path, fake_wbvh):
-    fake_wbvh.plan(hang_on_call=3)
+    # Runs are measured in round sets, one per scene (harness.rounds): calls 1-3 are the
+    # first scene's, stored once its rounds finished; the sweep is killed while the
+    # second scene's round set hangs in its first round.
+    fake_wbvh.plan(hang_on_call=4)
     sweep = sweep_process(tmp_path, fake_wbvh)
     deadline = time.monotonic() + 60
-    while len(fake_wbvh.calls()) < 3:
+    while len(fake_wbvh.calls()) < 6:
         assert time.monotonic() < deadline and sweep.poll() is None, sweep.communicate()
         time.sleep(0.1)
     sweep.send_signal(signal.SIGKILL)
     sweep.communicate()
-    hanging = fake_wbvh.calls()[2]["pid"]
+    hanging = fake_wbvh.calls()[3]["pid"]
     deadline = time.monotonic() + 10
-    while alive(hanging):  # the run in flight dies with its sweep: it would disturb the next one
+    while alive(hanging):  # the serve process in flight dies with its sweep: it would disturb the next one
         assert time.monotonic() < deadline
         time.sleep(0.05)
 
@@ -171,11 +174,12 @@ def test_a_killed_sweep_resumes_without_losing_or_repeating_runs(tmp_path, fake_
     resumed = sweep_process(tmp_path, fake_wbvh)
     output, errors = resumed.communicate(timeout=120)
     assert resumed.returncode == 0, output + errors
-    assert "2 done before, 0 failed before" in output
+    assert "3 done before, 0 failed before" in output
     calls = fake_wbvh.calls()
-    assert len(calls) == 3 + 4  # the run in flight was lost, the 2 finished ones were kept
-    rerun = {(c["scene"], c["arity"]) for c in calls[3:]}
-    assert not rerun & {(c["scene"], c["arity"]) for c in calls[:2]}
+    assert len(calls) == 6 + 3  # the round set in flight was lost, the finished one was kept
+    rerun = {(c["scene"], c["arity"]) for c in calls[6:]}
+    assert not rerun & {(c["scene"], c["arity"]) for c in calls[:3]}
+    assert rerun == {(c["scene"], c["arity"]) for c in calls[3:6]}
     results = pd.read_parquet(tmp_path / "results" / "small" / "results.parquet")
     assert len(results) == 6 * 2 * 2
     assert not results.duplicated(["run_key", "view", "ray_kind"]).any()

@@ -51,6 +51,10 @@ def setup_table(frame: pd.DataFrame) -> Table:
         "CPU governor": lambda rows: _values(rows, MACHINE_BEFORE + "cpu_governor"),
         "CPU driver threads": _driver_threads,
         "Load average (1 min)": _load_range,
+        "CPU stolen (steal)": _steal_range,
+        "Own CPU time / wall time": lambda rows: _share_range(rows, "process_cpu_share", "{:.2f}"),
+        "Interleaved rounds": _rounds_text,
+        "Not converged": _not_converged,
     }
     rows = tuple(Row((Cell(name), *(Cell(fact(source_rows)) for source_rows in columns)))
                  for name, fact in facts.items())
@@ -82,9 +86,11 @@ def unstable_runs(frame: pd.DataFrame) -> pd.DataFrame:
                            **{f"{kind}_spread": spreads[kind] for kind in RAY_KINDS},
                            "spread": max(spreads[kind] for kind in flagged), "unstable_ray_kinds": ", ".join(flagged),
                            "unstable_threshold": run["unstable_threshold"].iloc[0] if "unstable_threshold" in run
-                           else np.nan})
+                           else np.nan,
+                           "reason": "; ".join(dict.fromkeys(run["unstable_reason"].dropna()))
+                           if "unstable_reason" in run else "spread"})
     columns = [*RUN_IDENTITY, "run_key", *(f"{kind}_spread" for kind in RAY_KINDS), "spread", "unstable_ray_kinds",
-               "unstable_threshold"]
+               "unstable_threshold", "reason"]
     return pd.DataFrame(listed, columns=columns).sort_values("spread", ascending=False, kind="stable")
 
 
@@ -101,15 +107,16 @@ def unstable_table(frame: pd.DataFrame, csv_name: str) -> Table:
     flagged = unstable_runs(frame)
     varied = varied_parameters(frame)
     rows = [Row(cells(row["source"], row["scene"], row["method"], configuration_text(row, varied),
-                      row["unstable_ray_kinds"], f"{row['spread']:.0%}"))
+                      row["unstable_ray_kinds"], f"{row['spread']:.0%}", row["reason"] or "spread"))
             for _, row in flagged.head(UNSTABLE_LISTED).iterrows()]
     count = f"{len(flagged)} of {_run_count(frame)} runs unstable"
     caption = (f"{count}. A run is unstable when the range of its run-level samples (all rays of all its views over "
                "their total time, per repetition, for one ray kind) exceeds the sweep's threshold relative to their "
-               "median (docs/measurement.md). "
+               "median, or when the hypervisor stole more than the sweep's max_steal_share of the machine's CPU time "
+               "during its samples (docs/measurement.md). "
                + (f"Below, the {min(len(flagged), UNSTABLE_LISTED)} of widest spread; every one is in "
                   f"`{csv_name}` beside this report." if len(flagged) else ""))
-    return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "Ray kind", "Spread"),
+    return Table("Unstable runs", caption, ("Source", "Scene", "Method", "Configuration", "Ray kind", "Spread", "Why"),
                  tuple(rows), labels=5)
 
 
@@ -264,6 +271,51 @@ def _driver_threads(rows: pd.DataFrame) -> str:
 def _set(rows: pd.DataFrame, column: str) -> bool:
     """Whether a variable recorded in column was set for some run."""
     return column in rows and rows[column].notna().any()
+
+
+def _per_run(rows: pd.DataFrame, column: str) -> pd.Series:
+    return rows.drop_duplicates("run_key")[column] if column in rows else pd.Series(dtype=float)
+
+
+def _share_range(rows: pd.DataFrame, column: str, form: str = "{:.0%}") -> str:
+    values = pd.to_numeric(_per_run(rows, column), errors="coerce")
+    return _range(values, lambda value: form.format(value)) if values.notna().any() else "not recorded"
+
+
+def _steal_range(rows: pd.DataFrame) -> str:
+    """The share of the machine's CPU time the hypervisor stole over each run's samples."""
+    text = _share_range(rows, "steal_share", "{:.1%}")
+    limit = pd.to_numeric(_per_run(rows, "max_steal_share"), errors="coerce").dropna()
+    return text + (f" per run (unstable above {limit.iloc[0]:.0%})" if not limit.empty else "")
+
+
+def _rounds_text(rows: pd.DataFrame) -> str:
+    """How many runs were measured in interleaved rounds, their repetitions and precision."""
+    runs = rows.drop_duplicates("run_key")
+    if "rounds_round_set" not in runs or runs["rounds_round_set"].isna().all():
+        return "none (each run's repetitions back to back)"
+    interleaved = runs[runs["rounds_round_set"].notna()]
+    converged = interleaved["rounds_converged"].map(is_true).sum()
+    precision = interleaved["rounds_precision"].dropna()
+    target = f" to ±{precision.iloc[0]:.0%}" if not precision.empty else ""
+    return (f"{len(interleaved)} of {len(runs)} runs in {interleaved['rounds_round_set'].nunique()} round sets; "
+            f"{_range(interleaved['repetitions_used'], lambda v: f'{v:.0f}')} repetitions; {converged} converged{target}")
+
+
+def _not_converged(rows: pd.DataFrame) -> str:
+    """The interleaved runs whose ratios' 95% intervals stayed wider than the precision."""
+    if "rounds_converged" not in rows:
+        return "—"
+    runs = rows.drop_duplicates("run_key")
+    missed = runs[runs["rounds_round_set"].notna() & ~runs["rounds_converged"].map(is_true)]
+    if missed.empty:
+        return "none"
+    varied = varied_parameters(rows)
+    listed = [f"{row['scene']}/{row['method']}" + (f" ({configuration_text(row, varied)})" if varied else "")
+              + (f" ±{row['rounds_half_width']:.1%}" if pd.notna(row["rounds_half_width"]) else "")
+              for _, row in missed.head(UNSTABLE_LISTED).iterrows()]
+    more = f", and {len(missed) - len(listed)} more" if len(missed) > len(listed) else ""
+    return f"{len(missed)}: " + "; ".join(listed) + more
 
 
 def _load_range(rows: pd.DataFrame) -> str:
