@@ -335,6 +335,21 @@ def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:
     return summarize(pooled_mrps(rows), unstable_threshold)
 
 
+def relative_runs(rows: pd.DataFrame, parameter: str, reference: dict[str, Any],
+                  ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:
+    """Per scene (index) and value of parameter (columns), among the rows of one source and
+    method at one configuration otherwise: the run's MRps over the MRps of the run at the
+    scene's reference value (reference: scene -> value), by run_ratio (paired where both
+    were measured in one round set); nan where the reference's run is missing."""
+    selected = rows[rows["ray_kind"].isin(ray_kinds)]
+    runs = {key: run for key, run in selected.groupby(["scene", parameter], sort=False)}
+    table: dict[Any, dict[str, float]] = {}
+    for (scene, value), run in runs.items():
+        base = runs.get((scene, reference.get(scene)))
+        table.setdefault(value, {})[scene] = run_ratio(run, base).value if base is not None else float("nan")
+    return pd.DataFrame(table)
+
+
 def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:
     """One row per run: `mrps`, the median over repetitions of MRays/s over all its views
     and the given ray kinds (the paper's "average taken from all path samples and views":

@@ -33,16 +33,29 @@ def study_choices_table(studies: Sequence[Study]) -> Table:
                     *cells(study.source, stage["name"], method, parameter),
                     Cell(stage["waiting"][method] if chosen is None and method in stage["waiting"]
                          else "—" if chosen is None else _value(chosen), bold=chosen is not None),
-                    Cell("varied: " + ", ".join(map(_value, stage["values"])) if method in varied
-                         else "not varied (fixed by the method or its backend)"),
+                    Cell(("varied: " + ", ".join(map(_value, stage["values"])) + _tie_text(stage, method))
+                         if method in varied else "not varied (fixed by the method or its backend)"),
                     Cell(", ".join(f"{name} {_value(value)}" for name, value in held.items()
                                    if name in studied and name != parameter) or "—"))))
     caption = ("Each stage of the study varies one parameter and chooses each method's best value by its rule "
                + "; ".join(f"{rule}: {text}" for rule, text in RULES.items())
-               + "; later stages run at the values of the stages they use (study.json)." if rows else
+               + "; later stages run at the values of the stages they use (study.json)."
+               + "".join(dict.fromkeys(f" Ties: {stage['tie_rule']}." for study in studies
+                                       for stage in study.record["stages"] if "tie_rule" in stage))
+               if rows else
                "These results hold no staged study (no study.json beside them).")
     return Table("Study", caption, ("Source", "Stage", "Method", "Parameter", "Chosen", "Values", "Held fixed"),
                  tuple(rows), labels=7, merged=2)
+
+
+def _tie_text(stage: dict, method: str) -> str:
+    """"; tie of 2 and 4 (ratio 0.99, 95% 0.96-1.02): the first listed" where a stage resolved one."""
+    tie = stage.get("ties", {}).get(method)
+    if tie is None:
+        return ""
+    low, high = tie["interval"]
+    return (f"; tie of {_value(tie['values'][0])} and {_value(tie['values'][1])} (ratio {tie['ratio']:.3f}, 95% "
+            f"{low:.3f}–{high:.3f}{'' if tie['paired'] else ', unpaired'}): {_value(tie['resolved'])}, the first listed")
 
 
 def study_runs_table(studies: Sequence[Study], frame: pd.DataFrame) -> Table:

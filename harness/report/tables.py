@@ -21,9 +21,9 @@ from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_mod
                                   paper_scene_methods, paper_workgroups)
 from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
 from harness.results_query import (RUN_IDENTITY, Settings, Study, configuration_slice, is_cpu, is_true, method_order,
-                                   reference_configuration, reference_method, run_throughput, scene_method_summary,
-                                   scene_order, sources, study_settings, workgroup_order)
-from harness.study import best_value, pick_best, relative_to_scene_best
+                                   reference_configuration, reference_method, relative_runs, run_throughput,
+                                   scene_method_summary, scene_order, sources, study_settings, workgroup_order)
+from harness.study import best_value, pick_best
 
 ALARM_BELOW = 0.9  # Table 3: the paper's red values
 # Statistic names of VK_KHR_pipeline_executable_properties differ by driver (NVIDIA,
@@ -114,16 +114,23 @@ def table1_resources(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tabl
         tuple(rows), labels=4, merged=2)
 
 
+def _of(frame: pd.DataFrame, source: str, method: str) -> pd.DataFrame:
+    return frame[(frame["source"] == source) & (frame["method"] == method)]
+
+
 def table2_ct(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Average relative MRays/s over the scenes for each c_t (c_i fixed), per method
     relative to its best c_t."""
-    throughput = run_throughput(configuration_slice(frame, vary=("ct",), settings=study_settings(studies, "ct")))
+    chosen = configuration_slice(frame, vary=("ct",), settings=study_settings(studies, "ct"))
+    throughput = run_throughput(chosen)
     ours = []
     for (source, method), rows in throughput.groupby(["source", "method"], sort=False):
         per_scene = rows.pivot_table(index="scene", columns="ct", values="mrps").dropna(axis=1)
         if per_scene.shape[1] < 2:
             continue
-        relative = relative_to_scene_best(per_scene).mean()
+        # Each scene's values over its best one, paired by rounds where they were interleaved.
+        relative = relative_runs(_of(chosen, source, method), "ct", per_scene.idxmax(axis=1).to_dict())
+        relative = relative.reindex(index=per_scene.index, columns=per_scene.columns).mean()
         relative /= relative.max()
         ours += [{"source": source, "method": method, "ci": rows["ci"].iloc[0], "ct": ct, "rel": value}
                  for ct, value in relative.items()]
@@ -142,8 +149,9 @@ def table2_ct(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
         "Table 2",
         "Average relative MRps of the scenes using varying $c_t$ parameters for leaf node compaction ($c_i$ "
         "fixed). Per scene, MRps of primary and secondary rays together (total rays over total time, over all "
-        "views) relative to the scene's best $c_t$, averaged over the scenes and rescaled so that the method's "
-        "best $c_t$ is 1.00 (bold): the study's choice. " + settings_caption(frame, studies, "ct")
+        "views) relative to the scene's best $c_t$ (of runs measured in interleaved rounds, the median of per-round "
+        "ratios), averaged over the scenes and rescaled so that the method's best $c_t$ is 1.00 (bold): the study's "
+        "choice. " + settings_caption(frame, studies, "ct")
         + _only_paper(ours, "vary no $c_t$"),
         ("Method", "Source", "c_i", *(f"c_t = {ct:g}" for ct in cts)), tuple(rows), labels=3, merged=1)
 
@@ -152,8 +160,8 @@ def table3_workgroups(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tab
     """MRays/s per workgroup size relative to the method's reference size (the best
     minimum over the scenes, harness.study's rule), min and avg over the scenes; values
     below 0.9 red."""
-    throughput = run_throughput(configuration_slice(frame, vary=("workgroup",),
-                                                    settings=study_settings(studies, "workgroup")))
+    chosen = configuration_slice(frame, vary=("workgroup",), settings=study_settings(studies, "workgroup"))
+    throughput = run_throughput(chosen)
     ours = []
     for (source, method), rows in throughput.groupby(["source", "method"], sort=False):
         per_scene = rows.pivot_table(index="scene", columns="workgroup", values="mrps").dropna(axis=1)
@@ -161,7 +169,9 @@ def table3_workgroups(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tab
             continue
         per_scene = per_scene[workgroup_order(per_scene.columns)]
         reference = best_value(per_scene, "minimum")
-        relative = per_scene.div(per_scene[reference], axis=0)
+        # Over the reference, paired by rounds where they were interleaved.
+        relative = relative_runs(_of(chosen, source, method), "workgroup", dict.fromkeys(per_scene.index, reference))
+        relative = relative.reindex(index=per_scene.index, columns=per_scene.columns)
         for stat, values in (("min", relative.min()), ("avg", relative.mean())):
             ours += [{"source": source, "method": method, "stat": stat, "workgroup": workgroup, "rel": value,
                       "reference": workgroup == reference} for workgroup, value in values.items()]
@@ -190,7 +200,8 @@ def table3_workgroups(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Tab
         "Relative MRps (primary and secondary rays together) with different workgroup sizes. The best workgroup "
         "size of each method, the one with the greatest minimum over the scenes (relative to each scene's best), "
         "is the reference and shown bold; sizes below 0.9 are shown red. The min and avg rows are the minimum "
-        "and the average of the relative MRps over the scenes; of equal minima the greater average wins. "
+        "and the average of the relative MRps over the scenes (of runs measured in interleaved rounds, each scene's "
+        "the median of per-round ratios); of equal minima the greater average wins. "
         + settings_caption(frame, studies, "workgroup") + _only_paper(ours, "vary no workgroup size"),
         ("Method", "Source", "", *workgroups), tuple(rows), labels=3, merged=2)
 
@@ -201,11 +212,13 @@ def table4_kernel_modes(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> T
     chosen = configuration_slice(frame, vary=("kernel",), settings=study_settings(studies, "kernel"))
     per_kind = []
     for kind in RAY_KINDS:
-        per_scene = run_throughput(chosen, (kind,)).pivot_table(index=["source", "method", "scene"],
-                                                                 columns="kernel", values="mrps")
-        if {"separated", "single"} <= set(per_scene.columns):
-            ratios = (per_scene["separated"] / per_scene["single"]).dropna()
-            per_kind.append(ratios.groupby(["source", "method"], sort=False).mean().rename(kind))
+        ratios = {}
+        for (source, method), rows in chosen.groupby(["source", "method"], sort=False):
+            if {"separated", "single"} <= set(rows["kernel"]):  # paired by rounds where they were interleaved
+                relative = relative_runs(rows, "kernel", dict.fromkeys(rows["scene"], "single"), (kind,))
+                ratios[(source, method)] = relative["separated"].mean()
+        if ratios:
+            per_kind.append(pd.Series(ratios, name=kind).rename_axis(["source", "method"]))
     ours = pd.concat(per_kind, axis=1).reset_index() if per_kind else pd.DataFrame(columns=["source", "method"])
     data = pd.concat([ours, _paper_rows(paper_kernel_modes(), frame)], ignore_index=True)
     rows = [Row((*cells(row.method, row.source), *(Cell(ratio(getattr(row, kind, np.nan))) for kind in RAY_KINDS)),
@@ -215,7 +228,7 @@ def table4_kernel_modes(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> T
         "Table 4",
         "The relative MRps (average over the scenes) of the separated kernel over the single kernel traversal "
         "with the same BVH arity (values > 1: the separated kernel is faster; rows are independent of each "
-        "other). " + settings_caption(frame, studies, "kernel") + _only_paper(ours, "have no method in both kernel modes"),
+        "other; of runs measured in interleaved rounds, each scene's the median of per-round ratios). " + settings_caption(frame, studies, "kernel") + _only_paper(ours, "have no method in both kernel modes"),
         ("Method", "Source", "Primary rays", "Secondary rays"), tuple(rows), labels=2, merged=1)
 
 
