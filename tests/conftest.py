@@ -65,10 +65,11 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
                                    "secondary": {"nodes_visited": 30, "boxes_tested": 90, "triangles_tested": 50}}},
             "pipeline": {"available": False},
         }
-        if repeat:
+        if repeat:  # plan steal: the share of the machine's CPU time stolen during every sample
+            steal = plan.get("steal", 0.0)
             document["trace"]["interference"] = {"cpus": 2, "wall_ms": [5.0] * repeat,
-                                                 "process_cpu_ms": [4.0] * repeat, "steal_ms": [0.0] * repeat,
-                                                 "steal_share": [0.0] * repeat}
+                                                 "process_cpu_ms": [4.0] * repeat,
+                                                 "steal_ms": [steal * 5.0 * 2] * repeat, "steal_share": [steal] * repeat}
         return document
 
     parser = argparse.ArgumentParser()
@@ -161,7 +162,7 @@ class FakeWbvh:
     path: Path
 
     def plan(self, **plan) -> None:
-        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True,
+        """hang_on_call=N, hang=True, exit_by_arity={"8": 3}, garbage=True, steal=SHARE,
         verify={"exit": 4} or {"hang_with_child": True}, devices=[NAME, ...] (`info`'s);
         {} behaves."""
         (self.path.parent / "plan.json").write_text(json.dumps(plan))

@@ -159,3 +159,13 @@ def test_a_sweep_measures_each_scene_in_rounds_whose_order_the_seed_decides(tmp_
     assert set(runs.loc[runs["method"] != "Binary", "rounds_reference"]) == set(binary["run_key"])
     _, again = _sweep(tmp_path, fake_wbvh, "b")
     assert (runs.set_index("run_key")["rounds_orders"] == again.set_index("run_key")["rounds_orders"]).all()
+
+
+def test_a_run_that_lost_more_than_the_allowed_steal_is_unstable_saying_so(tmp_path, fake_wbvh):
+    fake_wbvh.plan(steal=0.3)
+    _, runs = _sweep(tmp_path, fake_wbvh, "a")
+    assert runs["steal_share"].round(6).eq(0.3).all() and runs["unstable"].all()
+    assert set(runs["unstable_reason"]) == {"steal 30% > 20%"}
+    fake_wbvh.plan(steal=0.1)
+    _, runs = _sweep(tmp_path, fake_wbvh, "b")
+    assert not runs["unstable"].any() and runs["unstable_reason"].isna().all()
