@@ -315,17 +315,28 @@ def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int]] | None:
     return round_set, [int(i) for i in indices]
 
 
-def run_ratio(run: pd.DataFrame, base: pd.DataFrame) -> Ratio:
+def run_ratio(run: pd.DataFrame, base: pd.DataFrame, interval: bool = True) -> Ratio:
     """The speed of run over base (each the rows of one run, of the ray kinds compared):
     paired (the median of per-round ratios) over the rounds both took part in where they
-    were measured in one round set, else unpaired (the ratio of their medians)."""
+    were measured in one round set, else unpaired (the ratio of their medians); without
+    interval, the value alone (low and high nan: no bootstrap)."""
     mine, theirs = rounds_of(run), rounds_of(base)
     if mine is not None and theirs is not None and mine[0] == theirs[0]:
         top = dict(zip(mine[1], sample_mrps(run)))
         bottom = dict(zip(theirs[1], sample_mrps(base)))
         shared = sorted(set(top) & set(bottom))
-        return paired_ratio([top[r] for r in shared], [bottom[r] for r in shared])
-    return unpaired_ratio(pooled_mrps(run), pooled_mrps(base))
+        top_values, bottom_values = [top[r] for r in shared], [bottom[r] for r in shared]
+        if interval:
+            return paired_ratio(top_values, bottom_values)
+        ratios = np.asarray(top_values) / np.asarray(bottom_values)
+        ratios = ratios[np.isfinite(ratios)]
+        value = float(np.median(ratios)) if ratios.size else float("nan")
+        return Ratio(value, float("nan"), float("nan"), True, int(ratios.size))
+    samples, reference = pooled_mrps(run), pooled_mrps(base)
+    if interval:
+        return unpaired_ratio(samples, reference)
+    value = float(np.median(samples) / np.median(reference)) if samples.size and reference.size else float("nan")
+    return Ratio(value, float("nan"), float("nan"), False, int(min(samples.size, reference.size)))
 
 
 def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:
@@ -346,7 +357,8 @@ def relative_runs(rows: pd.DataFrame, parameter: str, reference: dict[str, Any],
     table: dict[Any, dict[str, float]] = {}
     for (scene, value), run in runs.items():
         base = runs.get((scene, reference.get(scene)))
-        table.setdefault(value, {})[scene] = run_ratio(run, base).value if base is not None else float("nan")
+        table.setdefault(value, {})[scene] = (run_ratio(run, base, interval=False).value if base is not None
+                                              else float("nan"))
     return pd.DataFrame(table)
 
 
