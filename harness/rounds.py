@@ -21,6 +21,7 @@ import hashlib
 import json
 import select
 import subprocess
+import tempfile
 import time
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -123,10 +124,11 @@ class ServeProcess:
     def __init__(self, wbvh: Path, device: int | str | None, timeout_s: float):
         command = [str(wbvh), *(["--device", str(device)] if device is not None else []),
                    "--timeout-s", repr(float(timeout_s)), "serve"]
+        # stderr to a file: a pipe nobody reads while samples run could fill and stall the core.
+        self._stderr = tempfile.TemporaryFile(mode="w+")
         self.process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                        stderr=subprocess.PIPE, text=True, bufsize=1, start_new_session=True,
+                                        stderr=self._stderr, text=True, bufsize=1, start_new_session=True,
                                         preexec_fn=_die_with_parent)
-        self._stderr: list[str] = []
 
     def request(self, message: dict[str, Any], timeout_s: float) -> dict[str, Any]:
         """The reply's fields past ok; raises ServeFailed for a failed request."""
@@ -164,9 +166,8 @@ class ServeProcess:
         return ServeFailed(f"wbvh serve ended (exit {code})" + (f": {last}" if last else ""), code, True, tail)
 
     def stderr_tail(self) -> str:
-        if self.process.poll() is not None and self.process.stderr is not None and not self._stderr:
-            self._stderr.append(self.process.stderr.read() or "")
-        return "".join(self._stderr)[-STDERR_TAIL_CHARS:]
+        self._stderr.seek(0)
+        return self._stderr.read()[-STDERR_TAIL_CHARS:]
 
     @property
     def alive(self) -> bool:
