@@ -206,15 +206,18 @@ def resolve_ties(plan: StagePlan, rows: pd.DataFrame, chosen: dict[str, Any]) ->
     for method in sorted(plan.varied):
         if method not in chosen:
             continue
-        runs = {(run.scene.label, _plain(getattr(run.parameters, plan.parameter))): run.run_key
-                for run in plan.runs if run.method == method}
-        mine = rows[rows["run_key"].isin(set(runs.values()))]
+        mine = rows[rows["run_key"].isin({run.run_key for run in plan.runs if run.method == method})]
         if mine.empty:
             continue
+        # By the stored values, as choose saw them (c_t as the core computed with it, float32).
+        runs = {(scene, _plain(value)): key for scene, value, key in
+                mine.drop_duplicates("run_key")[["scene", plan.parameter, "run_key"]].itertuples(index=False)}
         per_scene = run_throughput(mine).pivot_table(index="scene", columns=plan.parameter, values="mrps")
         best = chosen[method]
-        others = [value for value in listed if value != best]
-        runner_up = best_value(per_scene.drop(columns=[best], errors="ignore"), plan.stage.best, others)
+        # The stored columns in the stage's listed order, the best left out.
+        others = [column for value in listed for column in per_scene.columns
+                  if _same(value, column) and not _same(value, best)]
+        runner_up = best_value(per_scene[others], plan.stage.best, others) if others else None
         if runner_up is None:
             continue
         ratios = []
@@ -229,11 +232,20 @@ def resolve_ties(plan: StagePlan, rows: pd.DataFrame, chosen: dict[str, Any]) ->
         low, high = float(np.mean([r.low for r in ratios])), float(np.mean([r.high for r in ratios]))
         if not high >= 1:
             continue
-        resolved = next(value for value in listed if value in (best, runner_up))
+        listed_best = next((value for value in listed if _same(value, best)), best)
+        resolved = next((value for value in listed if _same(value, best) or _same(value, runner_up)), listed_best)
+        resolved = best if _same(resolved, best) else runner_up  # as choose gives values (float32 c_t)
         ties[method] = {"values": [_plain(best), _plain(runner_up)], "ratio": ratio, "interval": [low, high],
                         "paired": all(r.paired for r in ratios), "resolved": _plain(resolved)}
         chosen[method] = _plain(resolved)
     return ties
+
+
+def _same(listed: Any, stored: Any) -> bool:
+    """A stage's listed value and a stored one (c_t as float32) are the same value."""
+    if isinstance(listed, (int, float)) and isinstance(stored, (int, float, np.number)):
+        return bool(np.isclose(float(listed), float(stored), rtol=1e-6, atol=0))
+    return listed == stored
 
 
 def _plain(value: Any) -> Any:

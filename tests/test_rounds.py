@@ -105,6 +105,12 @@ def test_a_tie_is_resolved_by_the_first_listed_value_and_a_clear_best_is_kept():
     low, high = ties["Wide4"]["interval"]
     assert low <= 1 <= high
     assert chosen == {"Wide4": 2.0}  # the first listed
+    float32 = float(np.float32(1.1))  # c_t as the core computed with it; the stage lists 1.1
+    close = _rows({"a1": ("s", float32, [10 * d for d in drift]),
+                   "a4": ("s", 4.0, [10 * d * f for d, f in zip(drift, [1.02, 0.99, 1.03, 0.98, 1.01])])})
+    chosen = {"Wide4": 4.0}
+    ties = resolve_ties(_plan([1.1, 4.0], [_run("a1", "s", 1.1), _run("a4", "s", 4.0)]), close, chosen)
+    assert ties["Wide4"]["values"] == [4.0, float32] and chosen == {"Wide4": float32}
     clear = _rows({"a2": ("s", 2.0, [10 * d for d in drift]), "a4": ("s", 4.0, [13 * d for d in drift])})
     chosen = {"Wide4": 4.0}
     assert resolve_ties(_plan([2.0, 4.0], runs), clear, chosen) == {}
