@@ -1,4 +1,5 @@
 """`python -m harness compare RESULTS_A RESULTS_B`: whether two sweeps of one config agree
+(each a results/<sweep> folder, or a --results-dir holding one sweep's folder)
 (docs/measurement.md, "Two sweeps that agree"): the study's choices per stage and method,
 each Figure 5 ratio side by side with its difference and whether each lies inside the
 other's 95% interval, the runs whose ratios lie outside the other's interval, and each
@@ -23,7 +24,7 @@ from rich.table import Table
 from harness.core_output import BUILD_TOTAL_MS, SCENE_SHA256
 from harness.core_parameters import CORE_PARAMETERS
 from harness.report.figures import figure5_data
-from harness.results_query import load_results, load_studies
+from harness.results_query import RESULTS_FILE, load_results, load_studies
 
 DEFAULT_TOLERANCE = 0.05
 KEY = ["scene", "method", "ray_kind"]
@@ -58,7 +59,21 @@ class Comparison:
         return self.ratios[~(self.ratios["a_in_b"] & self.ratios["b_in_a"])]
 
 
+def sweep_folder(path: Path) -> Path:
+    """A results/<sweep> folder, or a --results-dir that holds exactly one sweep's folder."""
+    path = Path(path)
+    if path.is_dir() and not (path / RESULTS_FILE).exists():
+        inside = sorted(folder for folder in path.iterdir() if (folder / RESULTS_FILE).is_file())
+        if len(inside) == 1:
+            return inside[0]
+        if len(inside) > 1:
+            raise ValueError(f"{path} holds the results of {len(inside)} sweeps "
+                             f"({', '.join(folder.name for folder in inside)}): name one of them")
+    return path
+
+
 def compare(folder_a: Path, folder_b: Path, tolerance: float = DEFAULT_TOLERANCE) -> Comparison:
+    folder_a, folder_b = sweep_folder(folder_a), sweep_folder(folder_b)
     frames, studies = [], []
     for folder in (folder_a, folder_b):
         frames.append(load_results([folder]))

@@ -42,6 +42,11 @@ def test_the_same_results_agree_and_old_folders_fall_back_to_unpaired_intervals(
     assert any("unpaired" in note for note in comparison.notes)
     assert main(["compare", str(a), str(b)]) == 0
     assert "the sweeps agree" in capsys.readouterr().out
+    assert main(["compare", str(tmp_path / "a" / ".."), str(b)]) == 2  # a folder of two sweeps: which?
+    assert "holds the results of 2 sweeps" in capsys.readouterr().err
+    (tmp_path / "dir").mkdir()
+    shutil.copytree(a, tmp_path / "dir" / "demo")
+    assert compare(tmp_path / "dir", b).agree  # a --results-dir of one sweep
 
 
 def test_a_slower_method_and_a_different_choice_disagree(tmp_path, capsys):
