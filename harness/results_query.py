@@ -8,13 +8,13 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Literal, Sequence
+from typing import Annotated, Any, Iterable, Literal, Sequence
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS, Config
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
@@ -457,6 +457,14 @@ class _StageRun(_StudyModel):
     status: str
 
 
+class _Tie(_StudyModel):
+    values: Annotated[list[Any], Field(min_length=2, max_length=2)]
+    ratio: float
+    interval: Annotated[list[float], Field(min_length=2, max_length=2)]
+    paired: bool
+    resolved: Any
+
+
 class _StageRecord(_StudyModel):
     name: str
     parameter: Literal[METHOD_PARAMETERS]  # type: ignore[valid-type]
@@ -468,6 +476,8 @@ class _StageRecord(_StudyModel):
     chosen: dict[str, Any]
     waiting: dict[str, str]
     runs: list[_StageRun]
+    ties: dict[str, _Tie] = {}  # harness.study.resolve_ties; older records have none
+    tie_rule: str = ""
 
     @model_validator(mode="after")
     def _runs_name_their_value(self) -> "_StageRecord":
