@@ -80,8 +80,13 @@ def test_the_report_lists_the_ten_worst_and_the_csv_holds_every_unstable_run(tmp
     assert len(table.rows) == UNSTABLE_LISTED == 10
     assert table.caption.startswith("14 of 100 runs unstable.")
     assert "`demo_unstable.csv` beside this report" in table.caption
-    spreads = [row.cells[-1].text for row in table.rows]
+    spreads = [row.cells[-2].text for row in table.rows]
     assert spreads[0] == "43%" and spreads[-1] == "34%"  # the widest first
+    assert {row.cells[-1].text for row in table.rows} == {"spread"}  # results from before reasons were recorded
+    with_reason = frame.assign(unstable_reason=None)
+    with_reason.loc[with_reason["run_key"] == unstable_runs(frame)["run_key"].iloc[0], "unstable_reason"] = \
+        "steal 31% > 20%"
+    assert unstable_table(with_reason, "demo_unstable.csv").rows[0].cells[-1].text == "steal 31% > 20%"
     csv = pd.read_csv(write_unstable_csv(frame, tmp_path / "demo_unstable.csv"))
     assert len(csv) == 14 and set(csv["run_key"]) == set(unstable_runs(frame)["run_key"])
     assert csv["secondary_spread"].tolist() == pytest.approx(sorted((0.3 + 0.01 * i for i in range(14)), reverse=True))
