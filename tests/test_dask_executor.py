@@ -2,6 +2,7 @@
 sweep, nothing lost or doubled when a worker dies mid-run, a worker with another wbvh
 refused by name, and `devices:` repeating the study per device."""
 
+import dataclasses
 import io
 import os
 import shutil
@@ -46,7 +47,10 @@ def _sorted(table: pd.DataFrame) -> pd.DataFrame:
 def _sweep(wbvh: Path, results: Path, cache: Path, executor: str) -> pd.DataFrame:
     output = io.StringIO()
     options = SweepOptions(wbvh=wbvh, results_dir=results, cache_dir=cache, executor=executor)
-    summary = run_sweep(load_config(CONFIG), options, Console(file=output, width=200))
+    loaded = load_config(CONFIG)
+    # A Dask task is one `wbvh run` (not interleaved, docs/several_machines.md): the same as a local run alone.
+    loaded = dataclasses.replace(loaded, config=loaded.config.model_copy(update={"interleave": False}))
+    summary = run_sweep(loaded, options, Console(file=output, width=200))
     assert summary.ok and summary.counts["done"] == 5, output.getvalue()
     return pd.read_parquet(results / "dask-ci" / "results.parquet")
 

@@ -107,7 +107,12 @@ def test_each_device_runs_the_later_stage_at_its_own_best(study):
         throughput = run_throughput(mine)
         for method in ("Binary", "Wide4"):
             measured = throughput[throughput["method"] == method].set_index("ct")["mrps"]
-            assert ct["chosen"][method] == measured.idxmax()  # one scene: this device's highest MRps
+            tie = ct["ties"].get(method)
+            if tie is None:
+                assert ct["chosen"][method] == measured.idxmax()  # one scene: this device's highest MRps
+            else:  # not separated by their intervals: the first listed of the two (study.TIE_RULE)
+                assert tie["values"][0] == measured.idxmax() and ct["chosen"][method] == tie["resolved"]
+                assert tie["resolved"] == next(v for v in ct["values"] if v in tie["values"])
             later = frame[frame["run_key"].isin([run["run_key"] for run in workgroup["runs"]])
                           & (frame["method"] == method)]
             assert set(later["ct"]) == {ct["chosen"][method]} and set(later["workgroup"]) == {"32x2", "32x4"}

@@ -38,7 +38,10 @@ def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
         assert not nan_columns, f"NaN in measured columns: {nan_columns}"
     assert driver.filter(regex="^(build_stats|counters)_").isna().all().all()
     assert (table["mrps_median"] > 0).all()
-    assert table["mrps"].map(len).eq(config["repetitions"]).all()
+    # Interleaved rounds: at least the repetitions, more until the ratios are known (harness.rounds).
+    assert table["mrps"].map(len).ge(config["repetitions"]).all()
+    assert table["mrps"].map(len).eq(table["repetitions_used"]).all()
+    assert table["rounds_round_set"].notna().all()
     for column in ("device_name", "device_driver_info", "binary_sha256", "git_commit", "config_sha256", "host"):
         assert column in table.columns and table[column].notna().all(), column
 
