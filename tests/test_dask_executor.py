@@ -37,7 +37,9 @@ def _timed(column: str) -> bool:
     return column.startswith((*TIMED, "build_times_ms_", "build_samples_ms_", "build_host_ms", "build_cold_host_ms",
                               "view_timestamps_ms_", "view_total_ms", "view_renders_per_sample",
                               # a sample's rays: as many renders as min_sample_ms takes
-                              "trace_primary_rays", "trace_secondary_rays", "trace_rays_")) or "mrps" in column
+                              "trace_primary_rays", "trace_secondary_rays", "trace_rays_",
+                              # the interference around each sample
+                              "trace_interference_", "steal_share", "process_cpu_share")) or "mrps" in column
 
 
 def _sorted(table: pd.DataFrame) -> pd.DataFrame:
