@@ -12,7 +12,7 @@
 namespace wbvh {
 namespace {
 
-double clock_ms(clockid_t clock) {
+double read_clock_ms(clockid_t clock) {
   timespec t{};
   clock_gettime(clock, &t);
   return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
@@ -54,7 +54,7 @@ std::optional<std::uint64_t> parse_steal_jiffies(std::string_view proc_stat) {
 }
 
 InterferenceReading read_interference() {
-  return {clock_ms(CLOCK_MONOTONIC), clock_ms(CLOCK_PROCESS_CPUTIME_ID), steal_ms_since_boot()};
+  return {read_clock_ms(CLOCK_MONOTONIC), read_clock_ms(CLOCK_PROCESS_CPUTIME_ID), steal_ms_since_boot()};
 }
 
 Interference between(const InterferenceReading& start, const InterferenceReading& end) {
