@@ -8,13 +8,13 @@ import json
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Literal, Sequence
+from typing import Annotated, Any, Iterable, Literal, Sequence
 
 import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-from pydantic import BaseModel, ConfigDict, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS, Config
 from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
@@ -22,7 +22,7 @@ from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, 
                                  VIEW_RENDERS)
 from harness.machine_state import ENVIRONMENT_COLUMNS
 from harness.record_order import RECORDED_NS, in_recording_order, stamped
-from harness.stats import Summary, summarize
+from harness.stats import Ratio, Summary, paired_ratio, summarize, unpaired_ratio
 
 # What reading a damaged Parquet file raises: Arrow's errors, and Python's where its footer
 # decodes to nonsense (bytes that are no UTF-8, counts out of range).
@@ -284,11 +284,59 @@ def pooled_mrps(rows: pd.DataFrame) -> np.ndarray:
     """MRays/s of each repetition over all given rows (views, ray kinds): their rays over
     their summed traversal time. A repetition the core could not time in some row is left
     out."""
+    rates = sample_mrps(rows)
+    return rates[np.isfinite(rates)]
+
+
+def sample_mrps(rows: pd.DataFrame) -> np.ndarray:
+    """pooled_mrps of every repetition in the order taken, nan where some row could not
+    time it (so that the i-th is the i-th sample, of round ROUND_INDICES[i])."""
     ms = np.array([[np.nan if x is None else float(x) for x in samples] for samples in rows[VIEW_MS]], dtype=float)
     # Results from before samples repeated a view count one render per sample.
     renders = rows[VIEW_RENDERS].fillna(1) if VIEW_RENDERS in rows else 1
-    rates = (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
-    return rates[np.isfinite(rates)]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return (rows[VIEW_RAYS] * renders).to_numpy(dtype=float).sum() / (ms.sum(axis=0) * 1e3)
+
+
+# The harness's rounds block (harness.rounds): which round set a run was measured in, and
+# the round of each of its samples. Absent or empty: not interleaved (older results, Dask).
+ROUNDS = "rounds"  # the run document's block (harness.rounds), flattened as rounds_* columns
+ROUND_SET, ROUND_INDICES = f"{ROUNDS}_round_set", f"{ROUNDS}_rounds"
+
+
+def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int]] | None:
+    """A run's round set and the round of each sample; None when it was not interleaved."""
+    if ROUND_SET not in rows.columns:
+        return None
+    first = rows.iloc[0]
+    round_set, indices = first[ROUND_SET], first[ROUND_INDICES]
+    if not isinstance(round_set, str) or indices is None:
+        return None
+    return round_set, [int(i) for i in indices]
+
+
+def run_ratio(run: pd.DataFrame, base: pd.DataFrame, interval: bool = True) -> Ratio:
+    """The speed of run over base (each the rows of one run, of the ray kinds compared):
+    paired (the median of per-round ratios) over the rounds both took part in where they
+    were measured in one round set, else unpaired (the ratio of their medians); without
+    interval, the value alone (low and high nan: no bootstrap)."""
+    mine, theirs = rounds_of(run), rounds_of(base)
+    if mine is not None and theirs is not None and mine[0] == theirs[0]:
+        top = dict(zip(mine[1], sample_mrps(run)))
+        bottom = dict(zip(theirs[1], sample_mrps(base)))
+        shared = sorted(set(top) & set(bottom))
+        top_values, bottom_values = [top[r] for r in shared], [bottom[r] for r in shared]
+        if interval:
+            return paired_ratio(top_values, bottom_values)
+        ratios = np.asarray(top_values) / np.asarray(bottom_values)
+        ratios = ratios[np.isfinite(ratios)]
+        value = float(np.median(ratios)) if ratios.size else float("nan")
+        return Ratio(value, float("nan"), float("nan"), True, int(ratios.size))
+    samples, reference = pooled_mrps(run), pooled_mrps(base)
+    if interval:
+        return unpaired_ratio(samples, reference)
+    value = float(np.median(samples) / np.median(reference)) if samples.size and reference.size else float("nan")
+    return Ratio(value, float("nan"), float("nan"), False, int(min(samples.size, reference.size)))
 
 
 def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:
@@ -296,6 +344,22 @@ def run_stability(rows: pd.DataFrame, unstable_threshold: float) -> Summary:
     views of one ray kind), the instability flag among them: the paper's speed changing
     between repetitions within one execution (docs/measurement.md)."""
     return summarize(pooled_mrps(rows), unstable_threshold)
+
+
+def relative_runs(rows: pd.DataFrame, parameter: str, reference: dict[str, Any],
+                  ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:
+    """Per scene (index) and value of parameter (columns), among the rows of one source and
+    method at one configuration otherwise: the run's MRps over the MRps of the run at the
+    scene's reference value (reference: scene -> value), by run_ratio (paired where both
+    were measured in one round set); nan where the reference's run is missing."""
+    selected = rows[rows["ray_kind"].isin(ray_kinds)]
+    runs = {key: run for key, run in selected.groupby(["scene", parameter], sort=False)}
+    table: dict[Any, dict[str, float]] = {}
+    for (scene, value), run in runs.items():
+        base = runs.get((scene, reference.get(scene)))
+        table.setdefault(value, {})[scene] = (run_ratio(run, base, interval=False).value if base is not None
+                                              else float("nan"))
+    return pd.DataFrame(table)
 
 
 def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) -> pd.DataFrame:
@@ -393,6 +457,14 @@ class _StageRun(_StudyModel):
     status: str
 
 
+class _Tie(_StudyModel):
+    values: Annotated[list[Any], Field(min_length=2, max_length=2)]
+    ratio: float
+    interval: Annotated[list[float], Field(min_length=2, max_length=2)]
+    paired: bool
+    resolved: Any
+
+
 class _StageRecord(_StudyModel):
     name: str
     parameter: Literal[METHOD_PARAMETERS]  # type: ignore[valid-type]
@@ -404,6 +476,8 @@ class _StageRecord(_StudyModel):
     chosen: dict[str, Any]
     waiting: dict[str, str]
     runs: list[_StageRun]
+    ties: dict[str, _Tie] = {}  # harness.study.resolve_ties; older records have none
+    tie_rule: str = ""
 
     @model_validator(mode="after")
     def _runs_name_their_value(self) -> "_StageRecord":

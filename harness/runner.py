@@ -94,12 +94,17 @@ def _executable(path: Path) -> bool:
     return path.is_file() and os.access(path, os.X_OK)
 
 
+def device_flags(run: Run) -> list[str]:
+    """The core's global flags that choose the run's device (`wbvh run` and `wbvh serve` alike)."""
+    return ([*(["--device", str(run.device)] if run.device is not None else []),
+             *(["--device-type", run.device_type] if run.device_type is not None else [])])
+
+
 def core_command(wbvh: Path, task: Task, command: str, values: dict[str, Any], json_output: bool) -> list[str]:
     """`wbvh COMMAND` on the task's scene and views with the given parameter values (the
     flags the command takes), on the run's device and within its time limit."""
     run = task.run
-    line = [str(wbvh)] + (["--device", str(run.device)] if run.device is not None else [])
-    line += ["--device-type", run.device_type] if run.device_type is not None else []
+    line = [str(wbvh), *device_flags(run)]
     line += ["--timeout-s", repr(float(run.timeout_s)), *(["--json"] if json_output else []), command,
              "--scene", str(task.scene.ply), "--views", str(task.scene.views), *wbvh_flags(values, command)]
     return line

@@ -2,6 +2,7 @@
 sweep, nothing lost or doubled when a worker dies mid-run, a worker with another wbvh
 refused by name, and `devices:` repeating the study per device."""
 
+import dataclasses
 import io
 import os
 import shutil
@@ -36,7 +37,9 @@ def _timed(column: str) -> bool:
     return column.startswith((*TIMED, "build_times_ms_", "build_samples_ms_", "build_host_ms", "build_cold_host_ms",
                               "view_timestamps_ms_", "view_total_ms", "view_renders_per_sample",
                               # a sample's rays: as many renders as min_sample_ms takes
-                              "trace_primary_rays", "trace_secondary_rays", "trace_rays_")) or "mrps" in column
+                              "trace_primary_rays", "trace_secondary_rays", "trace_rays_",
+                              # the interference around each sample
+                              "trace_interference_", "steal_share", "process_cpu_share")) or "mrps" in column
 
 
 def _sorted(table: pd.DataFrame) -> pd.DataFrame:
@@ -46,7 +49,10 @@ def _sorted(table: pd.DataFrame) -> pd.DataFrame:
 def _sweep(wbvh: Path, results: Path, cache: Path, executor: str) -> pd.DataFrame:
     output = io.StringIO()
     options = SweepOptions(wbvh=wbvh, results_dir=results, cache_dir=cache, executor=executor)
-    summary = run_sweep(load_config(CONFIG), options, Console(file=output, width=200))
+    loaded = load_config(CONFIG)
+    # A Dask task is one `wbvh run` (not interleaved, docs/several_machines.md): the same as a local run alone.
+    loaded = dataclasses.replace(loaded, config=loaded.config.model_copy(update={"interleave": False}))
+    summary = run_sweep(loaded, options, Console(file=output, width=200))
     assert summary.ok and summary.counts["done"] == 5, output.getvalue()
     return pd.read_parquet(results / "dask-ci" / "results.parquet")
 
