@@ -151,7 +151,8 @@ def _sweep(args: argparse.Namespace) -> int:
     from harness.preflight import CoreUnusable
     from harness.store import StoreLocked
     from harness.runner import ExecutorUnavailable
-    from harness.sweep import SweepOptions, print_plan, run_sweep
+    from harness.sweep.batch import SweepOptions
+    from harness.sweep.run import print_plan, run_sweep
 
     if args.scheduler and args.executor != "dask":
         error_console.print("--scheduler is for --executor dask")

@@ -40,7 +40,7 @@ def read_parquet(path: Path) -> pd.DataFrame:
 RESULTS_FILE = "results.parquet"
 STATUS_FILE = "status.parquet"
 STUDY_FILE = "study.json"  # harness.study writes it
-PICTURES_FILE = "pictures.json"  # Figure 4's renders (harness.sweep.render_pictures): scene -> image
+PICTURES_FILE = "pictures.json"  # Figure 4's renders (harness.sweep.pictures.render_pictures): scene -> image
 # What makes a table a results table (status.parquet, say, has no device or view columns).
 RESULTS_COLUMNS = ("run_key", "binary_sha256", "finished_at", "scene", "method", DEVICE_NAME, SCENE_SHA256, "view",
                    "ray_kind", VIEW_MS, VIEW_RAYS)
@@ -548,7 +548,7 @@ def load_pictures(paths: Iterable[Path]) -> dict[str, Path]:
 
 
 def read_pictures_file(file: Path) -> dict[str, dict]:
-    """A pictures.json (harness.sweep.render_pictures: scene -> {entry, image}); anything
+    """A pictures.json (harness.sweep.pictures.render_pictures: scene -> {entry, image}); anything
     else refused in one line naming the file."""
     try:
         document = json.loads(file.read_bytes())

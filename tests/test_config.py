@@ -189,7 +189,7 @@ def test_the_readme_states_the_paper_studys_dry_run_count():
 
     from rich.console import Console
 
-    from harness.sweep import print_plan
+    from harness.sweep.run import print_plan
 
     out = io.StringIO()
     print_plan(load_config(REPO / "configs" / "paper.yaml"), Console(file=out, width=400))

@@ -24,7 +24,9 @@ from harness.dask_executor import GPU, DaskExecutor
 from harness.hashing import sha256_file
 from harness.results_query import load_results, scene_method_summary, sources
 from harness.config.runs import keyed
-from harness.sweep import SweepOptions, expand_on_devices, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.devices import expand_on_devices
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG = REPO / "tests" / "fixtures" / "dask_sweep.yaml"  # configs/ci.yaml's methods, one small scene

@@ -18,7 +18,8 @@ from rich.console import Console
 from harness.config import load_config
 from harness.dask_executor import GPU
 from harness.results_query import run_throughput
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 # started_at is in milliseconds and wall_s rounded to them: the end of a run is known to 2 ms.
 CLOCK_RESOLUTION = timedelta(milliseconds=2)

@@ -18,7 +18,8 @@ from rich.console import Console
 
 from harness.config import ConfigError, load_config
 from harness.preflight import Device, device_problems
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 from harness.vulkan_drivers import driver_report, manifests
 
 UUID = re.compile(r"^[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}$")

@@ -25,7 +25,8 @@ from harness.results_query import load_results
 from harness.runner import Task, execute, find_wbvh, verify_agreement, wbvh_command
 from harness.scenes.scene_cache import prepare
 from harness.store import Provenance, flatten_run
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 

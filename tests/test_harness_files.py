@@ -19,7 +19,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rich.console import Console
 
-import harness.sweep as sweep_module
+import harness.sweep.staged as sweep_module
 from conftest import make_fake_wbvh
 from harness.config import load_config
 from harness.report.contents import generated_dir, unstable_csv
@@ -28,7 +28,8 @@ from harness.report.study_section import study_choices_table, study_runs_table
 from harness.results_query import (STUDY_FILE, Study, load_results, load_statuses, load_studies, read_results_table,
                                    read_status_table, read_study_file, study_records)
 from harness.store import ResultStore
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"

@@ -19,7 +19,7 @@ def load_tool():
 def test_the_harness_has_no_import_cycle():
     tool = load_tool()
     edges = tool.graph()
-    assert len(edges) > 30 and "harness.sweep" in edges["harness.__main__"]  # the walk sees the package
+    assert len(edges) > 30 and "harness.sweep.run" in edges["harness.__main__"]  # the walk sees the package
     assert tool.cycles(edges) == []
 
 

@@ -17,7 +17,8 @@ from rich.console import Console
 from harness.config import ConfigError, load_config
 from harness.core_parameters import Constraint
 from harness.preflight import CoreUnusable, Device, device_problems
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 

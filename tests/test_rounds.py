@@ -141,7 +141,8 @@ def _sweep(tmp_path, fake_wbvh, results):
     from rich.console import Console
 
     from harness.config import load_config
-    from harness.sweep import SweepOptions, run_sweep
+    from harness.sweep.batch import SweepOptions
+    from harness.sweep.run import run_sweep
     config = tmp_path / "small.yaml"
     config.write_text(SWEEP)
     options = SweepOptions(wbvh=fake_wbvh.path, results_dir=tmp_path / results, cache_dir=tmp_path / "cache")

@@ -15,7 +15,8 @@ from harness.config import expand, load_config
 from harness.config.runs import keyed
 from harness.regress.check import compare, print_regression
 from harness.results_query import VIEWS_SHA256, load_results
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 

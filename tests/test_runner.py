@@ -18,7 +18,8 @@ from harness.config import expand, load_config
 from harness.core_parameters import CORE_PARAMETERS
 from harness.runner import Status, Task, core_command, execute, wbvh_command
 from harness.scenes.scene_cache import prepare
-from harness.sweep import SweepOptions, run_sweep
+from harness.sweep.batch import SweepOptions
+from harness.sweep.run import run_sweep
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -18,7 +18,7 @@ from harness.config.runs import keyed
 from harness.core_output import DEVICE_NAME, VIEW_MS, VIEW_RAYS
 from harness.results_query import load_studies, run_throughput, study_settings, with_identity_columns
 from harness.study import MixedDevices, choose, choose_on_device, plan_stage
-from harness.sweep import pinned_to
+from harness.sweep.devices import pinned_to
 
 REPO = Path(__file__).resolve().parent.parent
 DEVICES = {"GPU A": "Vendor GPU A (driver 1)", "GPU B": "Vendor GPU B (driver 2)"}  # selector -> the core's name
