@@ -63,10 +63,13 @@ VIEW_MRPS = CoreColumn("trace.views[].{ray_kind}.mrps", "mrps")
 VIEW_NAME = CoreColumn("trace.views[].view", VIEW)
 COUNTERS_OF_KIND = CoreColumn("trace.counters.{ray_kind}", COUNTERS)  # the prefix of the counters_* columns
 IMAGE_PATH = CoreColumn("trace.images", "image_path")  # one per view, in view order
+# The shader clock against the timestamps (absent without a shader clock): false marks the run.
+CLOCK_CHECK = "clock_check"
+CLOCK_CHECK_OK = CoreColumn(f"{TRACE}.{CLOCK_CHECK}.ok")
 
 COLUMNS = (DEVICE_NAME, DEVICE_TYPE, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_API_VERSION, SCENE_PATH, SCENE_SHA256,
            SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_STATS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
-           PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_RENDERS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH)
+           PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_RENDERS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH, CLOCK_CHECK_OK)
 # Every path the store follows, for the test against the schema.
 PATHS_READ = (SCHEMA_VERSION, *BLOCKS, PIPELINE_COMPILE, f"{TRACE}.{VIEWS}", f"{TRACE}.{COUNTERS}",
               f"{TRACE}.{IMAGES}",

@@ -38,7 +38,7 @@ import pyarrow.parquet as pq
 from rich.markup import escape
 
 from harness.atomic_files import atomic_write
-from harness.core_output import (BUILD, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, DEVICE_NAME,
+from harness.core_output import (BUILD, CLOCK_CHECK, COUNTERS, COUNTERS_OF_KIND, DEVICE, DEVICE_DRIVER_INFO, DEVICE_NAME,
                                  DEVICE_TYPE, IMAGE_PATH, IMAGES, PIPELINE, PIPELINE_COMPILE, RAY_KINDS, RAYS, SAMPLES,
                                  SCENE, SCHEMA_VERSION, SUPPORTED_SCHEMA_VERSION, TRACE, VIEW, VIEW_NAME, VIEW_RAYS,
                                  VIEWS, RENDERS_PER_SAMPLE)
@@ -93,7 +93,8 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
     """The rows of one finished run: one per view and ray kind, with every parameter, all
     repetition samples (list columns) and their statistics, the run's stability (`spread`
     and `unstable` of its run-level samples of the row's ray kind, the same on each of its
-    views' rows), the build statistics, each pipeline's compile time, the machine's state
+    views' rows), `clock_suspect` (the core's shader clock disagreed with its timestamps,
+    trace.clock_check; docs/measurement.md "One clock"), the build statistics, each pipeline's compile time, the machine's state
     before and after and the provenance. The fields of `wbvh run --json` it reads are named
     in harness.core_output."""
     document = outcome.document
@@ -116,6 +117,7 @@ def flatten_run(outcome: Outcome, provenance: Provenance, unstable_threshold: fl
         **_flat(SCENE, document[SCENE]),
         **_flat(BUILD, build),
         **_flat(TRACE, trace),
+        "clock_suspect": (trace.get(CLOCK_CHECK) or {}).get("ok") is False,
         **_flat(PIPELINE, document.get(PIPELINE) or {}),
         **(_flat(PIPELINE_COMPILE, document[PIPELINE_COMPILE]) if PIPELINE_COMPILE in document else {}),
         **_flat("verify", document.get("verify") or {}),  # the harness's own block (runner.verify_agreement)

@@ -202,7 +202,18 @@ foreach(v RANGE ${last_variant})
           set(stub_file ${GENERATED_SHADERS}/${key}.slang)
         endif()
         file(CONFIGURE OUTPUT ${stub_file} CONTENT "${stub}" @ONLY)
-        wbvh_embed_shader(${language} ${stub_file} ${key} ${include_dir} ${module_dirs} ${defines})
+        # The single kernel hands rays, hits, paths and the image between
+        # workgroups: coherent there only, in both languages (GLSL's
+        # single_kernel.glsl defines TRACE_COHERENT; a Slang module is declared
+        # once, so its stub defines it for the modules it imports).
+        set(stage_defines ${defines})
+        if(language STREQUAL "slang" AND stage STREQUAL "single")
+          if(NOT stage_defines)
+            set(stage_defines DEFINES)
+          endif()
+          list(APPEND stage_defines WBVH_SINGLE_KERNEL=1)
+        endif()
+        wbvh_embed_shader(${language} ${stub_file} ${key} ${include_dir} ${module_dirs} ${stage_defines})
       endforeach()
     endforeach()
   endforeach()

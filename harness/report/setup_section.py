@@ -46,6 +46,7 @@ def setup_table(frame: pd.DataFrame) -> Table:
         "Sweep size": lambda rows: (f"{rows.drop_duplicates(list(RUN_IDENTITY)).shape[0]} runs, {len(rows)} rows "
                                     f"(view × ray kind), {_values(rows, 'repetitions')} repetitions"),
         "Unstable runs": lambda rows: f"{len(unstable_runs(rows))} of {_run_count(rows)}",
+        "Clock-suspect runs": _clock_suspect_runs,
         "GPU clocks (MHz)": _gpu_clocks,
         "CPU": lambda rows: _values(rows, MACHINE_BEFORE + "cpu_model"),
         "CPU governor": lambda rows: _values(rows, MACHINE_BEFORE + "cpu_governor"),
@@ -67,6 +68,17 @@ def scenes_table(frame: pd.DataFrame) -> Table:
                               _values(scene_rows, SCENE_SHA256, 12), str(scene_rows[VIEW_NAME].nunique()))))
     return Table("Scenes", "The scenes, as the core loaded them.", ("Scene", "Triangles", "File", "sha256", "Views"),
                  tuple(rows), labels=5)
+
+
+def _clock_suspect_runs(rows: pd.DataFrame) -> str:
+    """How many runs' shader clock disagreed with their timestamps beyond the core's band
+    (store.flatten_run's clock_suspect; docs/measurement.md "One clock"), and which."""
+    if "clock_suspect" not in rows:
+        return "not checked"
+    runs = rows.drop_duplicates(list(RUN_IDENTITY))
+    suspect = runs[runs["clock_suspect"].map(is_true)]
+    named = ", ".join(f"{row['scene']} {row['method']}" for _, row in suspect.head(3).iterrows())
+    return f"{len(suspect)} of {len(runs)}" + (f" ({named}{', ...' if len(suspect) > 3 else ''})" if named else "")
 
 
 def unstable_runs(frame: pd.DataFrame) -> pd.DataFrame:

@@ -178,7 +178,12 @@ WBVH_CONST kSpecStackEntry = 7u;
 // A test hook, not a parameter: busy-loop rounds per opened node (0: none);
 // the host sets it from WBVH_TEST_TRAVERSAL_SPIN (trace/README.md).
 WBVH_CONST kSpecTestTraversalSpin = 8u;
-WBVH_CONST kTraceSpecCount = 9u;
+// A test hook, not a parameter: counting kernels speculate as the timed ones
+// do (1), so the twins' counters compare the timed kernels' traversal
+// decisions; by default (0) they count each ray's own traversal (exact
+// regression figures). Set by TraceConfig::test_count_speculation.
+WBVH_CONST kSpecTestCountSpeculation = 9u;
+WBVH_CONST kTraceSpecCount = 10u;
 // What a traversal stack entry holds (kSpecStackEntry): the node reference
 // alone (4 bytes, the paper's), or the reference and its box's entry distance
 // (8 bytes: entries farther than the closest hit so far are skipped at pop).
@@ -218,6 +223,7 @@ struct TraceSlot {
   uint clock_start_inv; // ~min(start - base): atomicMax on a zero-filled word
   uint clock_end;       // max(end - base)
   Counter64 nodes_visited, boxes_tested, triangles_tested;  // only with COUNTERS
+  uint participating_subgroups;  // subgroups that traced a ray (trace/clock.glsl)
 };
 struct TraceGlobals {
   uint stack_overflows;    // rays that needed more than STACK_SIZE entries
@@ -250,7 +256,7 @@ struct TracePush {
   uint nodes_address_lo, nodes_address_hi;
   uint triangles_address_lo, triangles_address_hi;
 };
-WBVH_CONST kTraceSlotWords = 12u;
+WBVH_CONST kTraceSlotWords = 13u;
 WBVH_CONST kTraceGlobalsWords = 5u;
 // Word offsets of the fields (the Slang kernels address the state buffer word
 // by word; C++ checks each against offsetof).
@@ -271,6 +277,7 @@ WBVH_CONST kSlotClockEndWord = 5u;
 WBVH_CONST kSlotNodesVisitedWord = 6u;    // a Counter64: lo, then hi
 WBVH_CONST kSlotBoxesTestedWord = 8u;
 WBVH_CONST kSlotTrianglesTestedWord = 10u;
+WBVH_CONST kSlotParticipatingSubgroupsWord = 12u;
 WBVH_CONST kCounter64HighWord = 1u;       // Counter64.hi, after .lo
 
 #ifdef __cplusplus
@@ -322,6 +329,7 @@ static_assert(offsetof(TraceSlot, ray_count) == 4 * kSlotRayCountWord &&
               offsetof(TraceSlot, nodes_visited) == 4 * kSlotNodesVisitedWord &&
               offsetof(TraceSlot, boxes_tested) == 4 * kSlotBoxesTestedWord &&
               offsetof(TraceSlot, triangles_tested) == 4 * kSlotTrianglesTestedWord &&
+              offsetof(TraceSlot, participating_subgroups) == 4 * kSlotParticipatingSubgroupsWord &&
               offsetof(Counter64, hi) == 4 * kCounter64HighWord);
 static_assert(sizeof(TracePush) <= 128);
 }  // namespace wbvh::gpu

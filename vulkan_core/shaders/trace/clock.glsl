@@ -1,34 +1,44 @@
-// Shader-clock bookkeeping of a traversal launch (TraceSlot.clock_*, read
-// by trace/gpu_tracer.cpp): with WBVH_SHADER_CLOCK (traverse_clock.comp,
-// single_clock.comp; VK_KHR_shader_clock) the launch's earliest start and
-// latest end, else nothing, so kernels for devices without the extension do
-// not declare its capability.
+// Bookkeeping of a traversal launch by the subgroups that traced in it
+// (TraceSlot.participating_subgroups and clock_*, read by
+// trace/gpu_tracer.cpp). A subgroup that traced no ray (it started after the
+// pool was empty) touches neither: it neither counts nor stretches the
+// launch's clock span. With WBVH_SHADER_CLOCK (traverse_clock.comp,
+// single_clock.comp; VK_KHR_shader_clock) the span is the participants'
+// earliest start to latest end, else there is no clock, so kernels for
+// devices without the extension do not declare its capability.
 #ifndef WBVH_TRACE_CLOCK_GLSL
 #define WBVH_TRACE_CLOCK_GLSL
 
 #include "trace/resources.glsl"
 
 #ifdef WBVH_SHADER_CLOCK
-// Device clock relative to a per-launch base, so 32-bit values wrap safely.
-// The first subgroup to arrive sets the base 2^30 ticks before its own
-// reading (odd, so it is never the "unset" 0); every reading of the launch
-// then lies within [base, base + 2^32) and subtracts without ambiguity.
-uint clock_since_base(uint slot) {
-  const uint now = clockRealtime2x32EXT().x;
-  const uint candidate = (now - (1u << 30u)) | 1u;
-  const uint base = atomicCompSwap(slots[slot].clock_base, 0u, candidate);
-  return now - (base == 0u ? candidate : base);
-}
+uint clock_now() { return clockRealtime2x32EXT().x; }
 
-void clock_launch_started(uint slot) {
-  if (subgroupElect()) atomicMax(slots[slot].clock_start_inv, ~clock_since_base(slot));
-}
-void clock_launch_ended(uint slot) {
-  if (subgroupElect()) atomicMax(slots[slot].clock_end, clock_since_base(slot));
+// Readings relative to a per-launch base, so 32-bit values wrap safely. The
+// first participant to end sets the base 2^30 ticks before its own start
+// (odd, so it is never the "unset" 0): every reading of a launch shorter
+// than 2^30 ticks then lies within [base, base + 2^32) and subtracts without
+// ambiguity.
+void clock_bracket(uint slot, uint started) {
+  const uint ended = clock_now();
+  const uint candidate = (started - (1u << 30u)) | 1u;
+  const uint previous = atomicCompSwap(slots[slot].clock_base, 0u, candidate);
+  const uint base = previous == 0u ? candidate : previous;
+  atomicMax(slots[slot].clock_start_inv, ~(started - base));
+  atomicMax(slots[slot].clock_end, ended - base);
 }
 #else
-void clock_launch_started(uint slot) {}
-void clock_launch_ended(uint slot) {}
+uint clock_now() { return 0u; }
+void clock_bracket(uint slot, uint started) {}
 #endif
+
+// Ends a subgroup's share of launch `slot`; `traced`: subgroup-uniform,
+// whether any of its lanes took a ray; `started`: clock_now() before its
+// first fetch.
+void launch_share_ended(uint slot, bool traced, uint started) {
+  if (!traced || !subgroupElect()) return;
+  atomicAdd(slots[slot].participating_subgroups, 1u);
+  clock_bracket(slot, started);
+}
 
 #endif

@@ -36,19 +36,21 @@ void trace_launch(uint slot) {
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
   const uint lane = subgroupBallotExclusiveBitCount(subgroupBallot(true));
-  clock_launch_started(slot);
+  const uint started = clock_now();
+  bool traced = false;
   while (true) {
     uint first = 0u;
     if (subgroupElect()) first = atomicAdd(slots[slot].next_ray, lanes);
     first = subgroupBroadcastFirst(first);
     if (first >= ray_count) break;  // subgroup-uniform
+    traced = true;
     const uint i = first + lane;
     const bool valid = i < ray_count;
     if (valid) hits[first_hit + i] = closest_hit(rays[first_ray + i]);
     const uint written = subgroupBallotBitCount(subgroupBallot(valid));
     if (subgroupElect()) atomicAdd(slots[slot].finished, written);
   }
-  clock_launch_ended(slot);
+  launch_share_ended(slot, traced, started);
 }
 
 #endif

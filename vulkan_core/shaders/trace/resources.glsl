@@ -28,6 +28,7 @@ layout(constant_id = kSpecFetchThreshold) const uint FETCH_THRESHOLD = 20;  // r
 layout(constant_id = kSpecQuantized) const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 layout(constant_id = kSpecStackEntry) const uint STACK_ENTRY = kStackEntryNode;  // what a stack entry holds (layout.h)
 layout(constant_id = kSpecTestTraversalSpin) const uint TEST_TRAVERSAL_SPIN = 0;  // test hook (layout.h)
+layout(constant_id = kSpecTestCountSpeculation) const bool TEST_COUNT_SPECULATION = false;  // test hook (layout.h)
 
 // The single kernel hands data between workgroups inside one dispatch, so
 // its writes must bypass incoherent caches.

@@ -5,6 +5,9 @@
 // (traversal.glsl, cwbvh_traversal.glsl, ...), included before this file by
 // the generated traversal_variant.glsl: start_traversal, traverse_round,
 // traversal_finished and the lane's closest hit, overflow flag and counters.
+// The host launches only what the device holds resident
+// (trace/dispatch_size.cpp); a subgroup that finds the pool empty at its
+// first fetch leaves without timing or counting (clock.glsl).
 //
 // Each lane owns one ray. The loop that fetches rays is subgroup-uniform:
 // when fewer than FETCH_THRESHOLD lanes are busy, one lane takes a batch of
@@ -20,8 +23,8 @@ void trace_launch(uint slot) {
   const uint ray_count = slots[slot].ray_count;
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
-  clock_launch_started(slot);
-  bool has_ray = false;
+  const uint started = clock_now();
+  bool has_ray = false, traced = false;
   uint ray_index = 0u;
   while (true) {
     // Refill: one atomicAdd for all idle lanes of the subgroup.
@@ -39,6 +42,7 @@ void trace_launch(uint slot) {
         start_traversal(r);
         has_ray = true;
       }
+      traced = traced || subgroupAny(take);
     }
     if (subgroupAll(!has_ray)) break;  // nothing left to fetch or trace
     traverse_round(has_ray);
@@ -66,7 +70,7 @@ void trace_launch(uint slot) {
       }
     }
   }
-  clock_launch_ended(slot);
+  launch_share_ended(slot, traced, started);
 }
 
 #endif

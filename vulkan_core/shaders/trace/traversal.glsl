@@ -29,21 +29,22 @@ uint node, leaf;
 float node_entry;  // entry distance of `node`'s box, to cull it once closer hits exist
 uint triangle_next, triangle_end;
 uint stack_size;
-// With kStackEntryNodeDistance, entries pack a reference (low word) with its
-// box's entry distance (high word): one 8-byte access per push or pop instead
-// of two 4-byte ones. With kStackEntryNode (the paper's) an entry is the
-// reference alone. The array the specialization does not use is dead code.
+// With kStackEntryNode (the paper's) an entry is the reference alone; with
+// kStackEntryNodeDistance also its box's entry distance, so farther entries
+// are skipped at pop. One array of words, exactly the size the
+// specialization needs (a kernel declares no stack it does not use): the
+// references, then the distances as a second plane, as the Slang twin
+// (slang/traversal.slang) and the shared stack lay it out.
 const bool kStackDistances = STACK_ENTRY == kStackEntryNodeDistance;
-// Where the entries live: the lane's own arrays, unless a variant's file
+// Where the entries live: the lane's own array, unless a variant's file
 // included before this one defines the stack_* accessors over other memory
 // (traversal_shared_stack.glsl).
 #ifndef WBVH_TRACE_STACK_STORAGE
-uint64_t stack_pairs[STACK_SIZE];
-uint stack_refs[STACK_SIZE];
-void stack_store_pair(uint i, uint64_t entry) { stack_pairs[i] = entry; }
-uint64_t stack_load_pair(uint i) { return stack_pairs[i]; }
-void stack_store_ref(uint i, uint ref) { stack_refs[i] = ref; }
-uint stack_load_ref(uint i) { return stack_refs[i]; }
+uint stack_words[STACK_ENTRY == kStackEntryNodeDistance ? 2u * STACK_SIZE : STACK_SIZE];
+void stack_store_ref(uint i, uint ref) { stack_words[i] = ref; }
+uint stack_load_ref(uint i) { return stack_words[i]; }
+void stack_store_distance(uint i, float entry) { stack_words[STACK_SIZE + i] = floatBitsToUint(entry); }
+float stack_load_distance(uint i) { return uintBitsToFloat(stack_words[STACK_SIZE + i]); }
 #endif
 bool stack_overflowed;
 uint visited_nodes, tested_boxes, tested_triangles;
@@ -66,10 +67,8 @@ bool is_leaf(uint ref) { return ref >= kLeafFlag && ref != kInvalidIndex; }
 
 void push(uint ref, float entry) {
   if (stack_size < STACK_SIZE) {
-    if (kStackDistances)
-      stack_store_pair(stack_size, packUint2x32(uvec2(ref, floatBitsToUint(entry))));
-    else
-      stack_store_ref(stack_size, ref);
+    stack_store_ref(stack_size, ref);
+    if (kStackDistances) stack_store_distance(stack_size, entry);
     ++stack_size;
   } else {
     stack_overflowed = true;  // reported by the host as an error, never ignored
@@ -90,10 +89,10 @@ void pop_next() {
   }
   while (stack_size > 0u) {
     --stack_size;
-    const uvec2 top = unpackUint2x32(stack_load_pair(stack_size));
-    if (uintBitsToFloat(top.y) <= closest_t) {
-      node = top.x;
-      node_entry = uintBitsToFloat(top.y);
+    const float entry = stack_load_distance(stack_size);
+    if (entry <= closest_t) {
+      node = stack_load_ref(stack_size);
+      node_entry = entry;
       return;
     }
   }
@@ -155,8 +154,10 @@ void traverse_round(bool has_ray) {
   while (true) {
     if (has_ray && node != kInvalidIndex && node_entry > closest_t) pop_next();  // culled by a closer hit
     // Counting kernels do not speculate: a lane stops at its first leaf, so
-    // its counts depend on its own ray only (exact regression figures).
-    const bool opening = has_ray && node < kLeafFlag && !(COUNTERS && leaf != kInvalidIndex);
+    // its counts depend on its own ray only (exact regression figures);
+    // TEST_COUNT_SPECULATION counts the timed kernels' speculation instead.
+    const bool opening =
+        has_ray && node < kLeafFlag && !(COUNTERS && !TEST_COUNT_SPECULATION && leaf != kInvalidIndex);
     if (!subgroupAny(opening)) break;
     visit_node(opening);
     if (opening && is_leaf(node) && leaf == kInvalidIndex) {

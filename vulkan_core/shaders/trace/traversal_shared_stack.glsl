@@ -19,17 +19,12 @@
 const uint kSharedStackPlane = STACK_SIZE * kWorkgroupInvocations;
 shared uint shared_stack_words[STACK_ENTRY == kStackEntryNodeDistance ? 2u * kSharedStackPlane : kSharedStackPlane];
 uint shared_stack_slot(uint i) { return i * kWorkgroupInvocations + gl_LocalInvocationIndex; }
-void stack_store_pair(uint i, uint64_t entry) {
-  const uvec2 words = unpackUint2x32(entry);
-  shared_stack_words[shared_stack_slot(i)] = words.x;
-  shared_stack_words[kSharedStackPlane + shared_stack_slot(i)] = words.y;
-}
-uint64_t stack_load_pair(uint i) {
-  return packUint2x32(uvec2(shared_stack_words[shared_stack_slot(i)],
-                            shared_stack_words[kSharedStackPlane + shared_stack_slot(i)]));
-}
 void stack_store_ref(uint i, uint ref) { shared_stack_words[shared_stack_slot(i)] = ref; }
 uint stack_load_ref(uint i) { return shared_stack_words[shared_stack_slot(i)]; }
+void stack_store_distance(uint i, float entry) {
+  shared_stack_words[kSharedStackPlane + shared_stack_slot(i)] = floatBitsToUint(entry);
+}
+float stack_load_distance(uint i) { return uintBitsToFloat(shared_stack_words[kSharedStackPlane + shared_stack_slot(i)]); }
 
 #include "trace/traversal.glsl"
 

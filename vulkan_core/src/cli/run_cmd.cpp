@@ -175,10 +175,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                          {"build_ms", embree_scene->build_ms()}};
     } else if (ray_query) {
       trace["dispatch"] = to_json(gpu_tracer->dispatch());
+      if (gpu_tracer->uses_shader_clock()) trace["clock_check"] = to_json(gpu_tracer->clock_check());
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["intersection"] = "the driver's (rayQueryEXT over opaque triangles, no culling)";
     } else {
       trace["dispatch"] = to_json(gpu_tracer->dispatch());
+      if (gpu_tracer->uses_shader_clock()) trace["clock_check"] = to_json(gpu_tracer->clock_check());
       trace["subgroup_size"] = session.context.capabilities().subgroup_size;
       trace["fetch_threshold"] = gpu_tracer->fetch_threshold();
       trace["stack_size"] = effective_stack_size(config);

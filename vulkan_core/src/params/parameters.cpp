@@ -178,8 +178,8 @@ std::vector<Parameter> make_table() {
 
   auto& persistent = t.emplace_back(integer(
       "persistent_workgroups", "--persistent-workgroups", S::kTrace,
-      "Single kernel: workgroups of the persistent dispatch (0: as many as occupancy discovery finds co-resident; "
-      "a run that discovers fewer than requested fails)",
+      "Workgroups of the persistent traversal dispatch (0: what the device holds resident; single kernel: as "
+      "many as occupancy discovery finds co-resident, and a run that discovers fewer than requested fails)",
       0, std::numeric_limits<std::uint32_t>::max(),
       [](auto& v) -> auto& { return v.trace.persistent_workgroups; }));
   persistent.json_key = "trace.persistent_workgroups_requested";

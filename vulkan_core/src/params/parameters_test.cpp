@@ -47,13 +47,14 @@ TEST(Parameters, DefaultsAreAllowedAndTheirTextReadsBack) {
   }
 }
 
-// Except the test hook's (kSpecTestTraversalSpin), which no parameter sets.
+// Except the test hooks' (kSpecTest*), which no parameter sets.
 TEST(Parameters, EveryTraceSpecializationConstantBelongsToOneParameter) {
   std::multiset<std::uint32_t> ids;
   for (const Parameter& p : parameter_table()) ids.insert(p.specialization_constants.begin(), p.specialization_constants.end());
   for (std::uint32_t id = 0; id < gpu::kTraceSpecCount; ++id)
-    EXPECT_EQ(ids.count(id), id == gpu::kSpecTestTraversalSpin ? 0u : 1u) << "constant_id " << id;
-  EXPECT_EQ(ids.size(), gpu::kTraceSpecCount - 1);
+    EXPECT_EQ(ids.count(id), id == gpu::kSpecTestTraversalSpin || id == gpu::kSpecTestCountSpeculation ? 0u : 1u)
+        << "constant_id " << id;
+  EXPECT_EQ(ids.size(), gpu::kTraceSpecCount - 2);
 }
 
 TEST(Parameters, ErrorsNameTheFlagAndTheRule) {

@@ -21,6 +21,10 @@ constexpr std::uint32_t kCpuLaunchPerThread = 4;
 constexpr std::uint32_t kGpuDiscoveryWindow = 256;
 constexpr std::uint32_t kCpuDiscoveryWindow = 1u << 16;
 
+std::uint32_t ceil_div(std::uint32_t items, std::uint32_t per_group) {
+  return static_cast<std::uint32_t>((std::uint64_t{items} + per_group - 1) / per_group);
+}
+
 bool is_cpu(const Context& context) { return context.properties().deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU; }
 
 // Compute units and the most invocations resident on one unit, as a vendor
@@ -66,11 +70,26 @@ void OccupancyDiscovery::record(std::uint32_t discovered) {
   ++renders;
 }
 
+Residency device_residency(const Context& context) {
+  Residency r;
+  r.cpu = is_cpu(context);
+  r.max_workgroups = context.properties().limits.maxComputeWorkGroupCount[0];
+  if (r.cpu) {
+    r.cpu_threads = concurrent_cpu_workgroups();
+  } else {
+    const ComputeUnits cu = compute_units(context);
+    r.units = cu.units;
+    r.invocations_per_unit = cu.invocations_per_unit;
+  }
+  return r;
+}
+
 DispatchSize single_kernel_workgroups(const Context& context, std::uint32_t requested, std::uint32_t invocations,
                                       std::uint32_t pixel_groups) {
   DispatchSize size;
-  const std::uint32_t max_groups = context.properties().limits.maxComputeWorkGroupCount[0];
-  const std::uint32_t window = is_cpu(context) ? kCpuDiscoveryWindow : kGpuDiscoveryWindow;
+  const Residency residency = device_residency(context);
+  const std::uint32_t max_groups = residency.max_workgroups;
+  const std::uint32_t window = residency.cpu ? kCpuDiscoveryWindow : kGpuDiscoveryWindow;
   if (requested != 0) {
     if (requested > max_groups)
       throw Error("--persistent-workgroups " + std::to_string(requested) + " is more workgroups than the device " +
@@ -82,19 +101,19 @@ DispatchSize single_kernel_workgroups(const Context& context, std::uint32_t requ
                   ": launched as requested; the run fails unless occupancy discovery admits all of them";
     return size;
   }
-  if (is_cpu(context)) {
-    const std::uint32_t threads = concurrent_cpu_workgroups();
+  if (residency.cpu) {
+    const std::uint32_t threads = residency.cpu_threads;
     size.workgroups = kCpuLaunchPerThread * threads;
     size.discovery = OccupancyDiscovery{window, threads};
     size.reason = "CPU device: " + std::to_string(kCpuLaunchPerThread) + " per driver thread (" +
                   std::to_string(threads) + ", LP_NUM_THREADS or the CPU count); occupancy discovery admits " +
                   "those running at once";
-  } else if (const ComputeUnits cu = compute_units(context); cu.units > 0) {
-    const std::uint32_t per_unit = std::max(1u, (cu.invocations_per_unit + invocations - 1) / invocations);
-    size.workgroups = std::min(max_groups, cu.units * per_unit);
+  } else if (residency.units > 0) {
+    const std::uint32_t per_unit = std::max(1u, ceil_div(residency.invocations_per_unit, invocations));
+    size.workgroups = std::min(max_groups, residency.units * per_unit);
     size.discovery = OccupancyDiscovery{window, size.workgroups};
-    size.reason = "GPU: " + std::to_string(per_unit) + " per compute unit (" + std::to_string(cu.units) +
-                  " with at most " + std::to_string(cu.invocations_per_unit) +
+    size.reason = "GPU: " + std::to_string(per_unit) + " per compute unit (" + std::to_string(residency.units) +
+                  " with at most " + std::to_string(residency.invocations_per_unit) +
                   " resident invocations each, reported by the driver); occupancy discovery admits those resident";
   } else {
     size.workgroups = std::max(1u, pixel_groups);
@@ -105,17 +124,42 @@ DispatchSize single_kernel_workgroups(const Context& context, std::uint32_t requ
   return size;
 }
 
-DispatchSize traversal_workgroups(const Context& context, std::uint32_t max_rays, std::uint32_t invocations) {
-  if (is_cpu(context)) {
-    const std::uint32_t threads = concurrent_cpu_workgroups();
-    return {threads, "persistent threads on a CPU device: one workgroup per driver thread (" +
-                         std::to_string(threads) + ")",
+DispatchSize traversal_workgroups(const Residency& residency, std::uint32_t requested, std::uint32_t max_rays,
+                                  std::uint32_t invocations) {
+  if (requested != 0) {
+    if (requested > residency.max_workgroups)
+      throw Error("--persistent-workgroups " + std::to_string(requested) + " is more workgroups than the device " +
+                      "dispatches at once (" + std::to_string(residency.max_workgroups) + ")",
+                  ExitCode::kUnsupported);
+    return {requested, "--persistent-workgroups " + std::to_string(requested) + ": launched as requested",
             std::nullopt};
   }
-  const std::uint32_t groups = std::min((max_rays + invocations - 1) / invocations,
-                                        context.properties().limits.maxComputeWorkGroupCount[0]);
-  return {std::max(1u, groups), "persistent threads on a GPU: one invocation per ray of the largest launch",
-          std::nullopt};
+  const std::uint32_t ray_groups = std::max(1u, ceil_div(max_rays, invocations));
+  std::uint32_t resident = 0;
+  std::string why;
+  if (residency.cpu) {
+    resident = residency.cpu_threads;
+    why = "CPU device: one workgroup per driver thread (" + std::to_string(resident) + ")";
+  } else if (residency.units > 0) {
+    const std::uint32_t per_unit = std::max(1u, ceil_div(residency.invocations_per_unit, invocations));
+    resident = residency.units * per_unit;
+    why = "GPU: " + std::to_string(per_unit) + " per compute unit (" + std::to_string(residency.units) +
+          " with at most " + std::to_string(residency.invocations_per_unit) +
+          " resident invocations each, reported by the driver)";
+  } else {
+    resident = std::max(1u, kUnreportedResidentInvocations / invocations);
+    why = "GPU without a reported compute-unit count: at most " + std::to_string(kUnreportedResidentInvocations) +
+          " invocations (more than such GPUs keep resident)";
+  }
+  const std::uint32_t groups = std::min({resident, ray_groups, std::max(1u, residency.max_workgroups)});
+  if (groups < resident) why += ", fewer as the largest launch's rays need no more";
+  return {groups, "persistent threads, what the device holds resident: " + why, std::nullopt};
+}
+
+void Participation::record(std::uint32_t subgroups) {
+  fewest = launches == 0 ? subgroups : std::min(fewest, subgroups);
+  most = std::max(most, subgroups);
+  ++launches;
 }
 
 nlohmann::ordered_json to_json(const DispatchSize& size) {
@@ -125,6 +169,11 @@ nlohmann::ordered_json to_json(const DispatchSize& size) {
     j["discovery_window"] = d.window;
     j["discovery_target"] = d.target;
     j["discovered_workgroups"] = {{"min", d.fewest}, {"max", d.most}, {"renders", d.renders}};
+  }
+  if (size.subgroups_per_workgroup != 0) {
+    j["launched_subgroups"] = std::uint64_t{size.workgroups} * size.subgroups_per_workgroup;
+    const Participation& p = size.participation;
+    j["participating_subgroups"] = {{"min", p.fewest}, {"max", p.most}, {"launches", p.launches}};
   }
   return j;
 }

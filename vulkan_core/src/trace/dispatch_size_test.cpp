@@ -31,8 +31,44 @@ TEST(DispatchSize, CpuDeviceLaunchesSeveralWorkgroupsPerDriverThreadForDiscovery
   EXPECT_EQ(concurrent_cpu_workgroups(), 32u);  // llvmpipe's own limit
   if (saved) setenv("LP_NUM_THREADS", previous.c_str(), 1);
   else unsetenv("LP_NUM_THREADS");
-  EXPECT_GE(traversal_workgroups(context, 1 << 20, 64).workgroups, 1u);
-  EXPECT_FALSE(traversal_workgroups(context, 1 << 20, 64).discovery.has_value());
+  EXPECT_FALSE(traversal_workgroups(device_residency(context), 0, 1 << 20, 64).discovery.has_value());
+}
+
+// The separated traversal launches what is resident, whatever the rays: the
+// count stops growing with the launch once the device is full.
+TEST(DispatchSize, TraversalLaunchDoesNotGrowWithTheRays) {
+  Residency cpu{true, 3, 0, 0, 65535};
+  Residency gpu{false, 0, 132, 2048, 65535};  // an H100's SMs and resident invocations
+  Residency unreported{false, 0, 0, 0, 65535};
+  for (std::uint32_t rays : {1920u * 1080u, 3840u * 2160u, 4096u * 4096u}) {
+    EXPECT_EQ(traversal_workgroups(cpu, 0, rays, 64).workgroups, 3u) << rays;
+    EXPECT_EQ(traversal_workgroups(gpu, 0, rays, 64).workgroups, 132u * 32u) << rays;
+    EXPECT_EQ(traversal_workgroups(unreported, 0, rays, 64).workgroups,
+              std::min(kUnreportedResidentInvocations / 64, (rays + 63) / 64))
+        << rays;
+  }
+  // Fewer rays than the device holds: no more workgroups than they need.
+  EXPECT_EQ(traversal_workgroups(gpu, 0, 1000, 64).workgroups, 16u);
+  EXPECT_EQ(traversal_workgroups(cpu, 0, 10, 64).workgroups, 1u);
+  EXPECT_EQ(traversal_workgroups(unreported, 0, 64 * 64, 64).workgroups, 64u);
+  // A per-unit count rounds up to whole workgroups.
+  EXPECT_EQ(traversal_workgroups(gpu, 0, 1u << 24, 1000).workgroups, 132u * 3u);
+  // A request launches exactly that many, more than resident included; beyond the dispatch limit it is refused.
+  const DispatchSize forced = traversal_workgroups(cpu, 500, 64 * 64, 64);
+  EXPECT_EQ(forced.workgroups, 500u);
+  EXPECT_NE(forced.reason.find("--persistent-workgroups 500"), std::string::npos);
+  EXPECT_THROW(traversal_workgroups(cpu, 70000, 64, 64), Error);
+}
+
+TEST(DispatchSize, ParticipationKeepsTheFewestAndMostSubgroups) {
+  DispatchSize size{4, "why", std::nullopt, 8, {}};
+  for (std::uint32_t subgroups : {32u, 5u, 17u}) size.participation.record(subgroups);
+  const nlohmann::ordered_json j = to_json(size);
+  EXPECT_EQ(j["launched_subgroups"], 32);
+  EXPECT_EQ(j["participating_subgroups"]["min"], 5);
+  EXPECT_EQ(j["participating_subgroups"]["max"], 32);
+  EXPECT_EQ(j["participating_subgroups"]["launches"], 3);
+  EXPECT_FALSE(to_json(DispatchSize{}).contains("participating_subgroups"));
 }
 
 TEST(DispatchSize, RequestBeyondTheDispatchLimitIsRefused) {

@@ -120,6 +120,7 @@ std::vector<std::uint32_t> traversal_specialization(const TraceConfig& config, s
   s[gpu::kSpecStackEntry] = config.stack_entry == StackEntry::kNodeDistance ? gpu::kStackEntryNodeDistance
                                                                               : gpu::kStackEntryNode;
   s[gpu::kSpecTestTraversalSpin] = test_traversal_spin(arity);
+  s[gpu::kSpecTestCountSpeculation] = config.test_count_speculation ? 1u : 0u;
   return s;
 }
 
@@ -147,8 +148,8 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
                     ? single_kernel_workgroups(context, config_.persistent_workgroups,
                                                static_cast<std::uint32_t>(config_.workgroup.area()),
                                                ceil_div(config_.pixels(), config_.workgroup.area()))
-                    : traversal_workgroups(context, config_.pixels(),
-                                           static_cast<std::uint32_t>(config_.workgroup.area()))),
+                    : traversal_workgroups(device_residency(context), config_.persistent_workgroups,
+                                           config_.pixels(), static_cast<std::uint32_t>(config_.workgroup.area()))),
       ray_regions_(config_.record ? config_.launches() : 2),
       hit_regions_(config_.record ? config_.launches() : 1),
       rays_(context, std::uint64_t{ray_regions_} * config_.pixels() * sizeof(gpu::Ray), "rays"),
@@ -156,6 +157,10 @@ GpuTracer::GpuTracer(const Context& context, PipelineCache& pipelines, const Buf
       paths_(context, std::uint64_t{ray_regions_} * config_.pixels() * sizeof(gpu::PathState), "paths"),
       state_(context, 4ull * (gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * config_.launches()), "trace state"),
       image_(context, 3ull * 4 * config_.pixels(), "image") {
+  dispatch_.subgroups_per_workgroup =
+      ceil_div(config_.workgroup.area(), std::max(1u, context.capabilities().subgroup_size));
+  clock_check_.period = shader_clock_period(context.properties().vendorID);
+  clock_check_.separated = config_.kernel == KernelMode::kSeparated;
   const std::vector<std::uint32_t> stage = stage_specialization(config_);
   // The ray query kernels take only the workgroup: the rest is the wide BVH's.
   const std::vector<std::uint32_t> traversal =
@@ -278,6 +283,7 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
   if (!separated) record_discovery(globals.discovered_workgroups);
 
   result.launches.resize(launches);
+  double render_clock_ticks = 0;
   for (std::uint32_t slot = 0; slot < launches; ++slot) {
     gpu::TraceSlot s;
     std::memcpy(&s, words.data() + gpu::kTraceGlobalsWords + gpu::kTraceSlotWords * slot, sizeof(s));
@@ -285,12 +291,20 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
     launch.rays = s.ray_count;
     launch.finished = s.finished;
     if (separated) launch.ms = timestamps.elapsed_ms(ticks, 2 * slot, 2 * slot + 1);
-    // Both readings are relative to the same base: 32-bit wrap-around subtraction.
-    if (shader_clock_) launch.clock_ms = static_cast<std::uint32_t>(s.clock_end - ~s.clock_start_inv) * 1e-6;
+    if (s.ray_count > 0) dispatch_.participation.record(s.participating_subgroups);
+    // Both readings are relative to the same base: 32-bit wrap-around
+    // subtraction. A launch without rays has no participant and no span.
+    if (shader_clock_) {
+      const std::uint32_t span = s.participating_subgroups > 0 ? s.clock_end - ~s.clock_start_inv : 0u;
+      launch.clock_ms = span * clock_check_.period.tick_ns * 1e-6;
+      if (separated && span > 0) clock_check_.record(span, launch.ms);
+      else render_clock_ticks += span;
+    }
     launch.nodes_visited = combine(s.nodes_visited.lo, s.nodes_visited.hi);
     launch.boxes_tested = combine(s.boxes_tested.lo, s.boxes_tested.hi);
     launch.triangles_tested = combine(s.triangles_tested.lo, s.triangles_tested.hi);
   }
+  if (shader_clock_ && !separated) clock_check_.record(render_clock_ticks, result.total_ms);
   result.image = image_.download_vector<float>(3ull * config_.pixels());
   for (float& v : result.image) v /= static_cast<float>(samples);
   if (config_.record) {

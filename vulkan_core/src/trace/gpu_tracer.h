@@ -11,6 +11,7 @@
 #include "scene/views.h"
 #include "trace/dispatch_size.h"
 #include "trace/render_result.h"
+#include "trace/shader_clock.h"
 #include "trace/trace_config.h"
 
 namespace wbvh {
@@ -44,6 +45,9 @@ class GpuTracer {
   // Persistent workgroups of the traversal (separated) or of the single
   // kernel, with what occupancy discovery admitted in the renders so far.
   const DispatchSize& dispatch() const { return dispatch_; }
+  // The shader clock against the timestamps over the renders so far (with
+  // the shader clock only).
+  const ClockCheck& clock_check() const { return clock_check_; }
   std::uint32_t fetch_threshold() const { return fetch_threshold_; }
   bool uses_shader_clock() const { return shader_clock_; }
   // The pipelines that traverse (for pipeline-executable statistics).
@@ -73,6 +77,7 @@ class GpuTracer {
   bool shader_clock_;
   std::uint32_t fetch_threshold_;
   DispatchSize dispatch_;
+  ClockCheck clock_check_;
   const Pipeline* generate_ = nullptr;
   const Pipeline* traverse_ = nullptr;
   const Pipeline* shade_ = nullptr;

@@ -117,6 +117,7 @@ const std::map<std::string, std::uint32_t> kSpecByName = {
     {"COUNTERS", gpu::kSpecCounters},   {"FETCH_THRESHOLD", gpu::kSpecFetchThreshold},
     {"QUANTIZED", gpu::kSpecQuantized},
     {"STACK_ENTRY", gpu::kSpecStackEntry}, {"TEST_TRAVERSAL_SPIN", gpu::kSpecTestTraversalSpin},
+    {"TEST_COUNT_SPECULATION", gpu::kSpecTestCountSpeculation},
 };
 
 std::string lowercase(std::string s) {

@@ -3,7 +3,8 @@
 // its pipelines build from the same PipelineDesc as the GLSL kernel's (same
 // bindings, push constants, specialization constants) without a validation
 // message, and it returns the same hits, bit for bit, for the same rays, with
-// full and with quantized nodes.
+// full and with quantized nodes; counting the timed kernels' speculation, the
+// twins make the same traversal decisions in every configuration.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,6 +25,7 @@
 #include "device/pipeline.h"
 #include "nodes/quantize.h"
 #include "trace/gpu_tracer.h"
+#include "trace/trace_bvh.h"
 
 namespace wbvh {
 namespace {
@@ -326,6 +328,81 @@ TEST_F(SlangKernel, ClockVariantSameHitsAndRecordsTheLaunch) {
   EXPECT_NE(slang.slot().clock_base, 0u);
   EXPECT_NE(slang.slot().clock_start_inv, 0u);
   EXPECT_GE(slang.slot().clock_end, ~slang.slot().clock_start_inv);
+}
+
+Mesh mesh_of(std::vector<gpu::Triangle> triangles) {
+  Mesh mesh;
+  mesh.bounds = {INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY};
+  for (const gpu::Triangle& t : triangles)
+    for (const float* v : {&t.v0x, &t.v1x, &t.v2x}) {
+      mesh.bounds.min_x = std::min(mesh.bounds.min_x, v[0]), mesh.bounds.max_x = std::max(mesh.bounds.max_x, v[0]);
+      mesh.bounds.min_y = std::min(mesh.bounds.min_y, v[1]), mesh.bounds.max_y = std::max(mesh.bounds.max_y, v[1]);
+      mesh.bounds.min_z = std::min(mesh.bounds.min_z, v[2]), mesh.bounds.max_z = std::max(mesh.bounds.max_z, v[2]);
+    }
+  mesh.triangles = std::move(triangles);
+  return mesh;
+}
+
+// The timed kernels speculate (a lane that found a leaf keeps traversing
+// while others in its subgroup still do), and that is where the languages
+// could part: where they cull, how the stack holds entries. With
+// test_count_speculation the counting kernels traverse exactly as the timed
+// ones, and one persistent workgroup (--persistent-workgroups 1) makes the
+// lanes' ray order deterministic on a CPU driver: the twins must then count
+// the same nodes, boxes and triangles in every launch of a path-traced view,
+// for every arity, node layout, stack entry and kernel mode, on three scenes.
+TEST_F(SlangKernel, SameSpeculativeCountersAsGlslInEveryConfiguration) {
+  const View view{"v", {0.5f, 0.55f, -1.2f}, {0.5f, 0.5f, 0.5f}, {0, 1, 0}, 55.0f};
+  std::vector<gpu::Triangle> grid = grid_triangles(16);
+  for (const auto& t : test::random_triangles(400, 31, 0.08f)) grid.push_back(t);
+  const std::vector<std::pair<std::string, Mesh>> scenes{
+      {"mixed", mesh_of(test_scene())},
+      {"grid_and_clutter", mesh_of(grid)},
+      {"slivers", mesh_of(test::sliver_triangles(1500, 41))}};
+  const std::uint32_t before = validation_message_count();
+  for (const auto& [scene, mesh] : scenes)
+    for (std::uint32_t arity : kArities) {
+      BuildConfig build;
+      build.arity = arity;
+      const TraceBvh bvh = build_trace_bvh(*context_, *pipelines_, mesh, build, {.quantized = true, .encoders = {}});
+      for (NodeFormat nodes : kNodeFormats)
+        for (StackEntry entry : {StackEntry::kNode, StackEntry::kNodeDistance})
+          for (KernelMode kernel : {KernelMode::kSeparated, KernelMode::kSingle}) {
+            const std::string k = scene + " k=" + std::to_string(arity) + " " + to_string(nodes) + " " +
+                                  to_string(entry) + " " + to_string(kernel);
+            TraceConfig config;
+            config.kernel = kernel;
+            config.nodes = nodes;
+            config.stack_entry = entry;
+            config.stack_size = 64;
+            config.resolution = {24, 16};
+            config.spp = 1;
+            config.bounces = 2;
+            config.counters = true;
+            config.test_count_speculation = true;
+            config.persistent_workgroups = 1;
+            std::vector<RenderResult> results;
+            for (const char* language : {"glsl", "slang"}) {
+              config.language = language;
+              GpuTracer tracer(*context_, *pipelines_, bvh.nodes(config), bvh.triangles(config), arity,
+                               ray_offset_for(mesh), config);
+              results.push_back(tracer.render(view));
+            }
+            const RenderResult &glsl = results[0], &slang = results[1];
+            ASSERT_EQ(glsl.launches.size(), slang.launches.size()) << k;
+            EXPECT_GT(glsl.launches[0].nodes_visited, 0u) << k;
+            EXPECT_EQ(glsl.stack_overflows, 0u) << k;
+            for (std::size_t l = 0; l < glsl.launches.size(); ++l) {
+              const LaunchResult &g = glsl.launches[l], &s = slang.launches[l];
+              EXPECT_EQ(s.rays, g.rays) << k << " launch " << l;
+              EXPECT_EQ(s.nodes_visited, g.nodes_visited) << k << " launch " << l;
+              EXPECT_EQ(s.boxes_tested, g.boxes_tested) << k << " launch " << l;
+              EXPECT_EQ(s.triangles_tested, g.triangles_tested) << k << " launch " << l;
+            }
+            EXPECT_EQ(slang.image, glsl.image) << k;
+          }
+    }
+  EXPECT_EQ(validation_message_count(), before);
 }
 
 }  // namespace

@@ -78,6 +78,7 @@ struct TraceConfig {
   std::uint32_t fetch_threshold = 0;          // 0: the paper's 20 of 32 lanes, scaled to the subgroup
   std::uint32_t persistent_workgroups = 0;    // single kernel: 0 = as many as discovery admits
   bool record = false;                        // keep every launch's rays and hits (wbvh verify)
+  bool test_count_speculation = false;        // test hook, no flag: counters count the timed kernels' speculation
   std::string language = "glsl";              // of the trace kernels: glsl or slang
   NodeFormat nodes = NodeFormat::kFull;       // specialization constant
   std::string traversal = "sorting_network";  // a traversal variant (trace/variants.json): its kernels

@@ -24,6 +24,7 @@
 [vk::constant_id(kSpecQuantized)] const bool QUANTIZED = false;          // nodes in the quantized layout (layout.h)
 [vk::constant_id(kSpecStackEntry)] const uint STACK_ENTRY = kStackEntryNode;  // what a stack entry holds (layout.h)
 [vk::constant_id(kSpecTestTraversalSpin)] const uint TEST_TRAVERSAL_SPIN = 0;  // test hook (layout.h)
+[vk::constant_id(kSpecTestCountSpeculation)] const bool TEST_COUNT_SPECULATION = false;  // test hook (layout.h)
 
 // --- Descriptor set 0 (bindings: layout.h) ----------------------------------
 // The nodes and triangles bindings stay in the set layout for the host's
@@ -31,12 +32,17 @@
 // addresses in the push constants (see WideBvh below), as in GLSL.
 // The paths and image bindings are used by the single kernel only. The
 // single kernel hands rays, hits, paths and the image between workgroups in
-// one dispatch, so they are coherent (GLSL declares them so for its single
-// kernel only; a Slang module cannot be declared two ways).
-[[vk::binding(kBindingRays, 0)]] globallycoherent RWStructuredBuffer<Ray> rays;
-[[vk::binding(kBindingHits, 0)]] globallycoherent RWStructuredBuffer<Hit> hits;
-[[vk::binding(kBindingPaths, 0)]] globallycoherent RWStructuredBuffer<PathState> paths;
-[[vk::binding(kBindingImage, 0)]] globallycoherent RWStructuredBuffer<float> image;  // RGB sums per pixel
+// one dispatch, so there they are coherent, as in GLSL (trace/resources.glsl);
+// its stubs define WBVH_SINGLE_KERNEL (CMakeLists.txt).
+#ifdef WBVH_SINGLE_KERNEL
+#define TRACE_COHERENT globallycoherent
+#else
+#define TRACE_COHERENT
+#endif
+[[vk::binding(kBindingRays, 0)]] TRACE_COHERENT RWStructuredBuffer<Ray> rays;
+[[vk::binding(kBindingHits, 0)]] TRACE_COHERENT RWStructuredBuffer<Hit> hits;
+[[vk::binding(kBindingPaths, 0)]] TRACE_COHERENT RWStructuredBuffer<PathState> paths;
+[[vk::binding(kBindingImage, 0)]] TRACE_COHERENT RWStructuredBuffer<float> image;  // RGB sums per pixel
 // TraceGlobals followed by one TraceSlot per launch, as 32-bit words
 // (std430 layout of scalars: the same bytes as GLSL's `State` block).
 // Coherent as in GLSL: the single kernel hands it between workgroups.

@@ -19,9 +19,9 @@ void trace_launch<Node : IWideNode, Clock : IShaderClock>(uint slot) {
   const uint ray_count = TraceState.load(TraceState.slot_word(slot, kSlotRayCountWord));
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = WaveActiveCountBits(true);
-  Clock.launch_started(slot);
+  const uint started = Clock.now();
   Traversal<Node> lane = Traversal<Node>();
-  bool has_ray = false;
+  bool has_ray = false, traced = false;
   uint ray_index = 0u;
   while (true) {
     // Refill: one atomic add for all idle lanes of the subgroup.
@@ -38,6 +38,7 @@ void trace_launch<Node : IWideNode, Clock : IShaderClock>(uint slot) {
         lane.start(r);
         has_ray = true;
       }
+      traced = traced || WaveActiveAnyTrue(take);
     }
     if (WaveActiveAllTrue(!has_ray)) break;  // nothing left to fetch or trace
     lane.round(has_ray);
@@ -65,7 +66,7 @@ void trace_launch<Node : IWideNode, Clock : IShaderClock>(uint slot) {
       }
     }
   }
-  Clock.launch_ended(slot);
+  launch_share_ended<Clock>(slot, traced, started);
 }
 
 // The ARITY specialization constant selects the instantiation; the driver

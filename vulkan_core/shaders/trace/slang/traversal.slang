@@ -17,13 +17,15 @@ __exported import nodes_full;
 __exported import nodes_quantized;
 
 // --- Traversal stack -----------------------------------------------------------
-// With kStackEntryNode (the paper's) an entry is the reference alone and
-// `entry` is dead code; with kStackEntryNodeDistance it holds the box's entry
-// distance too, so farther entries are skipped at pop.
+// With kStackEntryNode (the paper's) an entry is the reference alone; with
+// kStackEntryNodeDistance also its box's entry distance, so farther entries
+// are skipped at pop. One array of words, exactly the size the
+// specialization needs (a kernel declares no stack it does not use): the
+// references, then the distances as a second plane, as in traversal.glsl.
+static const bool kStackDistances = STACK_ENTRY == kStackEntryNodeDistance;
 struct TraversalStack {
   uint size;
-  uint ref[STACK_SIZE];
-  float entry[STACK_SIZE];
+  uint words[STACK_ENTRY == kStackEntryNodeDistance ? 2u * STACK_SIZE : STACK_SIZE];
   bool overflowed;  // reported by the host as an error, never ignored
 
   [mutating]
@@ -31,11 +33,13 @@ struct TraversalStack {
     size = 0u;
     overflowed = false;
   }
+  uint ref(uint i) { return words[i]; }
+  float entry(uint i) { return asfloat(words[STACK_SIZE + i]); }
   [mutating]
   void push(uint r, float e) {
     if (size < STACK_SIZE) {
-      ref[size] = r;
-      if (STACK_ENTRY == kStackEntryNodeDistance) entry[size] = e;
+      words[size] = r;
+      if (kStackDistances) words[STACK_SIZE + size] = asuint(e);
       ++size;
     } else {
       overflowed = true;
@@ -59,7 +63,7 @@ struct Traversal<Node : IWideNode> {
   uint visited_nodes, tested_boxes, tested_triangles;
 
   // A lane without a ray yet (it still runs the subgroup-uniform loops, with
-  // its results discarded). The stack's arrays stay uninitialized: they are
+  // its results discarded). The stack's words stay uninitialized: they are
   // written before they are read.
   __init() {
     ray = RayState({0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 0.0f, 1.0f, 0.0f});
@@ -88,19 +92,20 @@ struct Traversal<Node : IWideNode> {
   [mutating]
   void pop_next() {
     node = kInvalidIndex;
-    if (STACK_ENTRY == kStackEntryNode) {
+    if (!kStackDistances) {
       if (stack.size > 0u) {
         --stack.size;
-        node = stack.ref[stack.size];
+        node = stack.ref(stack.size);
         node_entry = ray.tmin;
       }
       return;
     }
     while (stack.size > 0u) {
       --stack.size;
-      if (stack.entry[stack.size] <= ray.closest_t) {
-        node = stack.ref[stack.size];
-        node_entry = stack.entry[stack.size];
+      const float entry = stack.entry(stack.size);
+      if (entry <= ray.closest_t) {
+        node = stack.ref(stack.size);
+        node_entry = entry;
         return;
       }
     }
@@ -160,8 +165,10 @@ struct Traversal<Node : IWideNode> {
     // Internal nodes, until every lane still traversing has a leaf in hand.
     // A lane that meets its first leaf puts it aside and keeps traversing.
     while (true) {
+      if (has_ray && node != kInvalidIndex && node_entry > ray.closest_t) pop_next();  // culled by a closer hit
       // Counting kernels do not speculate (see traversal.glsl).
-      const bool opening = has_ray && node < kLeafFlag && !(COUNTERS && leaf != kInvalidIndex);
+      const bool opening =
+          has_ray && node < kLeafFlag && !(COUNTERS && !TEST_COUNT_SPECULATION && leaf != kInvalidIndex);
       if (!WaveActiveAnyTrue(opening)) break;
       visit_node(opening);
       if (opening && is_leaf(node) && leaf == kInvalidIndex) {
@@ -174,6 +181,7 @@ struct Traversal<Node : IWideNode> {
     // leaves that come next on the stack.
     while (true) {
       if (has_ray && triangle_next == triangle_end) {
+        if (node != kInvalidIndex && node_entry > ray.closest_t) pop_next();
         if (leaf != kInvalidIndex) {
           begin_leaf(leaf);
           leaf = kInvalidIndex;
@@ -185,10 +193,7 @@ struct Traversal<Node : IWideNode> {
       const bool testing = has_ray && triangle_next < triangle_end;
       if (!WaveActiveAnyTrue(testing)) break;
       ray.intersect(testing ? triangle_next : 0u, testing);
-      if (testing) {
-        ++triangle_next;
-        if (node != kInvalidIndex && node_entry > ray.closest_t) pop_next();
-      }
+      if (testing) ++triangle_next;
     }
   }
 }
