@@ -368,6 +368,41 @@ def test_separated_kernel_shader_clock_lies_inside_its_timestamps(wbvh, clutter,
     for view in trace["views"]:
         for clock_ms, timestamps_ms in zip(view["primary"]["ms"], view["timestamps_ms"]["primary"], strict=True):
             assert lowest_ratio * timestamps_ms <= clock_ms <= 1.001 * timestamps_ms, (view["view"], threads)
+    # The core's own check of the same: Mesa's clock counts nanoseconds, and the run agrees within its band.
+    check = trace["clock_check"]
+    assert check["tick_ns"] == 1.0 and "Mesa" in check["source"] and check["compared"] == "traversal dispatches"
+    assert check["ok"] and check["band"][0] <= check["best_ratio"] <= check["band"][1], check
+    assert check["ratio"] <= check["best_ratio"]
+
+
+@pytest.mark.parametrize("threads", ["1", "2", "4"])
+def test_separated_launch_does_not_grow_with_the_rays(wbvh, clutter, threads):
+    """The separated traversal launches what lavapipe runs at once, one workgroup
+    per driver thread, at any resolution; only subgroups that traced a ray take
+    part (count and time); a forced per-ray launch (--persistent-workgroups, the
+    launch GPUs got before) launches that many, of which as few take part."""
+    path, views = clutter
+    env = {**os.environ, "LP_NUM_THREADS": threads}
+
+    def dispatch(resolution, *flags):
+        result = subprocess.run([str(wbvh), "--validate", "run", "--scene", str(path), "--views", str(views),
+                                 "--kernel", "separated", "--resolution", resolution, "--spp", "1", "--bounces", "2",
+                                 "--repeat", "1", "--min-sample-ms", "1", "--json", *flags],
+                                capture_output=True, text=True, timeout=240, env=env)
+        assert result.returncode == 0, result.stderr
+        trace = json.loads(result.stdout)["trace"]
+        assert trace["rays_issued"] == trace["rays_finished"]
+        return trace["dispatch"]
+
+    small, large = dispatch("24x16"), dispatch("128x96")  # 6 and 192 workgroups of rays
+    for d in (small, large):
+        assert d["workgroups"] == int(threads) and "one workgroup per driver thread" in d["reason"], d
+        taking_part = d["participating_subgroups"]
+        assert 1 <= taking_part["min"] <= taking_part["max"] <= d["launched_subgroups"], d
+        assert taking_part["launches"] >= 3  # every launch with rays, of the warm-up and timed renders
+    per_ray = dispatch("128x96", "--persistent-workgroups", str(128 * 96 // 64))
+    assert per_ray["workgroups"] == 192 and per_ray["launched_subgroups"] > large["launched_subgroups"]
+    assert per_ray["participating_subgroups"]["max"] <= per_ray["launched_subgroups"]
 @pytest.mark.parametrize("scene", ["clutter", "slivers"])
 def test_cwbvh_agrees_with_embree(wbvh, scene, request):
     path, views = request.getfixturevalue(scene)

@@ -62,6 +62,7 @@ def main() -> None:
     figures: dict[tuple[str, str], list[float]] = {}
     dispatch = {}
     loads = []
+    checks = []
     for round_index in range(args.rounds):
         for bounces in (1, args.bounces):
             for name, flags in launches.items():
@@ -81,20 +82,29 @@ def main() -> None:
                     (view,) = trace["views"]  # one view: its samples' rays over their timestamps
                     figures.setdefault((what + " (timestamps)", name), []).append(
                         statistics.median(view[kind]["rays"] / ms / 1e3 for ms in view["timestamps_ms"][kind]))
+                check = trace.get("clock_check", {})
+                checks.append(check)
                 print(f"round {round_index + 1} bounces {bounces} {name}: primary {trace['primary']['mrps']:.3f}, "
-                      f"secondary {trace['secondary']['mrps']:.3f} MRays/s ({trace['clock']}); clock_check "
-                      f"{trace.get('clock_check', {}).get('ratio')}", file=sys.stderr)
+                      f"secondary {trace['secondary']['mrps']:.3f} MRays/s ({trace['clock']}); clock_check ratio "
+                      f"{check.get('ratio', 0):.3f}, best {check.get('best_ratio', 0):.3f}, ok {check.get('ok')}",
+                      file=sys.stderr)
     print(f"device: {doc['device']['name']}; {args.resolution}, workgroup {args.workgroup}, arity {args.arity}, "
           f"{args.rounds} rounds; load average (1 min) {min(loads):.1f} to {max(loads):.1f}")
     for name, d in dispatch.items():
         print(f"  {name}: {d['workgroups']} workgroups launched ({d['launched_subgroups']} subgroups), "
               f"participating subgroups {d['participating_subgroups']['min']}..{d['participating_subgroups']['max']}")
-    print(f"{'':14} {'resident':>10} {'per ray':>10} {'resident / per ray':>20}")
+    if checks and "ratio" in checks[0]:
+        ratios = [c["ratio"] for c in checks]
+        best = [c["best_ratio"] for c in checks]
+        print(f"clock_check over {len(checks)} runs: ratio {min(ratios):.3f} to {max(ratios):.3f} (median "
+              f"{statistics.median(ratios):.3f}), best dispatch {min(best):.3f} to {max(best):.3f}, "
+              f"{sum(c['ok'] for c in checks)} ok; tick_ns {checks[0]['tick_ns']} ({checks[0]['source']})")
+    print(f"{'':26} {'resident':>10} {'per ray':>10} {'resident / per ray':>20}")
     for what in dict.fromkeys(k for k, _ in figures):
         resident = statistics.median(figures[(what, "resident")])
         per_ray_mrps = statistics.median(figures[(what, "per_ray")])
         ratios = [a / b for a, b in zip(figures[(what, "resident")], figures[(what, "per_ray")])]
-        print(f"{what:14} {resident:10.3f} {per_ray_mrps:10.3f} {statistics.median(ratios):20.2f}")
+        print(f"{what:26} {resident:10.3f} {per_ray_mrps:10.3f} {statistics.median(ratios):20.2f}")
 
 
 if __name__ == "__main__":

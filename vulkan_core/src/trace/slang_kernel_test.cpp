@@ -349,8 +349,12 @@ Mesh mesh_of(std::vector<gpu::Triangle> triangles) {
 // test_count_speculation the counting kernels traverse exactly as the timed
 // ones, and one persistent workgroup (--persistent-workgroups 1) makes the
 // lanes' ray order deterministic on a CPU driver: the twins must then count
-// the same nodes, boxes and triangles in every launch of a path-traced view,
-// for every arity, node layout, stack entry and kernel mode, on three scenes.
+// the same nodes, boxes and triangles, for every arity, node layout, stack
+// entry and kernel mode, on three scenes. In every launch of the single
+// kernel, whose one workgroup also shades; in the separated kernels' primary
+// launch only, since their shade stage runs on all driver threads and
+// compacts the next bounce's rays in an order that varies from render to
+// render (and with it which rays speculate together).
 TEST_F(SlangKernel, SameSpeculativeCountersAsGlslInEveryConfiguration) {
   const View view{"v", {0.5f, 0.55f, -1.2f}, {0.5f, 0.5f, 0.5f}, {0, 1, 0}, 55.0f};
   std::vector<gpu::Triangle> grid = grid_triangles(16);
@@ -392,7 +396,8 @@ TEST_F(SlangKernel, SameSpeculativeCountersAsGlslInEveryConfiguration) {
             ASSERT_EQ(glsl.launches.size(), slang.launches.size()) << k;
             EXPECT_GT(glsl.launches[0].nodes_visited, 0u) << k;
             EXPECT_EQ(glsl.stack_overflows, 0u) << k;
-            for (std::size_t l = 0; l < glsl.launches.size(); ++l) {
+            const std::size_t compared = kernel == KernelMode::kSingle ? glsl.launches.size() : 1;
+            for (std::size_t l = 0; l < compared; ++l) {
               const LaunchResult &g = glsl.launches[l], &s = slang.launches[l];
               EXPECT_EQ(s.rays, g.rays) << k << " launch " << l;
               EXPECT_EQ(s.nodes_visited, g.nodes_visited) << k << " launch " << l;
