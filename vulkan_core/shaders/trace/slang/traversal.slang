@@ -33,8 +33,6 @@ struct TraversalStack {
     size = 0u;
     overflowed = false;
   }
-  uint ref(uint i) { return words[i]; }
-  float entry(uint i) { return asfloat(words[STACK_SIZE + i]); }
   [mutating]
   void push(uint r, float e) {
     if (size < STACK_SIZE) {
@@ -95,16 +93,17 @@ struct Traversal<Node : IWideNode> {
     if (!kStackDistances) {
       if (stack.size > 0u) {
         --stack.size;
-        node = stack.ref(stack.size);
+        node = stack.words[stack.size];
         node_entry = ray.tmin;
       }
       return;
     }
     while (stack.size > 0u) {
       --stack.size;
-      const float entry = stack.entry(stack.size);
+      // Indexed in place: a non-mutating accessor would copy the array.
+      const float entry = asfloat(stack.words[STACK_SIZE + stack.size]);
       if (entry <= ray.closest_t) {
-        node = stack.ref(stack.size);
+        node = stack.words[stack.size];
         node_entry = entry;
         return;
       }
