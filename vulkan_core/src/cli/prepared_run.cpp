@@ -260,10 +260,12 @@ nlohmann::ordered_json PreparedRun::finish() {
                        {"build_ms", t.embree_scene->build_ms()}};
   } else if (t.ray_query) {
     trace["dispatch"] = to_json(t.gpu->dispatch());
+    if (t.gpu->uses_shader_clock()) trace["clock_check"] = to_json(t.gpu->clock_check());
     trace["subgroup_size"] = t.session->context.capabilities().subgroup_size;
     trace["intersection"] = "the driver's (rayQueryEXT over opaque triangles, no culling)";
   } else {
     trace["dispatch"] = to_json(t.gpu->dispatch());
+    if (t.gpu->uses_shader_clock()) trace["clock_check"] = to_json(t.gpu->clock_check());
     trace["subgroup_size"] = t.session->context.capabilities().subgroup_size;
     trace["fetch_threshold"] = t.gpu->fetch_threshold();
     trace["stack_size"] = effective_stack_size(config);
