@@ -41,12 +41,12 @@ def arguments(scene, *extra):
 
 def without_times(value):
     """A document with what changes from one measurement to the next left out: times,
-    rates, interference, and how many renders a sample took (judged by a timed probe),
-    with the rays summed over them."""
+    rates, interference, the clocks' agreement, and how many renders a sample took (judged
+    by a timed probe), with the rays and launches summed over them."""
     if isinstance(value, dict):
         return {k: without_times(v) for k, v in value.items()
                 if not any(word in k for word in ("ms", "mrps", "interference", "pipeline_compile", "discovered",
-                                                  "renders_per_sample", "rays"))}
+                                                  "renders_per_sample", "rays", "clock_check", "launches"))}
     if isinstance(value, list):
         return [without_times(v) for v in value]
     return value
