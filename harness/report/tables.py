@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 
 from harness.core_parameters import CORE_PARAMETERS
-from harness.core_output import DEVICE_DRIVER, DEVICE_NAME, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
+from harness.core_output import DEVICE_DRIVER, PIPELINE_AVAILABLE, PIPELINE_PIPELINES, RAY_KINDS
 from harness.report.paper import (PAPER_SOURCE, paper_ct_sweep, paper_kernel_modes, paper_resources,
                                   paper_scene_methods, paper_workgroups)
 from harness.report.table_model import Cell, Row, Table, cells, magnitude, missing, one_decimal, ratio, triangle_count
