@@ -43,7 +43,7 @@ test-core:
 	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1
 
 test-python:
-	WBVH=$(WBVH) $(PYTHON) -m pytest -q
+	WBVH=$(WBVH) WBVH_TESTS=$(SANITIZE_BUILD_DIR)/wbvh_tests $(PYTHON) -m pytest -q
 
 # configs/ci.yaml against the committed baseline: exact BVH statistics and counters, generous
 # speed check. On the CPU driver, as the baseline was measured, whatever the default device is

@@ -101,7 +101,7 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
             run_id = request.get("run")
             if request["request"] == "prepare":
                 run_args = parser.parse_args([*request["arguments"], "run"])
-                run_args.device, run_args.timeout_s = args.device, args.timeout_s
+                run_args.device, run_args.device_type, run_args.timeout_s = args.device, args.device_type, args.timeout_s
                 with open(here / "calls.jsonl", "a") as log:
                     call = sum(1 for _ in open(here / "calls.jsonl")) + 1 if (here / "calls.jsonl").exists() else 1
                     log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(run_args)}) + "\\n")

@@ -41,7 +41,10 @@ def _timed(column: str) -> bool:
                               # a sample's rays: as many renders as min_sample_ms takes
                               "trace_primary_rays", "trace_secondary_rays", "trace_rays_",
                               # the interference around each sample
-                              "trace_interference_", "steal_share", "process_cpu_share")) or "mrps" in column
+                              "trace_interference_", "steal_share", "process_cpu_share",
+                              # the clocks' agreement and the traversal launches: as many as the renders
+                              "trace_clock_check_", "clock_suspect", "trace_dispatch_participating_subgroups_launches"
+                              )) or "mrps" in column
 
 
 def _sorted(table: pd.DataFrame) -> pd.DataFrame:

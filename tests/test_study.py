@@ -175,7 +175,12 @@ def test_the_later_stages_run_at_the_earlier_stages_best(study):
     throughput = run_throughput(frame[frame["run_key"].isin([run["run_key"] for run in ct["runs"]])])
     for method in ("Binary", "Wide4"):
         rows = throughput[throughput["method"] == method].set_index("ct")["mrps"]
-        assert ct["chosen"][method] == rows.idxmax()  # one scene: the highest MRps
+        tie = ct["ties"].get(method)
+        if tie is None:
+            assert ct["chosen"][method] == rows.idxmax()  # one scene: the highest MRps
+        else:  # not separated from the runner-up: the tie rule's value, the first listed (study.TIE_RULE)
+            assert tie["values"][0] == pytest.approx(rows.idxmax()) and tie["interval"][1] >= 1
+            assert ct["chosen"][method] == tie["resolved"] == pytest.approx(min(tie["values"], key=[1, 4].index))
         assert workgroup["held"][method]["ct"] == ct["chosen"][method]
         measured = frame[(frame["method"] == method) & frame["run_key"].isin(
             [run["run_key"] for run in workgroup["runs"]])]
