@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from dispatch_checks import assert_participating_workgroups_consistent
+
 # Every render must end well inside the fence timeout (the core's default):
 # within a tenth of it. The timeout itself also covers the first dispatch,
 # during which lavapipe compiles the kernel for the vector width.
@@ -59,6 +61,7 @@ def test_discovery_completes_and_renders_the_separated_kernels_images(wbvh, scen
     separated, expected = render(wbvh, scene, env, tmp_path / "separated", "--kernel", "separated")
     assert separated["subgroup_size"] == subgroup
     assert "discovered_workgroups" not in separated["dispatch"]
+    assert_participating_workgroups_consistent(separated["dispatch"])
     for language in ("glsl", "slang"):
         single, images = render(wbvh, scene, env, tmp_path / language, "--kernel", "single", "--language", language)
         dispatch = single["dispatch"]
@@ -67,6 +70,8 @@ def test_discovery_completes_and_renders_the_separated_kernels_images(wbvh, scen
         discovered = dispatch["discovered_workgroups"]
         assert 1 <= discovered["min"] <= discovered["max"] <= threads
         assert discovered["renders"] >= 3  # warm-up, probe and timed renders of both views
+        # Only admitted workgroups trace: at least one and at most the most admitted per launch.
+        assert_participating_workgroups_consistent(dispatch, admitted=discovered["max"])
         assert single["rays_issued"] == single["rays_finished"]
         for view in single["views"]:
             assert max(view["total_ms"]) / view["renders_per_sample"] < FENCE_TIMEOUT_S * 1000 / 10

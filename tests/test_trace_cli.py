@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from dispatch_checks import assert_participating_workgroups_consistent
+
 
 def run(wbvh, *args, timeout=240):
     return subprocess.run([str(wbvh), "--validate", *map(str, args)], capture_output=True, text=True,
@@ -400,9 +402,11 @@ def test_separated_launch_does_not_grow_with_the_rays(wbvh, clutter, threads):
         taking_part = d["participating_subgroups"]
         assert 1 <= taking_part["min"] <= taking_part["max"] <= d["launched_subgroups"], d
         assert taking_part["launches"] >= 3  # every launch with rays, of the warm-up and timed renders
+        assert_participating_workgroups_consistent(d)
     per_ray = dispatch("128x96", "--persistent-workgroups", str(128 * 96 // 64))
     assert per_ray["workgroups"] == 192 and per_ray["launched_subgroups"] > large["launched_subgroups"]
     assert per_ray["participating_subgroups"]["max"] <= per_ray["launched_subgroups"]
+    assert_participating_workgroups_consistent(per_ray)
 @pytest.mark.parametrize("scene", ["clutter", "slivers"])
 def test_cwbvh_agrees_with_embree(wbvh, scene, request):
     path, views = request.getfixturevalue(scene)

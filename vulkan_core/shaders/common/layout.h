@@ -224,6 +224,7 @@ struct TraceSlot {
   uint clock_end;       // max(end - base)
   Counter64 nodes_visited, boxes_tested, triangles_tested;  // only with COUNTERS
   uint participating_subgroups;  // subgroups that traced a ray (trace/clock.glsl)
+  uint participating_workgroups; // workgroups with such a subgroup (trace/clock.glsl)
 };
 struct TraceGlobals {
   uint stack_overflows;    // rays that needed more than STACK_SIZE entries
@@ -256,7 +257,7 @@ struct TracePush {
   uint nodes_address_lo, nodes_address_hi;
   uint triangles_address_lo, triangles_address_hi;
 };
-WBVH_CONST kTraceSlotWords = 13u;
+WBVH_CONST kTraceSlotWords = 14u;
 WBVH_CONST kTraceGlobalsWords = 5u;
 // Word offsets of the fields (the Slang kernels address the state buffer word
 // by word; C++ checks each against offsetof).
@@ -278,6 +279,7 @@ WBVH_CONST kSlotNodesVisitedWord = 6u;    // a Counter64: lo, then hi
 WBVH_CONST kSlotBoxesTestedWord = 8u;
 WBVH_CONST kSlotTrianglesTestedWord = 10u;
 WBVH_CONST kSlotParticipatingSubgroupsWord = 12u;
+WBVH_CONST kSlotParticipatingWorkgroupsWord = 13u;
 WBVH_CONST kCounter64HighWord = 1u;       // Counter64.hi, after .lo
 
 #ifdef __cplusplus
@@ -330,6 +332,7 @@ static_assert(offsetof(TraceSlot, ray_count) == 4 * kSlotRayCountWord &&
               offsetof(TraceSlot, boxes_tested) == 4 * kSlotBoxesTestedWord &&
               offsetof(TraceSlot, triangles_tested) == 4 * kSlotTrianglesTestedWord &&
               offsetof(TraceSlot, participating_subgroups) == 4 * kSlotParticipatingSubgroupsWord &&
+              offsetof(TraceSlot, participating_workgroups) == 4 * kSlotParticipatingWorkgroupsWord &&
               offsetof(Counter64, hi) == 4 * kCounter64HighWord);
 static_assert(sizeof(TracePush) <= 128);
 }  // namespace wbvh::gpu

@@ -36,6 +36,7 @@ void trace_launch(uint slot) {
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
   const uint lane = subgroupBallotExclusiveBitCount(subgroupBallot(true));
+  launch_share_began();
   const uint started = clock_now();
   bool traced = false;
   while (true) {

@@ -23,6 +23,7 @@ void trace_launch(uint slot) {
   const uint ray_count = slots[slot].ray_count;
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
+  launch_share_began();
   const uint started = clock_now();
   bool has_ray = false, traced = false;
   uint ray_index = 0u;

@@ -156,9 +156,9 @@ DispatchSize traversal_workgroups(const Residency& residency, std::uint32_t requ
   return {groups, "persistent threads, what the device holds resident: " + why, std::nullopt};
 }
 
-void Participation::record(std::uint32_t subgroups) {
-  fewest = launches == 0 ? subgroups : std::min(fewest, subgroups);
-  most = std::max(most, subgroups);
+void Participation::record(std::uint32_t participants) {
+  fewest = launches == 0 ? participants : std::min(fewest, participants);
+  most = std::max(most, participants);
   ++launches;
 }
 
@@ -172,8 +172,11 @@ nlohmann::ordered_json to_json(const DispatchSize& size) {
   }
   if (size.subgroups_per_workgroup != 0) {
     j["launched_subgroups"] = std::uint64_t{size.workgroups} * size.subgroups_per_workgroup;
-    const Participation& p = size.participation;
-    j["participating_subgroups"] = {{"min", p.fewest}, {"max", p.most}, {"launches", p.launches}};
+    const auto range = [](const Participation& p) {
+      return nlohmann::ordered_json{{"min", p.fewest}, {"max", p.most}, {"launches", p.launches}};
+    };
+    j["participating_subgroups"] = range(size.participating_subgroups);
+    j["participating_workgroups"] = range(size.participating_workgroups);
   }
   return j;
 }

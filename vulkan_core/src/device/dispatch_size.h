@@ -18,22 +18,24 @@ struct OccupancyDiscovery {
   void record(std::uint32_t discovered);
 };
 
-// Subgroups that traced a ray in a traversal launch, fewest and most over
-// the launches of a run that had rays (TraceSlot.participating_subgroups).
+// Subgroups or workgroups that traced a ray in a traversal launch, fewest
+// and most over the launches of a run that had rays
+// (TraceSlot.participating_subgroups, participating_workgroups).
 struct Participation {
   std::uint32_t fewest = 0, most = 0, launches = 0;
-  void record(std::uint32_t subgroups);
+  void record(std::uint32_t participants);
 };
 
 // How many workgroups a persistent dispatch launches, and why (stated in
 // JSON); for the single kernel also what occupancy discovery admitted; for
-// both modes the subgroups that took part in each traversal launch.
+// both modes the subgroups and workgroups that took part in each traversal
+// launch.
 struct DispatchSize {
   std::uint32_t workgroups = 1;
   std::string reason;
   std::optional<OccupancyDiscovery> discovery;
   std::uint32_t subgroups_per_workgroup = 0;  // 0: not known (not stated in JSON)
-  Participation participation;
+  Participation participating_subgroups, participating_workgroups;
 };
 
 // What a device tells about how many invocations it keeps resident.

@@ -60,15 +60,20 @@ TEST(DispatchSize, TraversalLaunchDoesNotGrowWithTheRays) {
   EXPECT_THROW(traversal_workgroups(cpu, 70000, 64, 64), Error);
 }
 
-TEST(DispatchSize, ParticipationKeepsTheFewestAndMostSubgroups) {
-  DispatchSize size{4, "why", std::nullopt, 8, {}};
-  for (std::uint32_t subgroups : {32u, 5u, 17u}) size.participation.record(subgroups);
+TEST(DispatchSize, ParticipationKeepsTheFewestAndMostSubgroupsAndWorkgroups) {
+  DispatchSize size{4, "why", std::nullopt, 8, {}, {}};
+  for (std::uint32_t subgroups : {32u, 5u, 17u}) size.participating_subgroups.record(subgroups);
+  for (std::uint32_t workgroups : {4u, 1u, 3u}) size.participating_workgroups.record(workgroups);
   const nlohmann::ordered_json j = to_json(size);
   EXPECT_EQ(j["launched_subgroups"], 32);
   EXPECT_EQ(j["participating_subgroups"]["min"], 5);
   EXPECT_EQ(j["participating_subgroups"]["max"], 32);
   EXPECT_EQ(j["participating_subgroups"]["launches"], 3);
+  EXPECT_EQ(j["participating_workgroups"]["min"], 1);
+  EXPECT_EQ(j["participating_workgroups"]["max"], 4);
+  EXPECT_EQ(j["participating_workgroups"]["launches"], 3);
   EXPECT_FALSE(to_json(DispatchSize{}).contains("participating_subgroups"));
+  EXPECT_FALSE(to_json(DispatchSize{}).contains("participating_workgroups"));
 }
 
 TEST(DispatchSize, RequestBeyondTheDispatchLimitIsRefused) {

@@ -291,7 +291,10 @@ RenderResult GpuTracer::render(const View& view, std::uint32_t samples) {
     launch.rays = s.ray_count;
     launch.finished = s.finished;
     if (separated) launch.ms = timestamps.elapsed_ms(ticks, 2 * slot, 2 * slot + 1);
-    if (s.ray_count > 0) dispatch_.participation.record(s.participating_subgroups);
+    if (s.ray_count > 0) {
+      dispatch_.participating_subgroups.record(s.participating_subgroups);
+      dispatch_.participating_workgroups.record(s.participating_workgroups);
+    }
     // Both readings are relative to the same base: 32-bit wrap-around
     // subtraction. A launch without rays has no participant and no span.
     if (shader_clock_) {

@@ -1,8 +1,10 @@
 // Bookkeeping of a traversal launch by the subgroups that traced in it, the
 // twin of trace/clock.glsl: a subgroup that traced a ray counts itself
-// (TraceSlot.participating_subgroups) and brackets the launch with the clock
+// (TraceSlot.participating_subgroups) and its workgroup once
+// (participating_workgroups, a workgroup-shared flag between barriers at the
+// launch's start and end) and brackets the launch with the clock
 // (TraceSlot.clock_*, read by trace/gpu_tracer.cpp); one that traced none
-// touches neither. The clock is a type, so traverse.slang and
+// touches none of them. The clock is a type, so traverse.slang and
 // traverse_clock.slang differ in one type argument.
 __exported import resources;
 
@@ -35,11 +37,29 @@ struct DeviceClock : IShaderClock {
   }
 }
 
-// Ends a subgroup's share of launch `slot`; `traced`: subgroup-uniform,
-// whether any of its lanes took a ray; `started`: Clock.now() before its
-// first fetch.
+groupshared uint workgroup_traced;  // non-zero once a subgroup of this workgroup traced in the launch
+
+// Starts the workgroup's share of a launch; called by every invocation of
+// the workgroup in uniform control flow, before its first fetch.
+void launch_share_began() {
+  uint previous;
+  if (WaveIsFirstLane()) InterlockedExchange(workgroup_traced, 0u, previous);
+  GroupMemoryBarrierWithGroupSync();
+}
+
+// Ends a subgroup's share of launch `slot`, called as launch_share_began;
+// `traced`: subgroup-uniform, whether any of its lanes took a ray;
+// `started`: Clock.now() before its first fetch. As in clock.glsl, every
+// subgroup takes the flag with an exchange after the barrier, so exactly one
+// counts the workgroup.
 void launch_share_ended<Clock : IShaderClock>(uint slot, bool traced, uint started) {
-  if (!traced || !WaveIsFirstLane()) return;
-  TraceState.atomic_add(TraceState.slot_word(slot, kSlotParticipatingSubgroupsWord), 1u);
-  Clock.bracket(slot, started);
+  if (traced && WaveIsFirstLane()) {
+    InterlockedOr(workgroup_traced, 1u);
+    TraceState.atomic_add(TraceState.slot_word(slot, kSlotParticipatingSubgroupsWord), 1u);
+    Clock.bracket(slot, started);
+  }
+  GroupMemoryBarrierWithGroupSync();
+  uint previous = 0u;
+  if (WaveIsFirstLane()) InterlockedExchange(workgroup_traced, 0u, previous);
+  if (previous != 0u) TraceState.atomic_add(TraceState.slot_word(slot, kSlotParticipatingWorkgroupsWord), 1u);
 }

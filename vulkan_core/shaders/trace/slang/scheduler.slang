@@ -19,6 +19,7 @@ void trace_launch<Node : IWideNode, Clock : IShaderClock>(uint slot) {
   const uint ray_count = TraceState.load(TraceState.slot_word(slot, kSlotRayCountWord));
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = WaveActiveCountBits(true);
+  launch_share_began();
   const uint started = Clock.now();
   Traversal<Node> lane = Traversal<Node>();
   bool has_ray = false, traced = false;
