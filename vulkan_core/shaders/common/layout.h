@@ -214,10 +214,12 @@ struct Counter64 {
 };
 // One traversal launch: sample s, bounce b is slot s * (bounces + 1) + b.
 // The state buffer is a TraceGlobals followed by one TraceSlot per launch,
-// zero-filled before a view is rendered.
+// zero-filled before a view is rendered. Both are whole 128-byte lines
+// (the largest cache line of the GPUs in view), and the pool's counter
+// next_ray has a line of its own: subgroups that read ray_count but get no
+// ray from the pool never touch the pool's line (trace/ray_pool.glsl).
 struct TraceSlot {
   uint ray_count;       // rays issued for this launch (by generate or shade)
-  uint next_ray;        // persistent threads' fetch counter
   uint finished;        // rays whose closest hit was written
   uint clock_base;      // shader clock base (0 = unset), see trace/clock.glsl
   uint clock_start_inv; // ~min(start - base): atomicMax on a zero-filled word
@@ -225,6 +227,9 @@ struct TraceSlot {
   Counter64 nodes_visited, boxes_tested, triangles_tested;  // only with COUNTERS
   uint participating_subgroups;  // subgroups that traced a ray (trace/clock.glsl)
   uint participating_workgroups; // workgroups with such a subgroup (trace/clock.glsl)
+  uint line_padding[19];
+  uint next_ray;        // the ray pool's counter, past the static ranges (trace/ray_pool.glsl)
+  uint pool_line_padding[31];
 };
 struct TraceGlobals {
   uint stack_overflows;    // rays that needed more than STACK_SIZE entries
@@ -235,6 +240,7 @@ struct TraceGlobals {
   // closed; and the workgroups that arrived before it closed (0 until then).
   uint discovery_poll;
   uint discovered_workgroups;
+  uint line_padding[27];   // slots start on a line of their own
 };
 // Push constants of every trace kernel (at most 128 bytes).
 struct TracePush {
@@ -252,13 +258,14 @@ struct TracePush {
   uint max_rays;      // rays per region = width * height
   uint discovery_window;  // single kernel: polls without a new arrival after which the poll closes,
   uint discovery_target;  // or once this many workgroups arrived (the most the host expects resident)
+  uint dispatch_workgroups;  // separated traversal: workgroups launched (their static ray ranges)
   // Device addresses of the wide nodes and the reordered triangles (read
   // through buffer references: CPU drivers turn those into vector gathers).
   uint nodes_address_lo, nodes_address_hi;
   uint triangles_address_lo, triangles_address_hi;
 };
-WBVH_CONST kTraceSlotWords = 14u;
-WBVH_CONST kTraceGlobalsWords = 5u;
+WBVH_CONST kTraceSlotWords = 64u;
+WBVH_CONST kTraceGlobalsWords = 32u;
 // Word offsets of the fields (the Slang kernels address the state buffer word
 // by word; C++ checks each against offsetof).
 WBVH_CONST kGlobalsStackOverflowsWord = 0u;
@@ -270,16 +277,16 @@ WBVH_CONST kGlobalsDiscoveredWorkgroupsWord = 4u;
 // it count arrivals (at most 2^31 workgroups are launched).
 WBVH_CONST kDiscoveryPollClosed = 0x80000000u;
 WBVH_CONST kSlotRayCountWord = 0u;
-WBVH_CONST kSlotNextRayWord = 1u;
-WBVH_CONST kSlotFinishedWord = 2u;
-WBVH_CONST kSlotClockBaseWord = 3u;
-WBVH_CONST kSlotClockStartInvWord = 4u;
-WBVH_CONST kSlotClockEndWord = 5u;
-WBVH_CONST kSlotNodesVisitedWord = 6u;    // a Counter64: lo, then hi
-WBVH_CONST kSlotBoxesTestedWord = 8u;
-WBVH_CONST kSlotTrianglesTestedWord = 10u;
-WBVH_CONST kSlotParticipatingSubgroupsWord = 12u;
-WBVH_CONST kSlotParticipatingWorkgroupsWord = 13u;
+WBVH_CONST kSlotFinishedWord = 1u;
+WBVH_CONST kSlotClockBaseWord = 2u;
+WBVH_CONST kSlotClockStartInvWord = 3u;
+WBVH_CONST kSlotClockEndWord = 4u;
+WBVH_CONST kSlotNodesVisitedWord = 5u;    // a Counter64: lo, then hi
+WBVH_CONST kSlotBoxesTestedWord = 7u;
+WBVH_CONST kSlotTrianglesTestedWord = 9u;
+WBVH_CONST kSlotParticipatingSubgroupsWord = 11u;
+WBVH_CONST kSlotParticipatingWorkgroupsWord = 12u;
+WBVH_CONST kSlotNextRayWord = 32u;        // 128 bytes in: a line of its own
 WBVH_CONST kCounter64HighWord = 1u;       // Counter64.hi, after .lo
 
 #ifdef __cplusplus
@@ -317,6 +324,8 @@ static_assert(kCwbvhArity * kCwbvhMaxLeafTriangles == kCwbvhNodeHitShift &&
               kMaxLeafSize <= kCwbvhArity * kCwbvhMaxLeafTriangles);
 static_assert(sizeof(Ray) == 32 && sizeof(Hit) == 8 && sizeof(PathState) == 16);
 static_assert(sizeof(TraceSlot) == 4 * kTraceSlotWords && sizeof(TraceGlobals) == 4 * kTraceGlobalsWords);
+static_assert(sizeof(TraceGlobals) % 128 == 0 && sizeof(TraceSlot) % 128 == 0 &&
+              offsetof(TraceSlot, next_ray) % 128 == 0 && offsetof(TraceSlot, next_ray) > 0);
 static_assert(offsetof(TraceGlobals, stack_overflows) == 4 * kGlobalsStackOverflowsWord &&
               offsetof(TraceGlobals, barrier_arrived) == 4 * kGlobalsBarrierArrivedWord &&
               offsetof(TraceGlobals, barrier_generation) == 4 * kGlobalsBarrierGenerationWord &&

@@ -13,6 +13,7 @@
 
 #extension GL_EXT_ray_query : require
 #include "trace/clock.glsl"
+#include "trace/ray_pool.glsl"
 
 Hit closest_hit(Ray r) {
   rayQueryEXT query;
@@ -28,28 +29,28 @@ Hit closest_hit(Ray r) {
 }
 
 // Traces every ray of launch `slot`; called by all invocations of the
-// dispatch in uniform control flow. Subgroups take batches of rays from the
-// launch's counter, as scheduler.glsl's lanes do, so the work needs no
-// workgroup ids: the single kernel's participants are not gl_WorkGroupID.
-void trace_launch(uint slot) {
+// dispatch in uniform control flow. Subgroups take a static batch, then
+// batches from the launch's pool, as scheduler.glsl's lanes do
+// (ray_pool.glsl; `workgroup` of `workgroups`, dense ids).
+void trace_launch(uint slot, uint workgroup, uint workgroups) {
   const uint ray_count = slots[slot].ray_count;
+  const bool pooled = pool_has_rays(ray_count, workgroups);
   const uint first_ray = ray_base(slot), first_hit = hit_base(slot);
   const uint lanes = subgroupBallotBitCount(subgroupBallot(true));
   const uint lane = subgroupBallotExclusiveBitCount(subgroupBallot(true));
+  ray_pool_reset();
   launch_share_began();
   const uint started = clock_now();
   bool traced = false;
-  while (true) {
-    uint first = 0u;
-    if (subgroupElect()) first = atomicAdd(slots[slot].next_ray, lanes);
-    first = subgroupBroadcastFirst(first);
-    if (first >= ray_count) break;  // subgroup-uniform
+  for (uint first = static_batch(workgroup, lanes); first < ray_count;) {  // subgroup-uniform
     traced = true;
     const uint i = first + lane;
     const bool valid = i < ray_count;
     if (valid) hits[first_hit + i] = closest_hit(rays[first_ray + i]);
     const uint written = subgroupBallotBitCount(subgroupBallot(valid));
     if (subgroupElect()) atomicAdd(slots[slot].finished, written);
+    if (!pooled) break;
+    first = pool_batch(slot, workgroups, lanes);
   }
   launch_share_ended(slot, traced, started);
 }

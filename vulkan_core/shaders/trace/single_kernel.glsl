@@ -90,7 +90,7 @@ void main() {
     device_barrier();
     for (uint bounce = 0u; bounce <= pc.bounces; ++bounce) {
       const uint slot = first_slot + bounce;
-      trace_launch(slot);
+      trace_launch(slot, participant, participants);
       device_barrier();
       // Trip counts are the same for every invocation (shade_ray uses subgroup ops).
       const uint ray_count = slots[slot].ray_count;

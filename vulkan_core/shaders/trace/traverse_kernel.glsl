@@ -11,4 +11,4 @@
 // includes the variant's traversal and the scheduler, or the driver's.
 #include "traversal_variant.glsl"
 
-void main() { trace_launch(launch_slot(pc.sample_index, pc.bounce)); }
+void main() { trace_launch(launch_slot(pc.sample_index, pc.bounce), gl_WorkGroupID.x, pc.dispatch_workgroups); }

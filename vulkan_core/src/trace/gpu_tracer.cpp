@@ -198,6 +198,7 @@ gpu::TracePush GpuTracer::push_constants(const View& view, std::uint32_t samples
   p.ray_regions = ray_regions_;
   p.hit_regions = hit_regions_;
   p.max_rays = config_.pixels();
+  p.dispatch_workgroups = dispatch_.workgroups;
   if (dispatch_.discovery) {
     p.discovery_window = dispatch_.discovery->window;
     p.discovery_target = dispatch_.discovery->target;

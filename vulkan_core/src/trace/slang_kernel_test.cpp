@@ -195,6 +195,7 @@ class SlangKernel : public ::testing::Test {
     push.ray_regions = 1;
     push.hit_regions = 1;
     push.max_rays = count;
+    push.dispatch_workgroups = workgroups;
     const VkDeviceAddress nodes = nodes_buffer.address(), triangles = bvh.triangles->address();
     push.nodes_address_lo = static_cast<std::uint32_t>(nodes);
     push.nodes_address_hi = static_cast<std::uint32_t>(nodes >> 32);
@@ -296,6 +297,42 @@ TEST_F(SlangKernel, SameDistancesAsGlslWithManyWorkgroups) {
       ADD_FAILURE() << "ray " << i << ": glsl t=" << glsl.hits[i].t << ", slang t=" << slang.hits[i].t;
   }
   EXPECT_EQ(differ, 0u);
+}
+
+// A subgroup's first batch is static (trace/ray_pool.glsl): launched so that
+// the workgroups' ranges cover every ray, and three workgroups beyond, no
+// subgroup fetches from the pool (its counter stays 0), every workgroup whose
+// range holds rays takes part and the three do not; with one workgroup the
+// pool deals the rest. The same in both languages, with one workgroup's
+// distances.
+TEST_F(SlangKernel, StaticFirstBatchesLeaveThePoolUntouchedWhenTheyCoverTheLaunch) {
+  const auto triangles = test_scene();
+  const auto rays = test_rays();
+  const TestBvh bvh = build_test_bvh(*context_, *pipelines_, triangles, 4, NodeFormat::kFull);
+  const TraceConfig defaults;  // traversal_desc's workgroup
+  const std::uint32_t invocations = defaults.workgroup.x * defaults.workgroup.y;
+  const auto count = static_cast<std::uint32_t>(rays.size());
+  const std::uint32_t covering = (count + invocations - 1) / invocations;
+  ASSERT_GT(covering, 1u);
+  for (const char* shader : {"trace/traverse", "trace/slang/traverse"}) {
+    const TraceRun one = trace(shader, bvh, rays, 64, false, 1);
+    EXPECT_EQ(one.slot().finished, count) << shader;
+    EXPECT_GE(one.slot().next_ray, count - invocations) << shader;
+    EXPECT_EQ(one.slot().participating_workgroups, 1u) << shader;
+    const TraceRun over = trace(shader, bvh, rays, 64, false, covering + 3);
+    EXPECT_EQ(over.slot().finished, count) << shader;
+    EXPECT_EQ(over.slot().next_ray, 0u) << shader;
+    EXPECT_EQ(over.slot().participating_workgroups, covering) << shader;
+    EXPECT_GE(over.slot().participating_subgroups, covering) << shader;
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < rays.size(); ++i) {
+      const bool same_t = std::memcmp(&one.hits[i].t, &over.hits[i].t, 4) == 0;
+      const bool same_miss = (one.hits[i].triangle == gpu::kInvalidIndex) == (over.hits[i].triangle == gpu::kInvalidIndex);
+      if (!(same_t && same_miss) && differ++ < 5)
+        ADD_FAILURE() << shader << " ray " << i << ": one workgroup t=" << one.hits[i].t << ", over-launched t=" << over.hits[i].t;
+    }
+    EXPECT_EQ(differ, 0u) << shader;
+  }
 }
 
 // STACK_SIZE is a specialization constant in both kernels: a stack too small

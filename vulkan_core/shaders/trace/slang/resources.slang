@@ -11,6 +11,7 @@
 // --- Specialization constants (ids: layout.h, as in trace/resources.glsl) ---
 [vk::constant_id(kSpecWorkgroupX)] const uint WORKGROUP_X = 32;
 [vk::constant_id(kSpecWorkgroupY)] const uint WORKGROUP_Y = 2;
+static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;
 [vk::constant_id(kSpecArity)] const uint ARITY = 4;                      // 2, 4, 6 or 8
 // The paper's Slang kernel used 96 entries (its GLSL kernel 64): the default
 // when the host does not specialize it. The host passes --stack-size.

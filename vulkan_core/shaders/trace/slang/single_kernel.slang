@@ -6,8 +6,6 @@
 __exported import scheduler;
 __exported import path;
 
-static const uint kWorkgroupInvocations = WORKGROUP_X * WORKGROUP_Y;
-
 groupshared uint participant;   // this workgroup's dense id, or kDiscoveryPollClosed
 groupshared uint participants;  // workgroups admitted by the poll
 
@@ -60,7 +58,8 @@ void device_barrier(uint local_index) {
   DeviceMemoryBarrierWithGroupSync();
 }
 
-void single_kernel_main<Clock : IShaderClock>(uint local_index) {
+// `workgroup_id` is unused: the work goes by the participants' dense ids.
+void single_kernel_main<Clock : IShaderClock>(uint local_index, uint workgroup_id) {
   if (!join_discovered_workgroups(local_index)) return;
   const uint invocation = participant * kWorkgroupInvocations + local_index;
   const uint invocations = participants * kWorkgroupInvocations;
@@ -71,7 +70,7 @@ void single_kernel_main<Clock : IShaderClock>(uint local_index) {
     device_barrier(local_index);
     for (uint bounce = 0u; bounce <= pc.bounces; ++bounce) {
       const uint slot = first_slot + bounce;
-      trace_launch_any_arity<Clock>(slot);
+      trace_launch_any_arity<Clock>(slot, participant, participants);
       device_barrier(local_index);
       // Trip counts are the same for every invocation (shade_ray uses subgroup ops).
       const uint ray_count = TraceState.load(TraceState.slot_word(slot, kSlotRayCountWord));

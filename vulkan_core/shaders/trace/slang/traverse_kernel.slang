@@ -5,6 +5,6 @@
 // without the shader clock (CMakeLists.txt, src/params/variants.json).
 __exported import scheduler;
 
-void traverse_kernel_main<Clock : IShaderClock>(uint local_index) {
-  trace_launch_any_arity<Clock>(launch_slot(pc.sample_index, pc.bounce));
+void traverse_kernel_main<Clock : IShaderClock>(uint local_index, uint workgroup_id) {
+  trace_launch_any_arity<Clock>(launch_slot(pc.sample_index, pc.bounce), workgroup_id, pc.dispatch_workgroups);
 }
