@@ -43,7 +43,8 @@ def _timed(column: str) -> bool:
                               # the interference around each sample
                               "trace_interference_", "steal_share", "process_cpu_share",
                               # the clocks' agreement and the traversal launches: as many as the renders
-                              "trace_clock_check_", "clock_suspect", "trace_dispatch_participating_subgroups_launches"
+                              "trace_clock_check_", "clock_suspect", "trace_dispatch_participating_subgroups_launches",
+                              "trace_dispatch_participating_workgroups_launches"
                               )) or "mrps" in column
 
 
