@@ -6,7 +6,7 @@ PYTHON := .venv/bin/python
 WBVH := $(BUILD_DIR)/wbvh
 JOBS ?= $(shell nproc)
 
-.PHONY: install setup build test gpu-check test-core test-python test-regress fuzz demo readme-images report baseline clean
+.PHONY: install install-system install-python setup build build-cli build-sanitized test gpu-check test-core test-python test-regress fuzz demo readme-images report baseline clean
 
 # System packages and the Python environment (idempotent).
 install:
@@ -15,39 +15,62 @@ install:
 setup: install
 	$(MAKE) --no-print-directory build
 
-# BUILD_TARGET=wbvh builds the CLI alone (the demo needs no test binaries).
+# BUILD_TARGET=wbvh builds the CLI alone (the demo needs no test binaries). -O2 (Debian's
+# packages' level) rather than CMake's -O3 for Release: what is timed runs on the device or in
+# Embree, and -O3 costs about a fifth more compile time on the host code's JSON and CLI
+# templates; -ffp-contract=off (vulkan_core/CMakeLists.txt) keeps the host's floats the same.
 build:
-	cmake -S vulkan_core -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+	cmake -S vulkan_core -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS) $(if $(BUILD_TARGET),--target $(BUILD_TARGET))
 
-# The Release CLI serves the Python tests and the regression check (whose speed baseline
-# was measured with it); the core's own tests run once, under the sanitizers.
-test: install
-	$(MAKE) --no-print-directory build BUILD_TARGET=wbvh
-	$(MAKE) --no-print-directory test-core test-python test-regress
+# `make test` on 2 CPUs: the Python environment installs while the core compiles (pip waits
+# on the network, the compiler on the CPUs), and the core's sanitized tests run beside the
+# Python tests, which share the CPUs among $(JOBS) pytest workers (pytest-xdist, one test file
+# per worker at a time: module fixtures are built once). The Release CLI serves the Python
+# tests, the CI regression check among them (tests/test_sweep_e2e.py: configs/ci.yaml against
+# the committed baseline, whose speed was measured with it); the core's own tests run once,
+# under the sanitizers. Each target's output is printed whole when it ends (--output-sync).
+test: install-system
+	$(MAKE) --no-print-directory -j3 --output-sync=target install-python build-cli build-sanitized
+	$(MAKE) --no-print-directory -j2 --output-sync=target test-core test-python
 
-# The core's tests (and the wbvh they run) under AddressSanitizer + UndefinedBehaviorSanitizer,
+install-system:
+	bash tools/setup.sh system
+
+install-python:
+	bash tools/setup.sh python
+
+build-cli:
+	$(MAKE) --no-print-directory build BUILD_TARGET=wbvh
+
+# The core's tests (and the code they test) under AddressSanitizer + UndefinedBehaviorSanitizer,
 # from a build folder of their own: every test, in one process (a process per test, as
 # ctest runs them, spends more on starting Vulkan than most tests take). -O1 and line tables
 # only (-g1) keep the build short; ASan's reports still name file and line. A unity build
 # compiles the core in a few large units. Leaks are reported for project code; the Vulkan
 # driver's and loader's are suppressed (vulkan_core/tests/lsan.supp).
 SANITIZE_BUILD_DIR ?= build-asan
-test-core:
+build-sanitized:
 	cmake -S vulkan_core -B $(SANITIZE_BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DWBVH_SANITIZE=ON \
 	  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_UNITY_BUILD=ON >/dev/null
 	cmake --build $(SANITIZE_BUILD_DIR) -j $(JOBS) --target wbvh_tests
+
+test-core: build-sanitized
 	ASAN_OPTIONS=abort_on_error=0:detect_stack_use_after_return=1 \
 	LSAN_OPTIONS=suppressions=$(CURDIR)/vulkan_core/tests/lsan.supp:print_suppressions=0 \
 	UBSAN_OPTIONS=print_stacktrace=1 \
 	$(SANITIZE_BUILD_DIR)/wbvh_tests --gtest_brief=1
 
-test-python:
-	WBVH=$(WBVH) WBVH_TESTS=$(SANITIZE_BUILD_DIR)/wbvh_tests $(PYTHON) -m pytest -q
+# tests/test_radix_sort_driver_settings.py runs the sanitized core tests (WBVH_TESTS) under
+# the CPU driver's settings.
+PYTEST_WORKERS ?= $(JOBS)
+test-python: build-sanitized
+	WBVH=$(WBVH) WBVH_TESTS=$(SANITIZE_BUILD_DIR)/wbvh_tests $(PYTHON) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 # configs/ci.yaml against the committed baseline: exact BVH statistics and counters, generous
-# speed check. On the CPU driver, as the baseline was measured, whatever the default device is
-# (WBVH_DEVICE_TYPE=cpu; WBVH_DEVICE cleared); the tests pin it likewise.
+# speed check (make test runs the same two commands in tests/test_sweep_e2e.py). On the CPU
+# driver, as the baseline was measured, whatever the default device is (WBVH_DEVICE_TYPE=cpu;
+# WBVH_DEVICE cleared); the tests pin it likewise.
 ON_CPU_DRIVER := env -u WBVH_DEVICE WBVH_DEVICE_TYPE=cpu
 test-regress:
 	rm -rf $(BUILD_DIR)/ci-results

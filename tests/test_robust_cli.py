@@ -67,7 +67,9 @@ def test_coordinates_embree_cannot_trace_are_unsupported(wbvh, huge, command):
 
 def test_gpu_run_traces_huge_coordinates(wbvh, huge):
     scene, views = huge
-    result = run(wbvh, "run", "--scene", scene, "--views", views, "--resolution", "16x16")
+    # Samples of 1 ms: at the default 200 ms of traversal a two-triangle view renders thousands
+    # of times per sample, and each render's launches wait far longer than they trace.
+    result = run(wbvh, "run", "--scene", scene, "--views", views, "--resolution", "16x16", "--min-sample-ms", "1")
     assert result.returncode == OK, result.stderr
 
 

@@ -1,5 +1,6 @@
-"""End to end: configs/ci.yaml through the real core on this machine's default
-device (lavapipe in CI), into one tidy results table."""
+"""End to end: configs/ci.yaml through the real core on the CPU driver (lavapipe), into one
+tidy results table, then the CI regression check against the committed baseline (the two
+commands of `make test-regress`)."""
 import subprocess
 import sys
 from pathlib import Path
@@ -10,7 +11,7 @@ import yaml
 REPO = Path(__file__).resolve().parent.parent
 
 
-def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
+def test_ci_sweep_produces_the_expected_table_and_passes_the_regression_check(wbvh, tmp_path):
     config = yaml.safe_load((REPO / "configs" / "ci.yaml").read_text())
     command = [sys.executable, "-m", "harness", "sweep", str(REPO / "configs" / "ci.yaml"), "--wbvh", str(wbvh),
                "--results-dir", str(tmp_path / "results"), "--cache-dir", str(tmp_path / "cache"), "--fail-fast"]
@@ -49,3 +50,10 @@ def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
     again = subprocess.run(command, cwd=REPO, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0
     assert len(pd.read_parquet(tmp_path / "results" / config["name"] / "results.parquet")) == len(table)
+
+    # The committed baseline: exact BVH statistics and counters, the generous speed check.
+    regress = subprocess.run([sys.executable, "-m", "harness", "regress", str(tmp_path / "results" / config["name"]),
+                              "--baseline", str(REPO / "results" / "baselines" / "ci.parquet"), "--wbvh", str(wbvh)],
+                             cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert regress.returncode == 0, regress.stdout[-3000:] + regress.stderr[-3000:]
+    assert "regression check passed" in regress.stdout
