@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # `make test` as CI runs it, on a fresh clone of this repository's main into /tmp/fresh-RUN;
 # every output line time-stamped (UTC), then the exit status, wall time and the share of
-# CPU time the VM host stole meanwhile (/proc/stat). Usage: tools/fresh_clone_test.sh RUN
+# CPU time the VM host stole meanwhile (/proc/stat). Usage: tools/fresh_clone_test.sh RUN [BRANCH]
+# (BRANCH: another branch of this repository than its checked-out one).
 set -uo pipefail
 run=${1:?usage: tools/fresh_clone_test.sh RUN}
 repository=$(git -C "$(dirname "$0")/.." rev-parse --show-toplevel)
 dir=/tmp/fresh-$run
 rm -rf "$dir"
-git clone -q "$repository" "$dir"
+git clone -q ${2:+--branch "$2"} "$repository" "$dir"
 cd "$dir"
 commit=$(git rev-parse --short HEAD)
 start=$(date +%s)
