@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "../../tests/device_suite.h"
 #include "../../tests/procedural_meshes.h"
 #include "bvh/check.h"
 #include "bvh/cpu/reference.h"
@@ -76,16 +77,8 @@ void expect_equal(const DeviceBuildResult& device, const cpu::BuildOutput& cpu, 
       << label;
 }
 
-class DeviceBuild : public ::testing::Test {
+class DeviceBuild : public test::DeviceSuite<DeviceBuild> {
  protected:
-  static void SetUpTestSuite() {
-    context_ = new Context({/*validate=*/true, "", 60.0});
-    pipelines_ = new PipelineCache(*context_);
-  }
-  static void TearDownTestSuite() {
-    delete pipelines_;
-    delete context_;
-  }
   void run(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config, const std::string& label,
            DeviceLoop loop = DeviceLoop::kAuto) {
     const auto device =
@@ -110,11 +103,7 @@ class DeviceBuild : public ::testing::Test {
           if (HasFatalFailure()) return;
         }
   }
-  static Context* context_;
-  static PipelineCache* pipelines_;
 };
-Context* DeviceBuild::context_ = nullptr;
-PipelineCache* DeviceBuild::pipelines_ = nullptr;
 
 TEST_F(DeviceBuild, EqualsCpuReferenceForEveryArityCtAndBuilder) {
   for (const auto& mesh : small_meshes()) {

@@ -11,22 +11,15 @@
 #include <string>
 #include <vector>
 
+#include "../../tests/device_suite.h"
 #include "bvh/params.h"
 #include "device/context.h"
 
 namespace wbvh {
 namespace {
 
-class RadixSortTest : public ::testing::Test {
+class RadixSortTest : public test::DeviceSuite<RadixSortTest> {
  protected:
-  static void SetUpTestSuite() {
-    context_ = new Context({/*validate=*/true, "", 60.0});
-    pipelines_ = new PipelineCache(*context_);
-  }
-  static void TearDownTestSuite() {
-    delete pipelines_;
-    delete context_;
-  }
 
   // Sorts (key, index) on the device and on the host and expects the same
   // keys and values (the values show the order of equal keys).
@@ -71,12 +64,7 @@ class RadixSortTest : public ::testing::Test {
     }
     EXPECT_EQ(validation_message_count(), 0u) << label;
   }
-
-  static Context* context_;
-  static PipelineCache* pipelines_;
 };
-Context* RadixSortTest::context_ = nullptr;
-PipelineCache* RadixSortTest::pipelines_ = nullptr;
 
 std::vector<std::uint32_t> random_keys(std::uint32_t n, std::uint32_t modulo, std::uint32_t seed) {
   std::mt19937 rng(seed);

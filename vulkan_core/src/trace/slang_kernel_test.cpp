@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "../../tests/device_suite.h"
 #include "../../tests/procedural_meshes.h"
 #include "bvh/device_build.h"
 #include "common/layout.h"
@@ -151,16 +152,8 @@ struct TraceRun {
 
 bool same_bits(const gpu::Hit& a, const gpu::Hit& b) { return std::memcmp(&a, &b, sizeof(gpu::Hit)) == 0; }
 
-class SlangKernel : public ::testing::Test {
+class SlangKernel : public test::DeviceSuite<SlangKernel> {
  protected:
-  static void SetUpTestSuite() {
-    context_ = new Context({/*validate=*/true, "", 30.0});
-    pipelines_ = new PipelineCache(*context_);
-  }
-  static void TearDownTestSuite() {
-    delete pipelines_;
-    delete context_;
-  }
 
   static std::uint32_t fetch_threshold() {
     // As effective_fetch_threshold (trace_config.cpp): the paper's 20 of 32 lanes.
@@ -211,12 +204,7 @@ class SlangKernel : public ::testing::Test {
     commands.submit_and_wait(shader + " k=" + std::to_string(bvh.arity) + " " + to_string(format));
     return {hit_buffer.download_vector<gpu::Hit>(rays.size()), state.download_vector<std::uint32_t>(state_words)};
   }
-
-  static Context* context_;
-  static PipelineCache* pipelines_;
 };
-Context* SlangKernel::context_ = nullptr;
-PipelineCache* SlangKernel::pipelines_ = nullptr;
 
 TEST_F(SlangKernel, IsEmbeddedBesideTheGlslKernel) {
   EXPECT_TRUE(has_shader("trace/traverse"));
