@@ -23,14 +23,16 @@ build:
 	cmake -S vulkan_core -B $(BUILD_DIR) -G Ninja -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O2 -DNDEBUG" >/dev/null
 	cmake --build $(BUILD_DIR) -j $(JOBS) $(if $(BUILD_TARGET),--target $(BUILD_TARGET))
 
-# `make test` on 2 CPUs: the Python environment installs while the core compiles (pip waits
-# on the network, the compiler on the CPUs), and the core's sanitized tests run beside the
-# Python tests, which share the CPUs among $(JOBS) pytest workers (pytest-xdist, one test file
-# per worker at a time: module fixtures are built once). The Release CLI serves the Python
-# tests, the CI regression check among them (tests/test_sweep_e2e.py: configs/ci.yaml against
-# the committed baseline, whose speed was measured with it); the core's own tests run once,
-# under the sanitizers. Each target's output is printed whole when it ends (--output-sync).
+# `make test` on 2 CPUs: the Python environment installs while the core compiles (pip waits on
+# the network, the compiler on the CPUs; the Slang compiler, the one package the build needs,
+# goes first), and the core's sanitized tests run beside the Python tests, which share the
+# CPUs among $(JOBS) pytest workers (pytest-xdist, one test file per worker at a time: module
+# fixtures are built once). The Release CLI serves the Python tests, the CI regression check
+# among them (tests/test_sweep_e2e.py: configs/ci.yaml against the committed baseline, whose
+# speed was measured with it); the core's own tests run once, under the sanitizers. Each
+# target's output is printed whole when it ends (--output-sync).
 test: install-system
+	bash tools/setup.sh slang
 	$(MAKE) --no-print-directory -j3 --output-sync=target install-python build-cli build-sanitized
 	$(MAKE) --no-print-directory -j2 --output-sync=target test-core test-python
 

@@ -91,9 +91,25 @@ setup_python() {
   echo "$want" > "$stamp"
 }
 
+# The one package the core's build needs (the Slang compiler inside slangpy's wheel, pinned in
+# requirements.lock), alone and without its dependencies, so that make test can compile the
+# core while setup_python installs the rest.
+setup_slang() {
+  local pin
+  pin=$(grep -i '^slangpy==' requirements.lock)
+  if [ -x .venv/bin/python ] && [ "$(.venv/bin/python -m pip show slangpy 2>/dev/null | awk '/^Version:/ {print $2}')" = "${pin#*==}" ]; then
+    log "slang compiler: present ($pin)"
+    return
+  fi
+  log "slang compiler: installing $pin into .venv"
+  [ -x .venv/bin/python ] || python3 -m venv .venv
+  .venv/bin/python -m pip install -q --disable-pip-version-check --no-deps "$pin"
+}
+
 case "${1:-all}" in
   system) setup_system ;;
+  slang) setup_slang ;;
   python) setup_python ;;
   all) setup_system; setup_python ;;
-  *) echo "usage: tools/setup.sh [system|python|all]" >&2; exit 2 ;;
+  *) echo "usage: tools/setup.sh [system|slang|python|all]" >&2; exit 2 ;;
 esac
