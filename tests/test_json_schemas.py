@@ -62,6 +62,9 @@ def scene(tmp_path_factory):
 
 
 SMALL_RENDER = ["--resolution", "16x12", "--spp", "1", "--bounces", "2"]
+# Runs take 1 ms samples: at the default 200 ms of traversal such a small image renders
+# thousands of times per sample, each render waiting on its launches far longer than it traces.
+SHORT_SAMPLES = ["--min-sample-ms", "1"]
 
 
 @pytest.fixture(scope="module")
@@ -70,17 +73,18 @@ def outputs(wbvh, scene, tmp_path_factory):
     path, views = scene
     images = tmp_path_factory.mktemp("schema_images")
     common = ["--scene", path, "--views", views, *SMALL_RENDER]
+    run = ["run", *common, *SHORT_SAMPLES]
     return {
         "info": [wbvh_json(wbvh, "info")],
         "scene": [wbvh_json(wbvh, "scene", "--scene", path)],
         "build": [wbvh_json(wbvh, "build", "--scene", path, "--arity", 4),
                   wbvh_json(wbvh, "build", "--scene", path, "--builder", "lbvh", "--repeat", 2, "--check",
                             "--compare", "embree,binned-sah")],
-        "run": [wbvh_json(wbvh, "run", *common, "--repeat", 2, "--counters", "--image-dir", images, "--arity", 8,
+        "run": [wbvh_json(wbvh, *run, "--repeat", 2, "--counters", "--image-dir", images, "--arity", 8,
                           "--traversal", "cwbvh"),
-                wbvh_json(wbvh, "run", *common, "--kernel", "single", "--nodes", "quantized", "--language", "slang"),
-                wbvh_json(wbvh, "run", *common, "--backend", "embree"),
-                wbvh_json(wbvh, "run", *common, "--backend", "ray_query", "--counters", "--build-repeat", 2)],
+                wbvh_json(wbvh, *run, "--kernel", "single", "--nodes", "quantized", "--language", "slang"),
+                wbvh_json(wbvh, *run, "--backend", "embree"),
+                wbvh_json(wbvh, *run, "--backend", "ray_query", "--counters", "--build-repeat", 2)],
         "verify": [wbvh_json(wbvh, "verify", *common, "--arity", "2,8", "--kernel", "separated",
                              "--nodes", "full"),
                    wbvh_json(wbvh, "verify", *common, "--backend", "ray_query", "--kernel", "separated")],

@@ -89,6 +89,10 @@ def stacked(tmp_path_factory):
 
 
 SMALL = ["--resolution", "40x30", "--spp", "1", "--bounces", "3"]
+# Runs of such small images take 1 ms samples: at the default 200 ms of traversal they render
+# thousands of times per sample, each render waiting on its launches far longer than it traces
+# (test_run_reports_every_ray_and_counters keeps the default).
+SHORT_SAMPLES = ["--min-sample-ms", "1"]
 
 
 @pytest.mark.parametrize("scene", ["clutter", "slivers"])
@@ -133,7 +137,7 @@ def test_images_repeat_bit_for_bit(wbvh, clutter, tmp_path, kernel):
     for attempt in range(2):
         folder = tmp_path / str(attempt)
         result = run(wbvh, "run", "--scene", path, "--views", views, "--kernel", kernel, "--resolution", "32x24",
-                     "--spp", "2", "--bounces", "2", "--repeat", "2", "--image-dir", folder, "--json")
+                     "--spp", "2", "--bounces", "2", "--repeat", "2", *SHORT_SAMPLES, "--image-dir", folder, "--json")
         assert result.returncode == 0, result.stderr
         assert json.loads(result.stdout)["trace"]["images_identical_across_repeats"]
         images.append({p.name: p.read_bytes() for p in sorted(folder.glob("*.pfm"))})
@@ -178,7 +182,7 @@ def test_quantized_nodes_trace_the_same_image(wbvh, clutter, tmp_path):
     docs = {}
     for nodes in ("full", "quantized"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--nodes", nodes,
-                     *SMALL, "--repeat", "1", "--image-dir", tmp_path / nodes, "--json")
+                     *SMALL, *SHORT_SAMPLES, "--repeat", "1", "--image-dir", tmp_path / nodes, "--json")
         assert result.returncode == 0, result.stderr
         docs[nodes] = json.loads(result.stdout)
     assert docs["full"]["trace"]["nodes"]["format"] == "full"
@@ -193,7 +197,7 @@ def test_quantized_nodes_trace_the_same_image(wbvh, clutter, tmp_path):
 def test_embree_backend_traces_the_same_paths(wbvh, clutter):
     path, views = clutter
     args = ["run", "--scene", path, "--views", views, "--resolution", "32x24", "--spp", "1", "--bounces", "2",
-            "--repeat", "1", "--json"]
+            "--repeat", "1", *SHORT_SAMPLES, "--json"]
     gpu = json.loads(run(wbvh, *args).stdout)["trace"]
     result = run(wbvh, *args, "--backend", "embree")
     assert result.returncode == 0, result.stderr
@@ -243,7 +247,7 @@ def test_slang_and_glsl_render_the_same_image(wbvh, clutter, tmp_path, kernel, n
     path, views = clutter
     for language in ("glsl", "slang"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--kernel", kernel, "--language", language,
-                     "--nodes", nodes, *SMALL, "--repeat", "1", "--image-dir", tmp_path / language)
+                     "--nodes", nodes, *SMALL, *SHORT_SAMPLES, "--repeat", "1", "--image-dir", tmp_path / language)
         assert result.returncode == 0, result.stderr
     for image in (tmp_path / "glsl").iterdir():
         assert image.read_bytes() == (tmp_path / "slang" / image.name).read_bytes(), image.name
@@ -267,7 +271,7 @@ def test_both_stack_entries_trace_the_same_image(wbvh, clutter, tmp_path):
     counters = {}
     for entry in ("node", "node_distance"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--stack-entry", entry,
-                     *SMALL, "--repeat", "1", "--counters", "--image-dir", tmp_path / entry, "--json")
+                     *SMALL, *SHORT_SAMPLES, "--repeat", "1", "--counters", "--image-dir", tmp_path / entry, "--json")
         assert result.returncode == 0, result.stderr
         trace = json.loads(result.stdout)["trace"]
         assert trace["stack_entry"] == entry and trace["stack_size"] == 64 and trace["stack_size_requested"] == 0
@@ -329,7 +333,7 @@ def test_ray_query_renders_embrees_image(wbvh, clutter, tmp_path):
     path, views = clutter
     images = {}
     for backend in ("ray_query", "embree"):
-        result = run(wbvh, "run", "--scene", path, "--views", views, "--backend", backend, *SMALL, "--repeat", "1",
+        result = run(wbvh, "run", "--scene", path, "--views", views, "--backend", backend, *SMALL, *SHORT_SAMPLES, "--repeat", "1",
                      "--image-dir", tmp_path / backend)
         assert result.returncode == 0, result.stderr
         images[backend] = sorted((tmp_path / backend).glob("*.pfm"))
@@ -443,7 +447,7 @@ def test_shared_stack_counts_what_the_sorting_network_counts(wbvh, clutter):
     docs = {}
     for traversal in ("sorting_network", "shared_stack"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--traversal", traversal,
-                     *SMALL, "--repeat", "1", "--counters", "--json")
+                     *SMALL, *SHORT_SAMPLES, "--repeat", "1", "--counters", "--json")
         assert result.returncode == 0, result.stderr
         docs[traversal] = json.loads(result.stdout)["trace"]
     assert docs["shared_stack"]["counters"] == docs["sorting_network"]["counters"]
@@ -456,7 +460,7 @@ def test_shared_stack_counts_what_the_sorting_network_counts(wbvh, clutter):
 def test_shared_stack_beyond_the_devices_shared_memory_is_unsupported(wbvh, clutter):
     path, views = clutter
     result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "4", "--traversal", "shared_stack",
-                 "--stack-size", "1024", "--stack-entry", "node_distance", *SMALL, "--repeat", "1")
+                 "--stack-size", "1024", "--stack-entry", "node_distance", *SMALL, *SHORT_SAMPLES, "--repeat", "1")
     assert result.returncode == 3, result.stderr
     assert "bytes of shared memory" in result.stderr and "--stack-size" in result.stderr
 
@@ -466,7 +470,7 @@ def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
     docs = {}
     for traversal in ("sorting_network", "cwbvh"):
         result = run(wbvh, "run", "--scene", path, "--views", views, "--arity", "8", "--traversal", traversal,
-                     *SMALL, "--repeat", "1", "--counters", "--json")
+                     *SMALL, *SHORT_SAMPLES, "--repeat", "1", "--counters", "--json")
         assert result.returncode == 0, result.stderr
         docs[traversal] = json.loads(result.stdout)
     doc = docs["cwbvh"]
@@ -496,7 +500,7 @@ def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
 ])
 def test_cwbvh_refuses_what_it_is_not(wbvh, clutter, flags, code, message):
     path, views = clutter
-    result = run(wbvh, "run", "--scene", path, "--views", views, "--traversal", "cwbvh", *flags, *SMALL,
+    result = run(wbvh, "run", "--scene", path, "--views", views, "--traversal", "cwbvh", *flags, *SMALL, *SHORT_SAMPLES,
                  "--repeat", "1")
     assert result.returncode == code, result.stderr
     assert message in result.stderr
