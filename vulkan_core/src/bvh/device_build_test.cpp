@@ -81,27 +81,38 @@ class DeviceBuild : public test::DeviceSuite<DeviceBuild> {
  protected:
   void run(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config, const std::string& label,
            DeviceLoop loop = DeviceLoop::kAuto) {
+    expect_device_build_equals(triangles, config, cpu::build(triangles, config), label, loop);
+  }
+  void expect_device_build_equals(const std::vector<gpu::Triangle>& triangles, const BuildConfig& config,
+                                  const cpu::BuildOutput& cpu, const std::string& label,
+                                  DeviceLoop loop = DeviceLoop::kAuto) {
     const auto device =
         build_on_device(*context_, *pipelines_, triangles, config, {.keep_intermediates = true, .loop = loop});
-    const auto cpu = cpu::build(triangles, config);
     expect_equal(device, cpu, label);
     const auto violation = check_wide_bvh(device.bvh.download(), triangles, config.max_leaf_size);
     EXPECT_FALSE(violation) << label << ": " << *violation;
     EXPECT_EQ(validation_message_count(), 0u) << label;
   }
-  // Both builders x arity 2/4/6/8 x c_t 1..6, stopping at the first mismatch.
+  // Both builders x arity 2/4/6/8 x c_t 1..6, stopping at the first mismatch. The reference's
+  // binary tree depends on the builder alone: built once per builder, collapsed and widened
+  // per configuration.
   void run_every_config(const std::vector<gpu::Triangle>& triangles, const std::string& name) {
-    for (Builder builder : {Builder::kPloc, Builder::kLbvh})
+    for (Builder builder : {Builder::kPloc, Builder::kLbvh}) {
+      BuildConfig config;
+      config.builder = builder;
+      cpu::BuildOutput cpu = cpu::build(triangles, config);
       for (std::uint32_t arity : {2u, 4u, 6u, 8u})
         for (float ct : {1.f, 2.f, 3.f, 4.f, 5.f, 6.f}) {
-          BuildConfig config;
-          config.builder = builder;
           config.arity = arity;
           config.ct = ct;
-          run(triangles, config,
+          cpu.collapse = cpu::collapse(cpu.binary, config.ct, config.ci, config.max_leaf_size);
+          cpu.wide = cpu::widen(cpu.binary, cpu.collapse, triangles, config.arity);
+          expect_device_build_equals(
+              triangles, config, cpu,
               name + " " + to_string(builder) + " k=" + std::to_string(arity) + " ct=" + std::to_string(int(ct)));
           if (HasFatalFailure()) return;
         }
+    }
   }
 };
 
