@@ -23,6 +23,13 @@ os.environ["WBVH_DEVICE_TYPE"] = "cpu"
 os.environ.pop("WBVH_DEVICE", None)
 
 
+def pytest_collection_modifyitems(items):
+    """Slow tests first, in their files' order otherwise: pytest-xdist hands the workers whole
+    files in this order (make test: --dist loadfile), so the long files start early and the
+    workers finish together instead of one waiting on the last long file."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(scope="session")
 def wbvh() -> Path:
     path = Path(os.environ.get("WBVH", "build/wbvh"))

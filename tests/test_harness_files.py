@@ -31,6 +31,8 @@ from harness.store import ResultStore
 from harness.sweep.batch import SweepOptions
 from harness.sweep.run import run_sweep
 
+pytestmark = pytest.mark.slow  # minutes on lavapipe: started first (conftest.py)
+
 REPO = Path(__file__).resolve().parent.parent
 FIXTURE = REPO / "tests" / "fixtures" / "results"
 

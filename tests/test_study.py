@@ -22,6 +22,8 @@ from harness.report.paper import paper_workgroups
 from harness.results_query import load_results, run_throughput
 from harness.study import best_value, pick_best
 
+pytestmark = pytest.mark.slow  # minutes on lavapipe: started first (conftest.py)
+
 REPO = Path(__file__).resolve().parent.parent
 
 

@@ -6,7 +6,10 @@ import sys
 from pathlib import Path
 
 import pandas as pd
+import pytest
 import yaml
+
+pytestmark = pytest.mark.slow  # minutes on lavapipe: started first (conftest.py)
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -12,6 +12,8 @@ import trimesh
 
 from dispatch_checks import assert_participating_workgroups_consistent
 
+pytestmark = pytest.mark.slow  # minutes on lavapipe: started first (conftest.py)
+
 
 def run(wbvh, *args, timeout=240):
     return subprocess.run([str(wbvh), "--validate", *map(str, args)], capture_output=True, text=True,
