@@ -50,6 +50,8 @@ SCENE_PATH = CoreColumn("scene.path")
 SCENE_SHA256 = CoreColumn("scene.sha256")
 SCENE_TRIANGLES = CoreColumn("scene.triangles")
 BUILD_TOTAL_MS = CoreColumn("build.times_ms.total")
+# The CWBVH's device encoding, a build stage of CWBVH runs only (absent, so NaN, elsewhere).
+BUILD_CWBVH_ENCODE_MS = CoreColumn("build.times_ms.cwbvh_encode")
 BUILD_STATS = CoreColumn("build.stats")  # the prefix of the build_stats_* columns
 BUILD_CHILDREN_PER_NODE = CoreColumn("build.stats.avg_children_per_node")
 BUILD_PRIMS_PER_LEAF = CoreColumn("build.stats.avg_prims_per_leaf")
@@ -69,7 +71,7 @@ CLOCK_CHECK = "clock_check"
 CLOCK_CHECK_OK = CoreColumn(f"{TRACE}.{CLOCK_CHECK}.ok")
 
 COLUMNS = (DEVICE_NAME, DEVICE_TYPE, DEVICE_DRIVER, DEVICE_DRIVER_INFO, DEVICE_API_VERSION, SCENE_PATH, SCENE_SHA256,
-           SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_STATS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
+           SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_CWBVH_ENCODE_MS, BUILD_STATS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
            PIPELINE_AVAILABLE, PIPELINE_PIPELINES, VIEW_RAYS, VIEW_RENDERS, VIEW_MS, VIEW_MRPS, VIEW_NAME, COUNTERS_OF_KIND, IMAGE_PATH, CLOCK_CHECK_OK)
 # Every path the store follows, for the test against the schema.
 PATHS_READ = (SCHEMA_VERSION, *BLOCKS, PIPELINE_COMPILE, f"{TRACE}.{VIEWS}", f"{TRACE}.{COUNTERS}",

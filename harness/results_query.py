@@ -17,7 +17,7 @@ import pyarrow.parquet as pq
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from harness.config.schema import BUILTIN_DEFAULTS, METHOD_PARAMETERS, Config
-from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
+from harness.core_output import (BUILD_CHILDREN_PER_NODE, BUILD_CWBVH_ENCODE_MS, BUILD_PRIMS_PER_LEAF, BUILD_TOTAL_MS, DEVICE_NAME,
                                  RAY_KINDS, SCENE_SHA256, SCENE_TRIANGLES, VIEW_MS, VIEW_RAYS,
                                  VIEW_RENDERS)
 from harness.machine_state import ENVIRONMENT_COLUMNS
@@ -378,16 +378,20 @@ def run_throughput(frame: pd.DataFrame, ray_kinds: Sequence[str] = RAY_KINDS) ->
 def scene_method_summary(frame: pd.DataFrame, settings: Settings | None = None) -> pd.DataFrame:
     """Per source, scene and method at the reference configuration (settings first):
     triangles, build time, tree shape, primary and secondary MRays/s, each also relative
-    to the reference method of the same source and scene (Table 5, Figure 5). The CPU
-    reference's build time is Embree's (no device BVH: no tree shape)."""
+    to the reference method of the same source and scene (Table 5, Figure 5), and the
+    CWBVH's encoding stage (NaN for other methods). The CPU reference's build time is
+    Embree's (no device BVH: no tree shape)."""
     chosen = configuration_slice(frame, settings=settings)
-    for column in (BUILD_TOTAL_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF, EMBREE_BUILD_MS):
+    for column in (BUILD_TOTAL_MS, BUILD_CWBVH_ENCODE_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF,
+                   EMBREE_BUILD_MS):
         if column not in chosen:
             chosen = chosen.assign(**{column: np.nan})
     chosen = chosen.assign(**{BUILD_TOTAL_MS: chosen[BUILD_TOTAL_MS].where(~is_cpu(chosen), chosen[EMBREE_BUILD_MS])})
     runs = chosen.drop_duplicates(list(RUN_IDENTITY))[[
-        "source", "scene", "method", SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_CHILDREN_PER_NODE, BUILD_PRIMS_PER_LEAF]]
+        "source", "scene", "method", SCENE_TRIANGLES, BUILD_TOTAL_MS, BUILD_CWBVH_ENCODE_MS, BUILD_CHILDREN_PER_NODE,
+        BUILD_PRIMS_PER_LEAF]]
     summary = runs.rename(columns={SCENE_TRIANGLES: "triangles", BUILD_TOTAL_MS: "build_ms",
+                                   BUILD_CWBVH_ENCODE_MS: "encode_ms",
                                    BUILD_CHILDREN_PER_NODE: "children", BUILD_PRIMS_PER_LEAF: "prims"})
     for kind in RAY_KINDS:
         throughput = run_throughput(chosen, (kind,))[["source", "scene", "method", "mrps"]]

@@ -238,8 +238,10 @@ def table4_kernel_modes(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> T
 def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
     """Per scene and method: build time, tree shape, primary and secondary MRays/s, with
     values relative to Binary in parentheses; the best of each category bold. The CPU
-    reference (Embree) stands beside the device's methods, without tree statistics."""
+    reference (Embree) stands beside the device's methods, without tree statistics. Where
+    a CWBVH was measured, its encoding stage is a column of its own (ours, not the paper's)."""
     ours = scene_method_summary(frame, study_settings(studies))
+    encoded = bool(ours["encode_ms"].notna().any())
     cpu = set(frame.loc[is_cpu(frame), "method"])
     driver = set(frame.loc[frame["backend"] == DRIVER_BACKEND, "method"])
     paper = paper_scene_methods()
@@ -262,9 +264,10 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
             shape = (Cell("— (Embree's own BVH: no statistics)", colspan=2),) if embree else (
                 (Cell(f"— ({DRIVER_STRUCTURE}: no statistics)", colspan=2),) if row["method"] in driver else (
                     Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"]))))
+            encode = (Cell("—" if pd.isna(row["encode_ms"]) else magnitude(row["encode_ms"])),) if encoded else ()
             rows.append(Row((
                 *cells(labels[scene], row["method"], row["source"]),
-                Cell(build, bold=best["build_ms"][index]), *shape,
+                Cell(build, bold=best["build_ms"][index]), *encode, *shape,
                 Cell(f"{magnitude(row['primary'])} ({ratio(row['primary_rel'])})", bold=best["primary"][index]),
                 Cell(f"{magnitude(row['secondary'])} ({ratio(row['secondary_rel'])})",
                      bold=best["secondary"][index])), paper=row["source"] == PAPER_SOURCE))
@@ -273,20 +276,25 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
             if (source, method) not in measured:
                 label = labels.get(scene, scene)
                 rows.append(Row((*cells(label, method, source),
-                                 Cell("no result at the reference settings (see Gaps)", colspan=5))))
+                                 Cell("no result at the reference settings (see Gaps)", colspan=5 + encoded))))
     return Table(
         "Table 5",
         f"Results and statistics per scene and method. The numbers in parentheses are relative to the "
         f"{reference_method(frame) or 'binary'} variant of the same source. MRps of a scene and method is the "
         "paper's \"average taken from all path samples and views\": the total rays of all views over their total "
         "traversal time, per repetition, and the median over the repetitions. Build time is the device time of "
-        "the whole build (median over its repetitions). The best result of each category (shortest build, most "
-        "MRps) within a source and scene is bold. Paper rows are the paper's scene of the same name. "
+        "the whole build (median over its repetitions). "
+        + ("CWBVH encode is our build stage beyond the paper's: the device time of encoding the built 8-wide tree "
+           "into CWBVH nodes (median over the repetitions), part of the CWBVH rows' build time; — for the methods "
+           "that read the build's own nodes. " if encoded else "")
+        + "The best result of each category (shortest build, most MRps) within a source and scene is bold. "
+        "Paper rows are the paper's scene of the same name. "
         + (f"The {', '.join(sorted(cpu))} rows trace the same rays with the same path tracer on the host CPU "
            "(`wbvh run --backend embree`): MRps by host wall time, build time Embree's own; they compete in no "
            "category. " if cpu else "") + settings_caption(frame, studies, None),
-        ("Scene", "Method", "Source", "Build time (ms)", "Avg. children per node", "Avg. primitives per leaf",
-         "Primary rays (MRps)", "Secondary rays (MRps)"), tuple(rows), labels=3, merged=2)
+        ("Scene", "Method", "Source", "Build time (ms)", *(("CWBVH encode (ms)",) if encoded else ()),
+         "Avg. children per node", "Avg. primitives per leaf", "Primary rays (MRps)", "Secondary rays (MRps)"),
+        tuple(rows), labels=3, merged=2)
 
 
 @functools.cache

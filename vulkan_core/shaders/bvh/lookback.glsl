@@ -10,6 +10,8 @@
 // dispatch). Called by every invocation of the workgroup with its sum.
 // The globals `g` (params.h, WBVH_PG_*) are at binding WBVH_GLOBALS_BINDING,
 // which the includer defines.
+#ifndef WBVH_LOOKBACK_GLSL  // included by the persistent kernels' helpers too
+#define WBVH_LOOKBACK_GLSL
 layout(std430, binding = WBVH_GLOBALS_BINDING) coherent buffer Globals { uint g[]; };
 
 shared uvec2 lookback_exclusive;  // the look-back's result, for the whole workgroup
@@ -67,3 +69,4 @@ uvec2 workgroup_scan(uvec2 value, out uvec2 total) {
   barrier();  // lookback_exclusive is written next by lookback_scan
   return mine;
 }
+#endif  // WBVH_LOOKBACK_GLSL

@@ -131,6 +131,30 @@ struct WidenParams {
   uint level, run;  // recorded only
 };
 
+// The CWBVH encoder (bvh/cwbvh_encode.h) in one persistent dispatch
+// (cwbvh_encode.comp) or one dispatch per level recorded ahead
+// (cwbvh_encode_level.comp: runs of `run` entries per lane), level by level
+// as the wide conversion, with its state words at the same offsets (levels
+// run, and per level by parity its entries, first node and first triangle;
+// the recorded levels' tickets), then the encoding's statistics: leaves
+// split into slots and into nodes, the leaf-slot histogram by triangle count
+// (entry 0 unused), and the complement of the smallest node index whose
+// boxes span more than float range (0: none).
+#define WBVH_PG_CWBVH_LEVELS WBVH_PG_WIDEN_LEVELS
+#define WBVH_PG_CWBVH_ENTRIES WBVH_PG_WIDEN_ENTRIES
+#define WBVH_PG_CWBVH_NEXT_BASE WBVH_PG_WIDEN_NEXT_BASE
+#define WBVH_PG_CWBVH_TRIANGLE_BASE WBVH_PG_WIDEN_TRIANGLE_BASE
+#define WBVH_PG_CWBVH_SPLIT_INTO_SLOTS 14u
+#define WBVH_PG_CWBVH_SPLIT_INTO_NODES 15u
+#define WBVH_PG_CWBVH_HISTOGRAM 16u
+#define WBVH_PG_CWBVH_FAILED_NODE 20u
+#define WBVH_PG_CWBVH_STATE_WORDS 21u
+struct CwbvhEncodeParams {
+  uint capacity;  // CWBVH nodes there is room for
+  uint discovery_window, discovery_target;  // persistent only
+  uint level, run;  // recorded only
+};
+
 #ifdef __cplusplus
 }  // namespace wbvh::gpu
 #endif

@@ -49,14 +49,15 @@ class StageTimer {
     timestamps_.write(commands, static_cast<std::uint32_t>(stages_.size()));
     account(stage);
   }
-  void submit(Commands& commands, const std::string& label) {
+  // The fence wait goes to `wait_stage` (the last stage's by default).
+  void submit(Commands& commands, const std::string& label, const std::string& wait_stage = {}) {
     // The pool is read whole: the unused queries get the last time too.
     for (auto k = static_cast<std::uint32_t>(stages_.size()) + 1; k <= kMaxMarks; ++k) timestamps_.write(commands, k);
     commands.submit_and_wait(label);
     const auto ticks = timestamps_.read();
     for (std::uint32_t k = 0; k < stages_.size(); ++k)
       result_.stage_ms[stages_[k]] += timestamps_.elapsed_ms(ticks, k, k + 1);
-    account(stages_.back());
+    account(wait_stage.empty() ? stages_.back() : wait_stage);
   }
   void account(const std::string& stage) {
     const DeviceActivity now = context_.activity();
@@ -360,6 +361,26 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
                                     0, 0};
   Buffer widen_globals(context, globals_bytes(launch.workgroups), "widen globals");
   if (persistent) result.persistent["widen"].workgroups = launch.workgroups;
+  // The CWBVH: every wide node and every leaf of more than 3 triangles
+  // (which may become a node of its own) at most; its levels run as the
+  // wide conversion's.
+  std::optional<CwbvhEncoder> encoder;
+  if (options.encode_cwbvh) {
+    const uint cwbvh_capacity = capacity + n / (gpu::kCwbvhMaxLeafTriangles + 1);
+    const uint cwbvh_run = std::max(cpu_driver ? 32u : 1u, (cwbvh_capacity + max_widen_groups * WBVH_STRIPE_WORKGROUP - 1) /
+                                                             (max_widen_groups * WBVH_STRIPE_WORKGROUP));
+    CwbvhLaunch encode_launch{persistent, 0, 0, 0, cwbvh_run};
+    if (persistent) {
+      const PersistentLaunch p =
+          persistent_launch(context, (cwbvh_capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP);
+      encode_launch = {true, p.workgroups, p.window, p.target, 0};
+    } else {
+      encode_launch.workgroups =
+          ((cwbvh_capacity + cwbvh_run - 1) / cwbvh_run + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP;
+    }
+    encoder.emplace(context, WideBuffers{arity, n, &*bvh.nodes, &*bvh.triangles, &*bvh.triangle_ids}, cwbvh_capacity,
+                    encode_launch);
+  }
   timer.begin(commands);
   commands.fill(leaf_roots, gpu::kInvalidIndex);
   commands.fill(widen_globals, 0);
@@ -371,20 +392,29 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   // of levels did not finish, they are made again after the next one.
   // The mark before them also works around a hang on lavapipe (Mesa 25.0):
   // after the recorded levels, leaf_triangles.comp read stale leaf roots
-  // despite the barrier; a timestamp between them makes it wait.
-  auto record_leaf_triangles = [&] {
+  // despite the barrier; a timestamp between them makes it wait. Then the
+  // CWBVH, whose levels are at most the wide tree's plus one (a leaf node's
+  // children are leaves): those recorded after a batch that did not finish
+  // the conversion do nothing. The submission's fence wait stays the
+  // conversion's.
+  auto record_leaf_triangles = [&](uint wide_levels_recorded) {
     timer.mark(commands, "widen");
     commands.dispatch(pipelines.get<gpu::CountParams>("bvh/leaf_triangles", 6),
                       {&leaf_roots, &nodes, &collapse, &triangles, &*bvh.triangles, &*bvh.triangle_ids},
                       gpu::CountParams{n}, g.x, g.y);
     timer.mark(commands, "widen");
+    if (encoder) {
+      commands.barrier();
+      encoder->record(commands, cache, widen_globals, wide_levels_recorded + 1);
+      timer.mark(commands, "cwbvh_encode");
+    }
   };
   if (persistent) {
     commands.dispatch(widen_pipeline, widen_buffers,
                       gpu::WidenParams{n, root, capacity, launch.window, launch.target, 0, 0}, launch.workgroups);
     commands.barrier();
-    record_leaf_triangles();
-    timer.submit(commands, "bvh/widen");
+    record_leaf_triangles(0);
+    timer.submit(commands, "bvh/widen", "widen");
   } else {
     const uint batch_size = options.batch_levels > 0 ? options.batch_levels : kWidenBatch;
     for (uint level = 0;; level += batch_size) {
@@ -393,8 +423,9 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
         commands.dispatch(widen_pipeline, widen_buffers, params, launch.workgroups);
         commands.barrier();
       }
-      record_leaf_triangles();
-      timer.submit(commands, "bvh/widen levels " + std::to_string(level) + "-" + std::to_string(level + batch_size - 1));
+      record_leaf_triangles(level + batch_size);
+      timer.submit(commands, "bvh/widen levels " + std::to_string(level) + "-" + std::to_string(level + batch_size - 1),
+                   "widen");
       widen_globals.download(state.data(), sizeof(state));
       if (state[WBVH_PG_WIDEN_ENTRIES + (state[WBVH_PG_WIDEN_LEVELS] & 1u)] == 0) break;
       timer.account("widen");
@@ -415,6 +446,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     throw Error("internal: wide conversion made more nodes than openable binary nodes");
   if (placed != n)
     throw Error("internal: wide leaves hold " + std::to_string(placed) + " of " + std::to_string(n) + " triangles");
+  if (encoder) result.cwbvh.emplace(encoder->take());
   // The device's Morton scale must be the correctly rounded one the CPU
   // reference computes (bvh/README.md, step 1).
   for (int a = 0; a < 3; ++a) {
@@ -440,14 +472,17 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
 }
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
                        const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
-                       DeviceLoop loop, RadixShape radix_shape) {
+                       DeviceLoop loop, RadixShape radix_shape, bool encode_cwbvh) {
   BuildTiming timing;
   std::optional<DeviceBuildResult> last;
   for (std::uint32_t b = 0; b <= warm_builds; ++b) {
     last.reset();  // its buffers go before the next build's
     const auto start = std::chrono::steady_clock::now();
     last.emplace(build_on_device(context, pipelines, triangles, config,
-                                 {.keep_intermediates = keep_intermediates && b == warm_builds, .loop = loop, .radix_shape = radix_shape}));
+                                 {.keep_intermediates = keep_intermediates && b == warm_builds,
+                                  .loop = loop,
+                                  .radix_shape = radix_shape,
+                                  .encode_cwbvh = encode_cwbvh}));
     const double host_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     if (b == 0) {
       timing.cold_host_ms = host_ms;

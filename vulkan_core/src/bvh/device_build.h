@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "bvh/bvh.h"
+#include "bvh/cwbvh_encode.h"
 #include "bvh/radix_sort.h"
 #include "params/build_config.h"
 #include "device/buffer.h"
@@ -53,11 +54,13 @@ struct DeviceBuildResult {
   DeviceBvh bvh;
   std::uint32_t ploc_iterations = 0;
   std::uint32_t widen_levels = 0;
-  std::map<std::string, double> stage_ms;  // bounds, morton, sort, ploc|lbvh, collapse, widen; "total"
+  // bounds, morton, sort, ploc|lbvh, collapse, widen, cwbvh_encode (when encoded); "total"
+  std::map<std::string, double> stage_ms;
   std::map<std::string, StageActivity> activity;  // the stages of stage_ms; "total" their sum
   DeviceLoop loop = DeviceLoop::kAuto;  // the one the build ran (never kAuto)
   RadixShape radix_shape = RadixShape::kAuto;  // the sort's (never kAuto)
   std::map<std::string, PersistentDispatch> persistent;  // kPersistent: "ploc" (PLOC++ builds of N > 1), "widen"
+  std::optional<DeviceCwbvh> cwbvh;  // DeviceBuildOptions::encode_cwbvh only
   // Intermediate results, downloaded only when asked (tests compare them
   // with the CPU reference stage by stage).
   std::optional<MortonResult> morton;
@@ -74,6 +77,9 @@ struct DeviceBuildOptions {
   // The recorded loop's batches, iterations and levels per submission (0:
   // the defaults); tests make them small to run several.
   std::uint32_t batch_iterations = 0, batch_levels = 0;
+  // Also encode the CWBVH of the 8-wide tree (bvh/cwbvh_encode.h), stage
+  // "cwbvh_encode", in the wide conversion's submission.
+  bool encode_cwbvh = false;
 };
 
 // Builds the BVH of `triangles` on the device of `context`.
@@ -97,7 +103,8 @@ struct TimedBuild {
 };
 TimedBuild build_timed(const Context& context, PipelineCache& pipelines, std::span<const gpu::Triangle> triangles,
                        const BuildConfig& config, std::uint32_t warm_builds, bool keep_intermediates,
-                       DeviceLoop loop = DeviceLoop::kAuto, RadixShape radix_shape = RadixShape::kAuto);
+                       DeviceLoop loop = DeviceLoop::kAuto, RadixShape radix_shape = RadixShape::kAuto,
+                       bool encode_cwbvh = false);
 DeviceLoop device_loop_from_string(const std::string& name);  // throws wbvh::Error
 
 }  // namespace wbvh

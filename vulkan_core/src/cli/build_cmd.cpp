@@ -13,6 +13,7 @@
 #include "common/statistics.h"
 #include "bvh/device_build.h"
 #include "bvh/stats.h"
+#include "nodes/cwbvh.h"
 #include "cli/json_blocks.h"
 #include "cli/parameter_options.h"
 #include "cli/session.h"
@@ -29,6 +30,7 @@ struct Options {
   std::unique_ptr<ParameterOptions> parameters;
   RunParameters values;
   bool check = false;
+  bool cwbvh = false;
   std::string inject_fault;
   std::uint32_t repeat = 1;
   std::string device_loop = "auto";
@@ -54,6 +56,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
   o->parameters = std::make_unique<ParameterOptions>(sub, "build", default_parameters());
   sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
+  sub.add_flag("--cwbvh", o->cwbvh,
+               "Also encode the CWBVH on the device (arity 8; stage cwbvh_encode); with --check, compare it word "
+               "for word with the host encoder's");
   sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
       ->check(CLI::IsMember({"box", "triangle", "ref"}));
   sub.add_option("--device-loop", o->device_loop,
@@ -85,7 +90,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     // With --repeat 1 and nothing to compare, the only build is the cold one.
     const std::uint32_t warm = o->repeat > 1 || !o->compare.empty() ? o->repeat : 0;
     TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true,
-                                   device_loop_from_string(o->device_loop), radix_shape_from_string(o->radix_shape));
+                                   device_loop_from_string(o->device_loop), radix_shape_from_string(o->radix_shape),
+                                   o->cwbvh);
     DeviceBuildResult& result = timed.result;
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);
@@ -113,12 +119,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     if (o->check) {
       if (!o->inject_fault.empty()) inject_fault(wide, o->inject_fault);
       if (auto found = check_wide_bvh(wide, mesh.triangles, config.max_leaf_size)) violation = *found;
+      if (o->cwbvh && violation.empty())
+        if (auto found = cwbvh_difference(encode_cwbvh(wide), *result.cwbvh)) violation = *found;
     }
     if (global.json) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
       auto build = build_json(o->values, result, stats);
       add_build_timing_json(build, result.stage_ms, timed.timing);
+      if (result.cwbvh) build["cwbvh"] = to_json(result.cwbvh->counts());
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene},

@@ -276,6 +276,7 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
     capabilities_.ray_query = true;
   }
   capabilities_.shader_int64 = features.features.shaderInt64;
+  capabilities_.shader_float64 = features.features.shaderFloat64;
   capabilities_.buffer_device_address = v12.bufferDeviceAddress;
   capabilities_.timestamp_period_ns = properties_.limits.timestampPeriod;
   capabilities_.timestamp_valid_bits = families[queue_family_].timestampValidBits;
@@ -283,6 +284,7 @@ Context::Context(const ContextConfig& config) : timeout_s_(config.timeout_s) {
   // Enable only what the kernels use.
   VkPhysicalDeviceFeatures2 enabled{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   enabled.features.shaderInt64 = features.features.shaderInt64;
+  enabled.features.shaderFloat64 = features.features.shaderFloat64;
   VkPhysicalDeviceVulkan12Features en12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
   en12.storageBuffer8BitAccess = v12.storageBuffer8BitAccess;
   en12.shaderFloat16 = VK_FALSE;

@@ -38,6 +38,7 @@ struct DeviceCapabilities {
   bool pipeline_executable_properties = false;
   bool ray_query = false;  // enabled: ContextConfig::ray_query on a device that has it
   bool shader_int64 = false;
+  bool shader_float64 = false;  // the device CWBVH encoder's doubles (bvh/cwbvh_encode.h)
   bool buffer_device_address = false;  // storage buffers also get a device address (Buffer::address)
   float timestamp_period_ns = 1.0f;
   std::uint32_t timestamp_valid_bits = 0;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
 #include <deque>
 #include <limits>
 
@@ -196,6 +197,40 @@ Cwbvh encode_cwbvh(const WideBvh& bvh) {
   return out;
 }
 
+std::optional<std::string> cwbvh_difference(const Cwbvh& reference, const DeviceCwbvh& device) {
+  const CwbvhCounts want = reference.counts(), got = device.counts();
+  auto differs = [](const char* what, std::uint64_t a, std::uint64_t b) -> std::optional<std::string> {
+    if (a == b) return std::nullopt;
+    return std::string(what) + ": device " + std::to_string(b) + ", host " + std::to_string(a);
+  };
+  for (const auto& difference :
+       {differs("node count", want.node_count, got.node_count),
+        differs("triangle count", want.triangle_count, got.triangle_count),
+        differs("leaves split into slots", want.leaves_split_into_slots, got.leaves_split_into_slots),
+        differs("leaves split into nodes", want.leaves_split_into_nodes, got.leaves_split_into_nodes)})
+    if (difference) return "CWBVH " + *difference;
+  for (std::uint32_t k = 0; k <= kCwbvhMaxLeafTriangles; ++k)
+    if (want.leaf_slot_histogram[k] != got.leaf_slot_histogram[k])
+      return "CWBVH leaf slots of " + std::to_string(k) + " triangles: device " +
+             std::to_string(got.leaf_slot_histogram[k]) + ", host " + std::to_string(want.leaf_slot_histogram[k]);
+  const std::vector<std::uint32_t> nodes = device.download_nodes(got.node_count);
+  for (std::size_t i = 0; i < nodes.size(); ++i)
+    if (nodes[i] != reference.nodes[i])
+      return "CWBVH node " + std::to_string(i / gpu::kCwbvhNodeWords) + " word " +
+             std::to_string(i % gpu::kCwbvhNodeWords) + ": device " + std::to_string(nodes[i]) + ", host " +
+             std::to_string(reference.nodes[i]);
+  const auto ids = device.triangle_ids->download_vector<std::uint32_t>(got.triangle_count);
+  const auto triangles = device.triangles->download_vector<gpu::Triangle>(got.triangle_count);
+  for (std::size_t t = 0; t < ids.size(); ++t) {
+    if (ids[t] != reference.triangle_ids[t])
+      return "CWBVH triangle " + std::to_string(t) + ": device id " + std::to_string(ids[t]) + ", host " +
+             std::to_string(reference.triangle_ids[t]);
+    if (std::memcmp(&triangles[t], &reference.triangles[t], sizeof(gpu::Triangle)) != 0)
+      return "CWBVH triangle " + std::to_string(t) + ": vertices differ";
+  }
+  return std::nullopt;
+}
+
 std::uint32_t cwbvh_meta(std::span<const std::uint32_t> nodes, std::uint32_t node, std::uint32_t slot) {
   return (nodes[std::size_t{node} * gpu::kCwbvhNodeWords + gpu::kCwbvhMetaWord + slot / 4] >> (8u * (slot % 4))) &
          0xFFu;
@@ -214,16 +249,20 @@ gpu::Aabb decode_cwbvh_box(std::span<const std::uint32_t> nodes, std::uint32_t n
   return {planes[0], planes[1], planes[2], planes[3], planes[4], planes[5]};
 }
 
-nlohmann::ordered_json to_json(const Cwbvh& cwbvh) {
+CwbvhCounts Cwbvh::counts() const {
+  return {node_count(), static_cast<std::uint32_t>(triangles.size()), leaves_split_into_slots, leaves_split_into_nodes,
+          leaf_slot_histogram};
+}
+
+nlohmann::ordered_json to_json(const CwbvhCounts& c) {
   return {{"node_size_bytes", 4 * gpu::kCwbvhNodeWords},
-          {"internal_nodes", cwbvh.node_count()},
-          {"node_bytes", std::uint64_t{cwbvh.node_count()} * 4 * gpu::kCwbvhNodeWords},
-          {"triangle_bytes", cwbvh.triangles.size() * sizeof(gpu::Triangle)},
-          {"leaf_slot_histogram", cwbvh.leaf_slot_histogram},
-          {"leaves_split_into_slots", cwbvh.leaves_split_into_slots},
-          {"leaves_split_into_nodes", cwbvh.leaves_split_into_nodes},
-          {"slot_assignment", "greedy"},
-          {"encode_ms", cwbvh.encode_ms}};
+          {"internal_nodes", c.node_count},
+          {"node_bytes", std::uint64_t{c.node_count} * 4 * gpu::kCwbvhNodeWords},
+          {"triangle_bytes", std::uint64_t{c.triangle_count} * sizeof(gpu::Triangle)},
+          {"leaf_slot_histogram", c.leaf_slot_histogram},
+          {"leaves_split_into_slots", c.leaves_split_into_slots},
+          {"leaves_split_into_nodes", c.leaves_split_into_nodes},
+          {"slot_assignment", "greedy"}};
 }
 
 }  // namespace wbvh

@@ -2,18 +2,23 @@
 #include <array>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "bvh/bvh.h"
+#include "bvh/cwbvh_encode.h"
 #include "common/layout.h"
 
 namespace wbvh {
 
 // The compressed wide BVH (Ylitie, Karras & Laine 2017; layout in
-// common/layout.h) of an 8-wide tree: the same tree with its children put in
-// slots by ray octant, 8-bit child boxes, and its own triangle order (each
-// node's leaf triangles one run, in slot order).
+// common/layout.h) of an 8-wide tree, encoded on the host (the reference
+// of the device encoder, bvh/cwbvh_encode.h, which makes the same words):
+// the same tree with its children put in slots by ray octant, 8-bit child
+// boxes, and its own triangle order (each node's leaf triangles one run, in
+// slot order).
 struct Cwbvh {
   std::vector<std::uint32_t> nodes;        // node_count() * kCwbvhNodeWords words; the root is node 0
   std::vector<gpu::Triangle> triangles;    // in the order the nodes' triangle bases reference them
@@ -26,6 +31,7 @@ struct Cwbvh {
   double encode_ms = 0;                    // host time of encode_cwbvh
 
   std::uint32_t node_count() const { return static_cast<std::uint32_t>(nodes.size() / gpu::kCwbvhNodeWords); }
+  CwbvhCounts counts() const;
 };
 
 // Encodes an arity-8 `bvh` (throws wbvh::Error for another arity).
@@ -40,11 +46,17 @@ struct Cwbvh {
 // Deterministic.
 Cwbvh encode_cwbvh(const WideBvh& bvh);
 
+// Where the device's encoding (bvh/cwbvh_encode.h) differs from the host
+// encoder's `reference` of the same tree: the first differing node word,
+// triangle, id or count; none when they are equal, bit for bit.
+std::optional<std::string> cwbvh_difference(const Cwbvh& reference, const DeviceCwbvh& device);
+
 // Slot `slot` of node `node` as the traversal decodes it.
 gpu::Aabb decode_cwbvh_box(std::span<const std::uint32_t> nodes, std::uint32_t node, std::uint32_t slot);
 std::uint32_t cwbvh_meta(std::span<const std::uint32_t> nodes, std::uint32_t node, std::uint32_t slot);
 
-// The CWBVH's own statistics and encode time (the build JSON's build.cwbvh).
-nlohmann::ordered_json to_json(const Cwbvh& cwbvh);
+// A CWBVH's own statistics (the build JSON's build.cwbvh; its encode time
+// is the build stage cwbvh_encode).
+nlohmann::ordered_json to_json(const CwbvhCounts& counts);
 
 }  // namespace wbvh

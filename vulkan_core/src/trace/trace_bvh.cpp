@@ -11,24 +11,18 @@
 namespace wbvh {
 namespace {
 
-// A variant's node encoding on the host: node words, triangles in the order
-// the hits index, their original indices, node size, statistics.
-struct HostEncoding {
-  std::vector<std::uint32_t> nodes;
-  std::vector<gpu::Triangle> triangles;
-  std::vector<std::uint32_t> triangle_ids;
-  std::uint32_t node_size_bytes = 0;
-  nlohmann::ordered_json json;
-};
-
-// The encoders params/variants.json names (nodes/).
-const std::map<std::string, std::function<HostEncoding(const WideBvh&)>>& encoders() {
-  static const std::map<std::string, std::function<HostEncoding(const WideBvh&)>> table{
-      {"cwbvh", [](const WideBvh& wide) {
-         Cwbvh c = encode_cwbvh(wide);
-         nlohmann::ordered_json json = to_json(c);
-         return HostEncoding{std::move(c.nodes), std::move(c.triangles), std::move(c.triangle_ids),
-                             4 * gpu::kCwbvhNodeWords, std::move(json)};
+// The encoders params/variants.json names: the encoding the build made on
+// the device (DeviceBuildOptions) into the nodes a traversal reads.
+using Encoder = std::function<EncodedNodes(const Context&, DeviceBuildResult&)>;
+const std::map<std::string, Encoder>& encoders() {
+  static const std::map<std::string, Encoder> table{
+      {"cwbvh", [](const Context&, DeviceBuildResult& build) {
+         if (!build.cwbvh) throw Error("internal: the build encoded no CWBVH");
+         DeviceCwbvh& c = *build.cwbvh;
+         const CwbvhCounts counts = c.counts();
+         return EncodedNodes{std::move(*c.nodes), std::move(*c.triangles),
+                             c.triangle_ids->download_vector<std::uint32_t>(counts.triangle_count),
+                             4 * gpu::kCwbvhNodeWords, to_json(counts)};
        }}};
   return table;
 }
@@ -50,7 +44,8 @@ NodeEncodings encodings_for(const TraceConfig& config) {
 
 TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config,
                          const NodeEncodings& encodings, std::uint32_t warm_builds) {
-  TimedBuild timed = build_timed(context, pipelines, mesh.triangles, config, warm_builds, true);
+  TimedBuild timed = build_timed(context, pipelines, mesh.triangles, config, warm_builds, true, DeviceLoop::kAuto,
+                                 RadixShape::kAuto, encodings.encoders.contains("cwbvh"));
   TraceBvh t{std::move(timed.result), std::move(timed.timing), {}, {}, {}, {}};
   t.wide = t.build.bvh.download();
   t.stats = compute_stats(t.wide, *t.build.binary, *t.build.collapse, config.ct, config.ci);
@@ -62,13 +57,7 @@ TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const
   for (const std::string& name : encodings.encoders) {
     const auto encoder = encoders().find(name);
     if (encoder == encoders().end()) throw Error("internal: no node encoder " + name);
-    HostEncoding h = encoder->second(t.wide);
-    EncodedNodes e{Buffer(context, h.nodes.size() * 4, name + " nodes"),
-                   Buffer(context, h.triangles.size() * sizeof(gpu::Triangle), name + " triangles"),
-                   std::move(h.triangle_ids), h.node_size_bytes, std::move(h.json)};
-    e.nodes.upload(std::span<const std::uint32_t>(h.nodes));
-    e.triangles.upload(std::span<const gpu::Triangle>(h.triangles));
-    t.encoded.emplace(name, std::move(e));
+    t.encoded.emplace(name, encoder->second(context, t.build));
   }
   return t;
 }

@@ -19,8 +19,8 @@
 namespace wbvh {
 
 // Nodes a traversal variant reads in place of the build's own, encoded on the
-// host from the downloaded wide BVH by its encoder (params/variants.json
-// "encoder"), with the triangles in the order its hits index.
+// device by its encoder (params/variants.json "encoder") as a stage of the
+// build, with the triangles in the order its hits index.
 struct EncodedNodes {
   Buffer nodes, triangles;
   std::vector<std::uint32_t> triangle_ids;  // the original index of each of `triangles`
@@ -61,8 +61,9 @@ NodeEncodings encodings_for(const TraceConfig& config);
 bool has_encoder(const std::string& name);
 
 // Builds on the device, timed as build_timed with `warm_builds` (0: the
-// one cold build); then encodes and uploads the nodes `encodings` asks for
-// (on the host: passes over the downloaded nodes, outside the build's times).
+// one cold build), with the variants' encodings `encodings` asks for as
+// stages of the build; the quantized nodes are encoded on the host from
+// the downloaded nodes and uploaded, outside the build's times.
 TraceBvh build_trace_bvh(const Context& context, PipelineCache& pipelines, const Mesh& mesh, const BuildConfig& config,
                          const NodeEncodings& encodings, std::uint32_t warm_builds = 0);
 
