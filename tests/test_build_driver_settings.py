@@ -1,7 +1,7 @@
 """The device build under every CPU driver setting the suite uses (lavapipe
 with 1, 2 and 4 threads; subgroups of 4, 8 and 16 lanes): it completes well
 inside the fence timeout, waits for the device twice, and builds the same
-tree each time (its loops only ever wait on workgroups that run: look-back on
+tree each time, and the same CWBVH as the host encoder (--cwbvh --check) (its loops only ever wait on workgroups that run: look-back on
 tickets, barriers among discovered workgroups). LP_* are read when the driver
 loads, so each setting is a `wbvh` process of its own."""
 import json
@@ -42,12 +42,14 @@ def test_every_driver_setting_builds_the_same_tree_with_two_host_waits(wbvh, sce
     trees = []
     for threads, vector_width, subgroup in SETTINGS:
         env = {"LP_NUM_THREADS": str(threads), "LP_NATIVE_VECTOR_WIDTH": str(vector_width)}
-        doc = build(wbvh, scene, env, "--arity", 8, "--device-loop", loop)
+        doc = build(wbvh, scene, env, "--arity", 8, "--device-loop", loop, "--cwbvh")
         b = doc["build"]
         assert doc["device"]["subgroup_size"] == subgroup
         assert doc["check"]["passed"], doc["check"]
         assert b["device_loop"] == loop
         assert b["host_syncs"]["total"] == 2 and b["host_syncs"]["ploc"] == 1
+        assert b["host_syncs"]["cwbvh_encode"] == 0 and b["dispatches"]["cwbvh_encode"] > 0
+        assert b["times_ms"]["cwbvh_encode"] > 0
         if loop == "persistent":
             # Launched generously (4 per driver thread); discovery admits those running at once.
             for stage in ("ploc", "widen"):
@@ -58,5 +60,5 @@ def test_every_driver_setting_builds_the_same_tree_with_two_host_waits(wbvh, sce
         assert b["ploc_iterations"] > 10 and b["widen_levels"] > 5
         # The cold build (kernels compiled) within a tenth of the fence timeout.
         assert b["cold_host_ms"] < FENCE_TIMEOUT_S * 1000 / 10
-        trees.append((b["ploc_iterations"], b["widen_levels"], b["stats"]))
+        trees.append((b["ploc_iterations"], b["widen_levels"], b["stats"], b["cwbvh"]))
     assert all(tree == trees[0] for tree in trees), trees

@@ -106,6 +106,8 @@ def test_the_run_forms_cover_every_backend_and_the_optional_blocks(outputs):
     gpu, single, embree, ray_query = outputs["run"]
     assert "counters" in gpu["trace"] and "images" in gpu["trace"] and "cwbvh" in gpu["build"]
     assert "cwbvh" not in single["build"]
+    # The CWBVH's device encoding is a build stage of its runs only, with no host wait of its own.
+    assert gpu["build"]["host_syncs"]["cwbvh_encode"] == 0 and "cwbvh_encode" not in single["build"]["times_ms"]
     assert single["trace"]["kernel"] == "single" and single["trace"]["nodes"]["format"] == "quantized"
     assert embree["trace"]["backend"] == "embree" and "build" not in embree
     # The driver counts nothing: no counters block even when asked, rather than zeros.

@@ -12,6 +12,7 @@ import pandas as pd
 import pypdf
 import pytest
 
+from harness import core_output
 from harness.report.contents import driver_structures_note, generated_dir
 from harness.report.document import build_report, typst_pictures
 from harness.report.render import scene_renders
@@ -227,3 +228,22 @@ def test_table1_states_the_stack_the_core_ran():
     assert _stack_text(row()) == "the traversal stack: not recorded by this core"
     assert _stack_text(row(trace_stack_bytes=4096.0, trace_stack_memory="shared")) == (
         "the traversal stack: 4096 bytes per ray in shared memory")
+
+
+def test_table5_shows_the_cwbvh_encoding_in_a_column_of_its_own_for_cwbvh_rows_only():
+    """The CWBVH's device encoding (build.times_ms.cwbvh_encode) is our stage beyond the
+    paper's: a column only where a CWBVH was measured, its value on the CWBVH rows, a dash
+    elsewhere (the paper's rows included), and the caption says what it is."""
+    frame = load_results([FIXTURE])
+    plain = table5_results(frame)
+    assert "CWBVH encode (ms)" not in plain.header and "CWBVH encode" not in plain.caption
+    reference = (frame["ct"] == 2.0) & (frame["workgroup"] == "32x2") & (frame["kernel"] == "separated")
+    cwbvh = frame[(frame["method"] == "Wide8") & reference].assign(
+        method="CWBVH", traversal="cwbvh", **{core_output.BUILD_CWBVH_ENCODE_MS: 12.5})
+    table = table5_results(pd.concat([frame, cwbvh], ignore_index=True))
+    column = table.header.index("CWBVH encode (ms)")
+    assert table.header[column - 1] == "Build time (ms)" and "our build stage beyond the paper's" in table.caption
+    rows = [[cell.text for cell in row.cells] for row in table.rows]
+    encoded = [row for row in rows if row[1] == "CWBVH"]
+    assert len(encoded) == frame["scene"].nunique() and all(row[column] == "12.5" for row in encoded)
+    assert all(row[column] == "—" for row in rows if row[1] != "CWBVH" and len(row) > column + 1)

@@ -264,7 +264,7 @@ def table5_results(frame: pd.DataFrame, studies: Sequence[Study] = ()) -> Table:
             shape = (Cell("— (Embree's own BVH: no statistics)", colspan=2),) if embree else (
                 (Cell(f"— ({DRIVER_STRUCTURE}: no statistics)", colspan=2),) if row["method"] in driver else (
                     Cell(one_decimal(row["children"])), Cell(one_decimal(row["prims"]))))
-            encode = (Cell("—" if pd.isna(row["encode_ms"]) else magnitude(row["encode_ms"])),) if encoded else ()
+            encode = (Cell(magnitude(row["encode_ms"])),) if encoded else ()
             rows.append(Row((
                 *cells(labels[scene], row["method"], row["source"]),
                 Cell(build, bold=best["build_ms"][index]), *encode, *shape,

@@ -1,5 +1,6 @@
 // `wbvh build`: builds the BVH of a scene on the device and reports its
 // statistics and per-stage device times; --check validates the result.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -76,12 +77,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->capture_default_str();
   sub.add_option("--compare", o->compare,
                  "References built from the same mesh: embree (rtcCommitScene time, same thread count as a CPU "
-                 "driver), binned-sah (SAH cost of a CPU 32-bin top-down build, collapsed alike)")
-      ->check(CLI::IsMember({"embree", "binned-sah"}))
+                 "driver), binned-sah (SAH cost of a CPU 32-bin top-down build, collapsed alike), host-cwbvh (the "
+                 "host CWBVH encoder on the same tree, --repeat times; needs --cwbvh)")
+      ->check(CLI::IsMember({"embree", "binned-sah", "host-cwbvh"}))
       ->delimiter(',');
   return [&global, o] {
     o->values = o->parameters->values();
     const BuildConfig& config = o->values.build;
+    if (!o->cwbvh && std::find(o->compare.begin(), o->compare.end(), "host-cwbvh") != o->compare.end())
+      throw Error("--compare host-cwbvh needs --cwbvh", ExitCode::kUsage);
     const auto load_start = std::chrono::steady_clock::now();
     const Mesh mesh = load_ply(o->scene);
     const double load_ms =
@@ -105,6 +109,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                              {"build_ms", median(ms)},
                              {"samples_ms", ms},
                              {"device_over_embree", result.stage_ms.at("total") / median(ms)}};
+      } else if (reference == "host-cwbvh") {
+        std::vector<double> ms;
+        for (std::uint32_t r = 0; r < o->repeat; ++r) ms.push_back(encode_cwbvh(wide).encode_ms);
+        compare["host_cwbvh"] = {{"encode_ms", median(ms)},
+                                 {"samples_ms", ms},
+                                 {"device_over_host", result.stage_ms.at("cwbvh_encode") / median(ms)}};
       } else {
         const BinaryBvh binned = cpu::build_binned_sah(mesh.triangles);
         const CollapseResult collapsed = cpu::collapse(binned, config.ct, config.ci, config.max_leaf_size);
