@@ -103,6 +103,7 @@ void add_leaf_parts(uint first, uint count) {
 
 void gather_children(uint ref, out uint split_into_slots, out uint split_into_nodes) {
   child_count = 0u;
+  for (uint c = 0u; c < kCwbvhArity; ++c) child_lo[c] = child_hi[c] = vec3(0.0);  // the unused children's costs
   split_into_slots = 0u;
   split_into_nodes = 0u;
   if ((ref & kLeafFlag) != 0u) {
@@ -138,32 +139,35 @@ double slot_cost(dvec3 offset, uint s) {
 }
 
 // slot_of[c]: greedily the cheapest free (child, slot) pair first, ties to
-// the lower child, then slot.
+// the lower child, then slot. Loops run to kCwbvhArity (the unused children
+// masked), so that a compiler can unroll them and keep the arrays in
+// registers: CPU drivers turn a varying index into a loop over the lanes.
 void assign_slots(out uint slot_of[kCwbvhArity]) {
   vec3 lo = child_lo[0], hi = child_hi[0];
-  for (uint c = 0u; c < child_count; ++c) {
+  for (uint c = 0u; c < kCwbvhArity; ++c) {
+    if (c >= child_count) break;
     lo = box_min(lo, child_lo[c]);
     hi = box_max(hi, child_hi[c]);
   }
   precise dvec3 centre = 0.5lf * (dvec3(lo) + dvec3(hi));
-  dvec3 offset[kCwbvhArity];
-  for (uint c = 0u; c < child_count; ++c) {
+  double cost[kCwbvhArity * kCwbvhArity];
+  for (uint c = 0u; c < kCwbvhArity; ++c) {
     precise dvec3 child_centre = 0.5lf * (dvec3(child_lo[c]) + dvec3(child_hi[c]));
-    precise dvec3 d = child_centre - centre;
-    offset[c] = d;
+    precise dvec3 offset = child_centre - centre;
+    for (uint s = 0u; s < kCwbvhArity; ++s) cost[c * kCwbvhArity + s] = slot_cost(offset, s);
   }
-  uint done = 0u, taken = 0u;
+  const uint used = (1u << child_count) - 1u;
+  uint done = ~used, taken = 0u;
   for (uint c = 0u; c < kCwbvhArity; ++c) slot_of[c] = 0u;
-  for (uint round = 0u; round < child_count; ++round) {
+  for (uint round = 0u; round < kCwbvhArity; ++round) {
+    if (round >= child_count) break;
     double best = packDouble2x32(uvec2(0u, 0x7FF00000u));  // +infinity
     uint best_child = 0u, best_slot = 0u;
-    for (uint c = 0u; c < child_count; ++c) {
-      if ((done & (1u << c)) != 0u) continue;
+    for (uint c = 0u; c < kCwbvhArity; ++c) {
       for (uint s = 0u; s < kCwbvhArity; ++s) {
-        if ((taken & (1u << s)) != 0u) continue;
-        const double cost = slot_cost(offset[c], s);
-        if (!(cost >= best)) {
-          best = cost;
+        const double cost_cs = cost[c * kCwbvhArity + s];
+        if (((done >> c) & 1u) == 0u && ((taken >> s) & 1u) == 0u && !(cost_cs >= best)) {
+          best = cost_cs;
           best_child = c;
           best_slot = s;
         }
@@ -171,7 +175,7 @@ void assign_slots(out uint slot_of[kCwbvhArity]) {
     }
     done |= 1u << best_child;
     taken |= 1u << best_slot;
-    slot_of[best_child] = best_slot;
+    for (uint c = 0u; c < kCwbvhArity; ++c) slot_of[c] = c == best_child ? best_slot : slot_of[c];
   }
 }
 
@@ -222,8 +226,8 @@ uint quantize_axis(uint a, float origin, float top, out uint q_lo[kCwbvhArity], 
   for (uint c = 0u; c < kCwbvhArity; ++c) q_lo[c] = q_hi[c] = 0u;
   for (; e <= 254u; ++e) {
     bool fits = true;
-    for (uint c = 0u; c < child_count && fits; ++c)
-      fits = quantize_interval(child_lo[c][a], child_hi[c][a], origin, e, q_lo[c], q_hi[c]);
+    for (uint c = 0u; c < kCwbvhArity; ++c)
+      if (c < child_count && fits) fits = quantize_interval(child_lo[c][a], child_hi[c][a], origin, e, q_lo[c], q_hi[c]);
     if (fits) return e;
   }
   return 255u;
@@ -243,8 +247,6 @@ void write_node(uint index, uint ref, inout uint next, inout uint first, uint ne
   split_counts += splits;
   uint slot_of[kCwbvhArity];
   assign_slots(slot_of);
-  int child_in_slot[kCwbvhArity] = int[](-1, -1, -1, -1, -1, -1, -1, -1);
-  for (uint c = 0u; c < child_count; ++c) child_in_slot[slot_of[c]] = int(c);
 
   uint w[kCwbvhNodeWords];
   for (uint k = 0u; k < kCwbvhNodeWords; ++k) w[k] = 0u;
@@ -252,22 +254,30 @@ void write_node(uint index, uint ref, inout uint next, inout uint first, uint ne
   w[kCwbvhTriangleBaseWord] = first;
   uint imask = 0u, triangle_offset = 0u;
   for (uint s = 0u; s < kCwbvhArity; ++s) {
-    if (child_in_slot[s] < 0) continue;
-    const uint c = uint(child_in_slot[s]);
+    uint c = kCwbvhArity;  // the child in slot s, if any
+    for (uint k = 0u; k < kCwbvhArity; ++k) c = k < child_count && slot_of[k] == s ? k : c;
+    if (c == kCwbvhArity) continue;
+    uint kind = 0u, ref = 0u;
+    for (uint k = 0u; k < kCwbvhArity; ++k) {
+      kind = k == c ? child_kind[k] : kind;
+      ref = k == c ? child_ref[k] : ref;
+    }
     uint meta;
-    if (child_kind[c] == kKindLeaf) {
-      const uint count = leaf_count_of(child_ref[c]), source = child_ref[c] & kLeafFirstMask;
+    if (kind == kKindLeaf) {
+      const uint count = leaf_count_of(ref), source = ref & kLeafFirstMask;
       meta = (((1u << count) - 1u) << kCwbvhMetaCountShift) | triangle_offset;
       for (uint t = 0u; t < count; ++t) {
         cwbvh_triangles[first + triangle_offset + t] = wide_triangles[source + t];
         cwbvh_ids[first + triangle_offset + t] = wide_ids[source + t];
       }
       triangle_offset += count;
-      ++slot_histogram[count];
+      slot_histogram[1] += count == 1u ? 1u : 0u;
+      slot_histogram[2] += count == 2u ? 1u : 0u;
+      slot_histogram[3] += count == 3u ? 1u : 0u;
     } else {
       meta = kCwbvhMetaInternal + s;
       imask |= 1u << s;
-      levels[next_list + next] = uvec2(next_base + next, child_ref[c]);
+      levels[next_list + next] = uvec2(next_base + next, ref);
       ++next;
     }
     w[kCwbvhMetaWord + s / 4u] |= meta << (8u * (s % 4u));
@@ -276,7 +286,8 @@ void write_node(uint index, uint ref, inout uint next, inout uint first, uint ne
   w[kCwbvhInfoWord] = imask << kCwbvhImaskShift;
   for (uint a = 0u; a < 3u; ++a) {
     float origin = child_lo[0][a], top = child_hi[0][a];
-    for (uint c = 1u; c < child_count; ++c) {
+    for (uint c = 1u; c < kCwbvhArity; ++c) {
+      if (c >= child_count) break;
       origin = child_lo[c][a] < origin ? child_lo[c][a] : origin;
       top = top < child_hi[c][a] ? child_hi[c][a] : top;
     }
@@ -285,11 +296,18 @@ void write_node(uint index, uint ref, inout uint next, inout uint first, uint ne
     if (e > 254u) atomicMax(g[WBVH_PG_CWBVH_FAILED_NODE], ~index);  // the smallest failed index
     w[kCwbvhOriginWord + a] = floatBitsToUint(origin);
     w[kCwbvhInfoWord] |= (e & 0xFFu) << (kQuantizedExponentShift * a);
-    for (uint c = 0u; c < child_count; ++c) {
-      const uint s = slot_of[c];
-      w[kCwbvhPlaneWord + kCwbvhPlaneWords * a + s / 4u] |= q_lo[c] << (8u * (s % 4u));
-      w[kCwbvhPlaneWord + kCwbvhPlaneWords * (3u + a) + s / 4u] |= q_hi[c] << (8u * (s % 4u));
+    uvec2 lo_plane = uvec2(0u), hi_plane = uvec2(0u);  // byte s: slot s
+    for (uint c = 0u; c < kCwbvhArity; ++c) {
+      if (c >= child_count) break;
+      const uint shift = 8u * (slot_of[c] % 4u);
+      const bool high = slot_of[c] >= 4u;
+      lo_plane |= uvec2(high ? 0u : q_lo[c] << shift, high ? q_lo[c] << shift : 0u);
+      hi_plane |= uvec2(high ? 0u : q_hi[c] << shift, high ? q_hi[c] << shift : 0u);
     }
+    w[kCwbvhPlaneWord + kCwbvhPlaneWords * a] = lo_plane.x;
+    w[kCwbvhPlaneWord + kCwbvhPlaneWords * a + 1u] = lo_plane.y;
+    w[kCwbvhPlaneWord + kCwbvhPlaneWords * (3u + a)] = hi_plane.x;
+    w[kCwbvhPlaneWord + kCwbvhPlaneWords * (3u + a) + 1u] = hi_plane.y;
   }
   for (uint k = 0u; k < kCwbvhNodeWords / 4u; ++k)
     cwbvh[index * (kCwbvhNodeWords / 4u) + k] = uvec4(w[4u * k], w[4u * k + 1u], w[4u * k + 2u], w[4u * k + 3u]);

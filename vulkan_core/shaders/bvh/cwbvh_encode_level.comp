@@ -2,8 +2,8 @@
 #extension GL_GOOGLE_include_directive : require
 // One level of the CWBVH encoder (bvh/cwbvh_encode.h) as one dispatch,
 // which the host records as many levels ahead as the wide tree may have
-// plus one, all of the size the widest level may need (as
-// widen_level.comp): each lane takes a run of `run` entries and counts
+// plus one, all of the same size (as widen_level.comp): each lane takes a run of entries (at least `run`,
+// the level spread over every workgroup launched) and counts
 // their internal children and leaf triangles, a single-pass prefix sum
 // (decoupled look-back over workgroup tickets) gives each entry its child
 // nodes and triangle range, and the nodes are written. Every workgroup exits
@@ -31,13 +31,16 @@ void main() {
   const uint next_base = level == 0u ? 1u : g[WBVH_PG_CWBVH_NEXT_BASE + parity];
   const uint triangle_base = level == 0u ? 0u : g[WBVH_PG_CWBVH_TRIANGLE_BASE + parity];
   const uint list = parity * p.capacity, next_list = p.capacity - list;
-  const uint groups = ((entries + p.run - 1u) / p.run + WBVH_WORKGROUP - 1u) / WBVH_WORKGROUP;
+  // Runs of at least p.run entries, spread over every workgroup launched.
+  const uint lanes = gl_NumWorkGroups.x * WBVH_WORKGROUP;
+  const uint run = max(p.run, (entries + lanes - 1u) / lanes);
+  const uint groups = ((entries + run - 1u) / run + WBVH_WORKGROUP - 1u) / WBVH_WORKGROUP;
   if (gl_WorkGroupID.x >= groups) return;
   if (gl_LocalInvocationIndex == 0u) ticket = atomicAdd(g[WBVH_PG_TICKETS + parity], 1u);
   barrier();
   const uint tile = ticket;
-  const uint s = min((tile * WBVH_WORKGROUP + gl_LocalInvocationIndex) * p.run, entries);
-  const uint e = min(s + p.run, entries);
+  const uint s = min((tile * WBVH_WORKGROUP + gl_LocalInvocationIndex) * run, entries);
+  const uint e = min(s + run, entries);
   uvec2 own = uvec2(0u);  // (internal children, leaf triangles) of the run
   for (uint i = s; i < e; ++i) own += entry_counts(level == 0u ? 0u : levels[list + i].y);
   uvec2 total;

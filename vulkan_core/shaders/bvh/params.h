@@ -152,7 +152,7 @@ struct WidenParams {
 struct CwbvhEncodeParams {
   uint capacity;  // CWBVH nodes there is room for
   uint discovery_window, discovery_target;  // persistent only
-  uint level, run;  // recorded only
+  uint level, run;  // recorded only; run: the least entries per lane
 };
 
 #ifdef __cplusplus

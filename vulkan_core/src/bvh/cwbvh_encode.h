@@ -38,7 +38,7 @@ struct DeviceCwbvh {
 // How the encoder's levels run (bvh/device_build.cpp chooses, as for the
 // wide conversion): one persistent dispatch of `workgroups` with occupancy
 // discovery (window, target), or dispatches of `workgroups` per level whose
-// lanes take runs of `run` entries.
+// lanes take runs of at least `run` entries.
 struct CwbvhLaunch {
   bool persistent = false;
   std::uint32_t workgroups = 0, window = 0, target = 0, run = 0;

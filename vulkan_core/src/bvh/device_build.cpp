@@ -367,16 +367,17 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   std::optional<CwbvhEncoder> encoder;
   if (options.encode_cwbvh) {
     const uint cwbvh_capacity = capacity + n / (gpu::kCwbvhMaxLeafTriangles + 1);
-    const uint cwbvh_run = std::max(cpu_driver ? 32u : 1u, (cwbvh_capacity + max_widen_groups * WBVH_STRIPE_WORKGROUP - 1) /
-                                                             (max_widen_groups * WBVH_STRIPE_WORKGROUP));
-    CwbvhLaunch encode_launch{persistent, 0, 0, 0, cwbvh_run};
+    // Recorded: runs of at least 32 entries per lane on CPU drivers, each
+    // level spread over every workgroup launched (cwbvh_encode_level.comp).
+    const uint min_run = cpu_driver ? 32u : 1u;
+    CwbvhLaunch encode_launch{persistent, 0, 0, 0, min_run};
     if (persistent) {
       const PersistentLaunch p =
           persistent_launch(context, (cwbvh_capacity + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP);
       encode_launch = {true, p.workgroups, p.window, p.target, 0};
     } else {
-      encode_launch.workgroups =
-          ((cwbvh_capacity + cwbvh_run - 1) / cwbvh_run + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP;
+      encode_launch.workgroups = std::min(
+          max_widen_groups, ((cwbvh_capacity + min_run - 1) / min_run + WBVH_STRIPE_WORKGROUP - 1) / WBVH_STRIPE_WORKGROUP);
     }
     encoder.emplace(context, WideBuffers{arity, n, &*bvh.nodes, &*bvh.triangles, &*bvh.triangle_ids}, cwbvh_capacity,
                     encode_launch);
