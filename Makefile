@@ -97,6 +97,11 @@ clean:
 bench-build: setup
 	$(PYTHON) tools/bench_build.py --wbvh $(WBVH)
 
+.PHONY: bench-cwbvh
+# CWBVH encode benchmark: the device encoder vs the host encoder on the same tree (figures, not a test).
+bench-cwbvh: setup
+	$(PYTHON) tools/bench_cwbvh_encode.py --wbvh $(WBVH)
+
 .PHONY: bench-trace
 # Traversal benchmark: every arity and kernel mode vs Embree, same run (figures, not a test).
 bench-trace: setup
