@@ -8,7 +8,7 @@
 // breadth-first order, then the nodes are written and a device-wide
 // barrier ends the level.
 #define WBVH_WORKGROUP WBVH_STRIPE_WORKGROUP
-#define WBVH_GLOBALS_BINDING 7
+#define WBVH_GLOBALS_BINDING 5
 #include "bvh/common.glsl"
 #include "bvh/cwbvh_encode.glsl"
 #include "bvh/persistent.glsl"

@@ -8,20 +8,20 @@
 // rounded once to float (the same value: see decode_plane). Box unions are
 // compares and selects (bvh/common.glsl), so signed zeros pick the operand
 // the host's std::min/std::max pick. The includer defines
-// WBVH_GLOBALS_BINDING (7) and includes bvh/common.glsl first.
+// WBVH_GLOBALS_BINDING (5) and includes bvh/common.glsl first.
 #define kWideWords WBVH_WIDE_NODE_WORDS(kCwbvhArity)
 #define kMaxQ 255u
 
 layout(std430, binding = 0) readonly buffer WideNodes { uint wide[]; };
 layout(std430, binding = 1) readonly buffer WideTriangles { Triangle wide_triangles[]; };
-layout(std430, binding = 2) readonly buffer WideIds { uint wide_ids[]; };
 // The levels' entries (CWBVH node, wide child ref: an internal one names a
 // wide node, a leaf one a leaf that becomes a node of its own), two lists of
 // `capacity` by parity.
-layout(std430, binding = 3) coherent buffer Levels { uvec2 levels[]; };
-layout(std430, binding = 4) writeonly buffer CwbvhNodes { uvec4 cwbvh[]; };  // kCwbvhNodeWords / 4 per node
-layout(std430, binding = 5) writeonly buffer CwbvhTriangles { Triangle cwbvh_triangles[]; };
-layout(std430, binding = 6) writeonly buffer CwbvhIds { uint cwbvh_ids[]; };
+layout(std430, binding = 2) coherent buffer Levels { uvec2 levels[]; };
+layout(std430, binding = 3) writeonly buffer CwbvhNodes { uvec4 cwbvh[]; };  // kCwbvhNodeWords / 4 per node
+// The wide position of each CWBVH triangle, which cwbvh_triangles.comp
+// replaces by its original index once it has copied the triangle.
+layout(std430, binding = 4) writeonly buffer CwbvhSources { uint cwbvh_sources[]; };
 layout(push_constant) uniform Push { CwbvhEncodeParams p; };
 #include "bvh/lookback.glsl"
 
@@ -266,10 +266,7 @@ void write_node(uint index, uint ref, inout uint next, inout uint first, uint ne
     if (kind == kKindLeaf) {
       const uint count = leaf_count_of(ref), source = ref & kLeafFirstMask;
       meta = (((1u << count) - 1u) << kCwbvhMetaCountShift) | triangle_offset;
-      for (uint t = 0u; t < count; ++t) {
-        cwbvh_triangles[first + triangle_offset + t] = wide_triangles[source + t];
-        cwbvh_ids[first + triangle_offset + t] = wide_ids[source + t];
-      }
+      for (uint t = 0u; t < count; ++t) cwbvh_sources[first + triangle_offset + t] = source + t;
       triangle_offset += count;
       slot_histogram[1] += count == 1u ? 1u : 0u;
       slot_histogram[2] += count == 2u ? 1u : 0u;

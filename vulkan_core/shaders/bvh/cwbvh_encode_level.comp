@@ -11,13 +11,13 @@
 // the conversion's batches), beyond the level's entries, and in the levels
 // recorded beyond the last.
 #define WBVH_WORKGROUP WBVH_STRIPE_WORKGROUP
-#define WBVH_GLOBALS_BINDING 7
+#define WBVH_GLOBALS_BINDING 5
 #include "bvh/common.glsl"
 #include "bvh/cwbvh_encode.glsl"
 
 // The wide conversion's globals (widen_level.comp): it has ended when its
 // last level made no entries.
-layout(std430, binding = 8) readonly buffer WidenGlobals { uint widen_state[]; };
+layout(std430, binding = 6) readonly buffer WidenGlobals { uint widen_state[]; };
 
 shared uint ticket;
 

@@ -2,12 +2,13 @@
 
 #include "bvh/params.h"
 #include "common/error.h"
+#include "bvh/scan.h"
 
 namespace wbvh {
 
 CwbvhEncoder::CwbvhEncoder(const Context& context, const WideBuffers& wide, std::uint32_t capacity,
                            const CwbvhLaunch& launch)
-    : wide_(wide), launch_(launch), levels_(context, std::uint64_t(capacity) * 2 * 8, "CWBVH levels") {
+    : context_(context), wide_(wide), launch_(launch), levels_(context, std::uint64_t(capacity) * 2 * 8, "CWBVH levels") {
   if (wide.arity != gpu::kCwbvhArity)
     throw Error("the CWBVH is 8-wide: it encodes an arity-8 tree, not arity " + std::to_string(wide.arity));
   if (!context.capabilities().shader_float64)
@@ -31,24 +32,28 @@ void CwbvhEncoder::record(Commands& commands, PipelineCache& pipelines, const Bu
     cleared_ = true;
   }
   const Pipeline& pipeline = pipelines.get({launch_.persistent ? "bvh/cwbvh_encode" : "bvh/cwbvh_encode_level", {},
-                                            launch_.persistent ? 8u : 9u, sizeof(gpu::CwbvhEncodeParams)});
+                                            launch_.persistent ? 6u : 7u, sizeof(gpu::CwbvhEncodeParams)});
   const WideBuffers& w = wide_;
   if (launch_.persistent) {
-    commands.dispatch(pipeline,
-                      {w.nodes, w.triangles, w.triangle_ids, &levels_, &*out_.nodes, &*out_.triangles,
-                       &*out_.triangle_ids, &*out_.globals},
+    commands.dispatch(pipeline, {w.nodes, w.triangles, &levels_, &*out_.nodes, &*out_.triangle_ids, &*out_.globals},
                       gpu::CwbvhEncodeParams{out_.capacity, launch_.window, launch_.target, 0, 0},
                       launch_.workgroups);
-    commands.barrier();
-    return;
+  } else {
+    for (std::uint32_t level = 0; level < levels; ++level) {
+      commands.dispatch(pipeline,
+                        {w.nodes, w.triangles, &levels_, &*out_.nodes, &*out_.triangle_ids, &*out_.globals,
+                         &widen_globals},
+                        gpu::CwbvhEncodeParams{out_.capacity, 0, 0, level, launch_.run}, launch_.workgroups);
+      commands.barrier();
+    }
   }
-  for (std::uint32_t level = 0; level < levels; ++level) {
-    commands.dispatch(pipeline,
-                      {w.nodes, w.triangles, w.triangle_ids, &levels_, &*out_.nodes, &*out_.triangles,
-                       &*out_.triangle_ids, &*out_.globals, &widen_globals},
-                      gpu::CwbvhEncodeParams{out_.capacity, 0, 0, level, launch_.run}, launch_.workgroups);
-    commands.barrier();
-  }
+  commands.barrier();
+  // The triangles copied in the CWBVH's order, coalesced, in a pass of their own.
+  const auto g = groups_for(context_, w.triangle_count);
+  commands.dispatch(pipelines.get({"bvh/cwbvh_triangles", {}, 5, sizeof(gpu::CountParams)}),
+                    {&*out_.globals, w.triangles, w.triangle_ids, &*out_.triangles, &*out_.triangle_ids},
+                    gpu::CountParams{w.triangle_count}, g.x, g.y);
+  commands.barrier();
 }
 
 CwbvhCounts DeviceCwbvh::counts() const {

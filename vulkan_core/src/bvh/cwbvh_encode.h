@@ -65,6 +65,7 @@ class CwbvhEncoder {
   DeviceCwbvh take() { return std::move(out_); }
 
  private:
+  const Context& context_;
   WideBuffers wide_;
   CwbvhLaunch launch_;
   Buffer levels_;
