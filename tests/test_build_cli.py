@@ -68,3 +68,27 @@ def test_bad_parameters_are_refused(wbvh, scene, flags, message):
     result = run(wbvh, "build", "--scene", path, *flags)
     assert result.returncode in (1, 2)
     assert message in result.stderr
+
+
+def test_cwbvh_is_a_build_stage_checked_against_the_host_encoder(wbvh, scene):
+    """--cwbvh: the CWBVH encoded on the device (stage cwbvh_encode, no host wait of its
+    own), compared word for word with the host encoder's by --check and timed beside it by
+    --compare host-cwbvh; refused at another arity and without --cwbvh, naming why."""
+    path, faces = scene
+    result = run(wbvh, "build", "--scene", path, "--arity", 8, "--cwbvh", "--check", "--compare", "host-cwbvh",
+                 "--repeat", 2, "--json")
+    assert result.returncode == 0, result.stderr
+    doc = json.loads(result.stdout)
+    build, host = doc["build"], doc["compare"]["host_cwbvh"]
+    assert doc["check"] == {"passed": True, "violation": ""}
+    assert build["times_ms"]["cwbvh_encode"] > 0 and build["host_syncs"]["cwbvh_encode"] == 0
+    assert build["host_syncs"]["total"] == 2
+    assert build["cwbvh"]["triangle_bytes"] == 36 * faces
+    assert len(host["samples_ms"]) == 2 and host["device_over_host"] == pytest.approx(
+        build["times_ms"]["cwbvh_encode"] / host["encode_ms"])
+    plain = json.loads(run(wbvh, "build", "--scene", path, "--arity", 8, "--json").stdout)["build"]
+    assert "cwbvh_encode" not in plain["times_ms"] and "cwbvh" not in plain
+    four = run(wbvh, "build", "--scene", path, "--arity", 4, "--cwbvh")
+    assert four.returncode == 1 and "arity-8 tree, not arity 4" in four.stderr
+    alone = run(wbvh, "build", "--scene", path, "--arity", 8, "--compare", "host-cwbvh")
+    assert alone.returncode == 2 and "--compare host-cwbvh needs --cwbvh" in alone.stderr
