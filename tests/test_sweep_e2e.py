@@ -28,9 +28,13 @@ def test_ci_sweep_produces_the_expected_table(wbvh, tmp_path):
     driver_stages = [f"build_times_ms_{stage}" for stage in ("blas", "compact", "tlas")]
     ours, driver = table[table["backend"] == "gpu"], table[table["backend"] == "ray_query"]
     assert len(ours) and len(driver) and len(ours) + len(driver) == len(table)
+    # The CWBVH's encoding is a build stage of its runs only.
+    encode = "build_times_ms_cwbvh_encode"
+    cwbvh = table["traversal"] == "cwbvh"
+    assert cwbvh.any() and table.loc[cwbvh, encode].notna().all() and table.loc[~cwbvh, encode].isna().all()
     for rows, measured in (
             (ours, [c for c in table.columns if c.endswith("_median") or c.startswith("build_stats_")
-                    or (c.startswith("build_times_ms_") and c not in driver_stages)]),
+                    or (c.startswith("build_times_ms_") and c not in (*driver_stages, encode))]),
             (driver, [c for c in table.columns if c.endswith("_median") or c.startswith("build_memory_")]
              + [*driver_stages, "build_times_ms_total"])):
         assert measured, "no measured columns"

@@ -475,7 +475,8 @@ def test_cwbvh_run_reports_its_nodes_and_counters(wbvh, clutter):
     assert trace["stack_bytes"] == 32 * 8 and trace["stack_memory"] == "local"  # the registry's, not 64 x 8
     assert trace["nodes"]["node_size_bytes"] == cwbvh["node_size_bytes"] == 80
     assert trace["nodes"]["bytes"] == cwbvh["node_bytes"] == 80 * cwbvh["internal_nodes"]
-    assert cwbvh["encode_ms"] >= 0 and cwbvh["slot_assignment"] == "greedy"
+    assert doc["build"]["times_ms"]["cwbvh_encode"] > 0 and cwbvh["slot_assignment"] == "greedy"
+    assert "cwbvh_encode" not in docs["sorting_network"]["build"]["times_ms"]  # a stage of the CWBVH runs only
     # The same tree: as many nodes, plus one per leaf that needed a node of its own.
     stats = doc["build"]["stats"]
     assert docs["sorting_network"]["build"]["stats"] == stats and "cwbvh" not in docs["sorting_network"]["build"]

@@ -272,7 +272,7 @@ nlohmann::ordered_json PreparedRun::finish() {
     trace["stack_bytes"] = effective_stack_size(config) * stack_entry_bytes(config);
     trace["stack_memory"] = find_variant("traversal", config.traversal).stack->memory;
     trace["nodes"]["node_size_bytes"] = t.bvh->node_size_bytes(config);
-    trace["nodes"]["bytes"] = t.bvh->nodes(config).bytes();
+    trace["nodes"]["bytes"] = t.bvh->node_bytes(config);
     trace["intersection"] = intersection_json();
   }
   trace["albedo"] = kAlbedo;

@@ -22,7 +22,8 @@ const std::map<std::string, Encoder>& encoders() {
          const CwbvhCounts counts = c.counts();
          return EncodedNodes{std::move(*c.nodes), std::move(*c.triangles),
                              c.triangle_ids->download_vector<std::uint32_t>(counts.triangle_count),
-                             4 * gpu::kCwbvhNodeWords, to_json(counts)};
+                             4 * gpu::kCwbvhNodeWords, std::uint64_t{counts.node_count} * 4 * gpu::kCwbvhNodeWords,
+                             to_json(counts)};
        }}};
   return table;
 }
@@ -91,6 +92,11 @@ std::uint32_t TraceBvh::node_size_bytes(const TraceConfig& config) const {
   if (const EncodedNodes* e = encoding(config)) return e->node_size_bytes;
   return 4 * (config.nodes == NodeFormat::kFull ? gpu::wide_node_words(wide.arity)
                                                 : gpu::quantized_node_words(wide.arity));
+}
+
+std::uint64_t TraceBvh::node_bytes(const TraceConfig& config) const {
+  if (const EncodedNodes* e = encoding(config)) return e->node_bytes;
+  return nodes(config).bytes();
 }
 
 float ray_offset_for(const Mesh& mesh) {

@@ -25,6 +25,7 @@ struct EncodedNodes {
   Buffer nodes, triangles;
   std::vector<std::uint32_t> triangle_ids;  // the original index of each of `triangles`
   std::uint32_t node_size_bytes = 0;
+  std::uint64_t node_bytes = 0;  // of its nodes (the buffer may have room for more)
   nlohmann::ordered_json json;  // its statistics and encode time: the build JSON's build.ENCODER
 };
 
@@ -45,6 +46,7 @@ struct TraceBvh {
   const Buffer& triangles(const TraceConfig& config) const;
   const std::vector<std::uint32_t>& triangle_ids(const TraceConfig& config) const;
   std::uint32_t node_size_bytes(const TraceConfig& config) const;
+  std::uint64_t node_bytes(const TraceConfig& config) const;  // of the nodes it reads
 
  private:
   const EncodedNodes* encoding(const TraceConfig& config) const;  // null: the build's nodes
