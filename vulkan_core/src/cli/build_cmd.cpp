@@ -1,5 +1,6 @@
 // `wbvh build`: builds the BVH of a scene on the device and reports its
 // statistics and per-stage device times; --check validates the result.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -13,6 +14,7 @@
 #include "common/statistics.h"
 #include "bvh/device_build.h"
 #include "bvh/stats.h"
+#include "nodes/cwbvh.h"
 #include "cli/json_blocks.h"
 #include "cli/parameter_options.h"
 #include "cli/session.h"
@@ -29,6 +31,7 @@ struct Options {
   std::unique_ptr<ParameterOptions> parameters;
   RunParameters values;
   bool check = false;
+  bool cwbvh = false;
   std::string inject_fault;
   std::uint32_t repeat = 1;
   std::string device_loop = "auto";
@@ -54,6 +57,9 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
   sub.add_option("--scene", o->scene, "Binary little-endian PLY mesh")->required();
   o->parameters = std::make_unique<ParameterOptions>(sub, "build", default_parameters());
   sub.add_flag("--check", o->check, "Validate the BVH; exit 4 naming the first violation");
+  sub.add_flag("--cwbvh", o->cwbvh,
+               "Also encode the CWBVH on the device (arity 8; stage cwbvh_encode); with --check, compare it word "
+               "for word with the host encoder's");
   sub.add_option("--inject-fault", o->inject_fault, "Damage the result before --check (for testing --check)")
       ->check(CLI::IsMember({"box", "triangle", "ref"}));
   sub.add_option("--device-loop", o->device_loop,
@@ -71,12 +77,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
       ->capture_default_str();
   sub.add_option("--compare", o->compare,
                  "References built from the same mesh: embree (rtcCommitScene time, same thread count as a CPU "
-                 "driver), binned-sah (SAH cost of a CPU 32-bin top-down build, collapsed alike)")
-      ->check(CLI::IsMember({"embree", "binned-sah"}))
+                 "driver), binned-sah (SAH cost of a CPU 32-bin top-down build, collapsed alike), host-cwbvh (the "
+                 "host CWBVH encoder on the same tree, --repeat times; needs --cwbvh)")
+      ->check(CLI::IsMember({"embree", "binned-sah", "host-cwbvh"}))
       ->delimiter(',');
   return [&global, o] {
     o->values = o->parameters->values();
     const BuildConfig& config = o->values.build;
+    if (!o->cwbvh && std::find(o->compare.begin(), o->compare.end(), "host-cwbvh") != o->compare.end())
+      throw Error("--compare host-cwbvh needs --cwbvh", ExitCode::kUsage);
     const auto load_start = std::chrono::steady_clock::now();
     const Mesh mesh = load_ply(o->scene);
     const double load_ms =
@@ -85,7 +94,8 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     // With --repeat 1 and nothing to compare, the only build is the cold one.
     const std::uint32_t warm = o->repeat > 1 || !o->compare.empty() ? o->repeat : 0;
     TimedBuild timed = build_timed(session.context, session.pipelines, mesh.triangles, config, warm, true,
-                                   device_loop_from_string(o->device_loop), radix_shape_from_string(o->radix_shape));
+                                   device_loop_from_string(o->device_loop), radix_shape_from_string(o->radix_shape),
+                                   o->cwbvh);
     DeviceBuildResult& result = timed.result;
     WideBvh wide = result.bvh.download();
     const BvhStats stats = compute_stats(wide, *result.binary, *result.collapse, config.ct, config.ci);
@@ -99,6 +109,12 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
                              {"build_ms", median(ms)},
                              {"samples_ms", ms},
                              {"device_over_embree", result.stage_ms.at("total") / median(ms)}};
+      } else if (reference == "host-cwbvh") {
+        std::vector<double> ms;
+        for (std::uint32_t r = 0; r < o->repeat; ++r) ms.push_back(encode_cwbvh(wide).encode_ms);
+        compare["host_cwbvh"] = {{"encode_ms", median(ms)},
+                                 {"samples_ms", ms},
+                                 {"device_over_host", result.stage_ms.at("cwbvh_encode") / median(ms)}};
       } else {
         const BinaryBvh binned = cpu::build_binned_sah(mesh.triangles);
         const CollapseResult collapsed = cpu::collapse(binned, config.ct, config.ci, config.max_leaf_size);
@@ -113,12 +129,15 @@ CommandAction setup(CLI::App& sub, GlobalOptions& global) {
     if (o->check) {
       if (!o->inject_fault.empty()) inject_fault(wide, o->inject_fault);
       if (auto found = check_wide_bvh(wide, mesh.triangles, config.max_leaf_size)) violation = *found;
+      if (o->cwbvh && violation.empty())
+        if (auto found = cwbvh_difference(encode_cwbvh(wide), *result.cwbvh)) violation = *found;
     }
     if (global.json) {
       auto scene = scene_json(mesh);
       scene["load_ms"] = load_ms;
       auto build = build_json(o->values, result, stats);
       add_build_timing_json(build, result.stage_ms, timed.timing);
+      if (result.cwbvh) build["cwbvh"] = to_json(result.cwbvh->counts());
       nlohmann::ordered_json doc{
           {"device", describe_device(session.context.physical_device(), session.context.device_index())},
           {"scene", scene},
