@@ -16,7 +16,10 @@ class DeviceSuite : public ::testing::Test {
   static constexpr double kFenceTimeoutS = 60.0;  // a hung kernel fails its test, not the run
 
   static void SetUpTestSuite() {
-    context_ = new Context({.validate = true, .timeout_s = kFenceTimeoutS});
+    ContextConfig config;
+    config.validate = true;
+    config.timeout_s = kFenceTimeoutS;
+    context_ = new Context(config);
     pipelines_ = new PipelineCache(*context_);
   }
   static void TearDownTestSuite() {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "../../tests/device_suite.h"
 #include "../../tests/procedural_meshes.h"
 #include "bvh/cwbvh_encode.h"
 #include "bvh/device_build.h"
@@ -61,16 +62,8 @@ std::vector<NamedMesh> meshes() {
   return m;
 }
 
-class CwbvhDevice : public ::testing::Test {
+class CwbvhDevice : public test::DeviceSuite<CwbvhDevice> {
  protected:
-  static void SetUpTestSuite() {
-    context_ = new Context({/*validate=*/true, "", 60.0});
-    pipelines_ = new PipelineCache(*context_);
-  }
-  static void TearDownTestSuite() {
-    delete pipelines_;
-    delete context_;
-  }
   // Builds `mesh` with the encoder in the build and compares its CWBVH with
   // the host encoder's of the same (downloaded) tree.
   // Returns the host encoding, for the callers' checks that a case is the one named.
@@ -111,11 +104,7 @@ class CwbvhDevice : public ::testing::Test {
     commands.submit_and_wait("CWBVH encoder test");
     return encoder.take();
   }
-  static Context* context_;
-  static PipelineCache* pipelines_;
 };
-Context* CwbvhDevice::context_ = nullptr;
-PipelineCache* CwbvhDevice::pipelines_ = nullptr;
 
 TEST_F(CwbvhDevice, EqualsTheHostEncoderInEitherLoop) {
   std::uint32_t negative_zero_origins = 0;
