@@ -3,11 +3,17 @@
 #include "bvh/params.h"
 
 // Kernels whose invocations each walk a stripe of elements define
-// WBVH_WORKGROUP as WBVH_STRIPE_WORKGROUP before including this file.
+// WBVH_WORKGROUP as WBVH_STRIPE_WORKGROUP before including this file; those
+// sized by the host define WBVH_WORKGROUP_SPECIALIZED (constant_id 0).
+#ifdef WBVH_WORKGROUP_SPECIALIZED
+layout(local_size_x_id = 0) in;
+#define WBVH_WORKGROUP gl_WorkGroupSize.x
+#else
 #ifndef WBVH_WORKGROUP
 #define WBVH_WORKGROUP WBVH_BUILD_WORKGROUP
 #endif
 layout(local_size_x = WBVH_WORKGROUP) in;
+#endif
 
 // Element index of this invocation; large dispatches wrap into Y.
 uint global_index() {

@@ -109,9 +109,12 @@ struct LeafParams {
 // per treelet, at most 7 (a lane keeps a cost per subset of them).
 #define WBVH_TREELET_MAX_LEAVES 7u
 #define WBVH_DEFAULT_TREELET_LEAVES 0u  // off: the paper's PLOC++ (7 costs 4-7x the build on lavapipe)
-// Its lanes' cost tables are in shared memory (2^7 floats a lane): CPU
-// drivers turn a lane's own array, dynamically indexed, into slow code.
-#define WBVH_TREELET_WORKGROUP 32u
+#define WBVH_DEFAULT_TREELET_MIN_TRIANGLES 1u
+// A subgroup restructures one treelet at a time, its cost table (2^7 floats)
+// in shared memory; the workgroup is a subgroup of the device's default size,
+// at most WBVH_TREELET_MAX_WORKGROUP (16 KiB of tables, the least that Vulkan
+// guarantees).
+#define WBVH_TREELET_MAX_WORKGROUP 32u
 struct PlocParams {
   uint count;  // N: the first list's clusters
   uint discovery_window, discovery_target;  // persistent only
@@ -126,6 +129,7 @@ struct TreeletParams {
   float ct, ci;     // leaf collapse of the nodes rewritten (CollapseParams)
   uint max_leaf_size;
   uint leaves;      // entries per treelet, 3..WBVH_TREELET_MAX_LEAVES
+  uint min_triangles;  // treelets only at nodes with at least this many triangles below
 };
 
 struct CollapseParams {

@@ -4,10 +4,15 @@
 // step 3; Karras & Aila 2013): bottom-up, one invocation per leaf, the second
 // child to arrive at a node processes it (no waiting, as collapse.comp), so
 // every node below it is final. Each node's treelet of up to p.leaves
-// entries gets the topology of least area (dynamic programming over its
-// subsets); the leaf-collapse values of the nodes it rewrites are
+// entries (at nodes of at least p.min_triangles triangles) gets the topology
+// of least area (dynamic programming over its subsets, by the whole
+// subgroup); the leaf-collapse values of the nodes it rewrites are
 // recomputed, and PLOC++'s openable count corrected by the changes.
-#define WBVH_WORKGROUP WBVH_TREELET_WORKGROUP
+#define WBVH_WORKGROUP_SPECIALIZED  // a subgroup (device_build.cpp)
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_ballot : require
+#extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
 #include "bvh/common.glsl"
 #include "bvh/treelet.glsl"
 
@@ -18,6 +23,15 @@ layout(std430, binding = 3) coherent buffer Collapse { uvec2 collapse[]; };
 layout(std430, binding = 4) coherent buffer Costs { float costs[]; };  // per internal node
 layout(std430, binding = 5) coherent buffer Globals { uint g[]; };
 layout(push_constant) uniform Push { TreeletParams p; };
+
+// Lanes that run in lockstep (CPU drivers) need no execution barrier
+// between writing the shared table and reading others' entries.
+layout(constant_id = 1) const bool kLanesInLockstep = false;
+void sync_lanes() {
+  subgroupMemoryBarrierShared();
+  subgroupMemoryBarrierBuffer();
+  if (!kLanesInLockstep) subgroupBarrier();
+}
 
 const uint kLeaves = WBVH_TREELET_MAX_LEAVES;
 const uint kSubsets = 1u << kLeaves;
@@ -43,10 +57,11 @@ void update(uint n) {
   if (was_openable != openable) atomicAdd(g[WBVH_PG_PLOC_OPENABLE], openable ? 1u : 0xFFFFFFFFu);
 }
 
-// Per subset of a lane's treelet entries (bit i: entry i), its least cost.
+// Per subset of the treelet entries (bit i: entry i), its least cost: a
+// table per subgroup (the workgroup is meant to be one; room for one per lane).
 shared float best_table[kSubsets * WBVH_WORKGROUP];
-float best(uint s) { return best_table[s * WBVH_WORKGROUP + gl_LocalInvocationIndex]; }
-void set_best(uint s, float cost) { best_table[s * WBVH_WORKGROUP + gl_LocalInvocationIndex] = cost; }
+float best(uint s) { return best_table[gl_SubgroupID * kSubsets + s]; }
+void set_best(uint s, float cost) { best_table[gl_SubgroupID * kSubsets + s] = cost; }
 
 // The cheapest split of subset s (2+ entries) into q, the part holding its
 // lowest entry, and s ^ q: the first minimum of best[q] + best[s ^ q] with q
@@ -68,7 +83,18 @@ uint best_split(uint s, out float cheapest) {
   return chosen;
 }
 
+// The next larger subset with as many entries as s (Gosper's hack).
+uint next_of_same_size(uint s) {
+  const uint lowest = s & (~s + 1u), carried = s + lowest;
+  return (((carried ^ s) >> 2u) >> findLSB(lowest)) | carried;
+}
+
+// Called by the whole subgroup with the same root (Karras & Aila run a
+// treelet on a warp): the subsets of each size are spread over the lanes,
+// each subset's split searched by one lane in the reference's order, so the
+// costs are the reference's whatever the subgroup size.
 void restructure(uint root) {
+  if ((collapse[root].y & ~WBVH_COLLAPSIBLE) < p.min_triangles) return;
   uint entries[kLeaves];
   uint internals[kLeaves - 1u];
   entries[0] = nodes[2u * root].w;
@@ -95,27 +121,37 @@ void restructure(uint root) {
   }
   if (k < 3u) return;
 
+  // The lanes present (the workgroup may fill a subgroup partly), ranked.
+  const uvec4 present = subgroupBallot(true);
+  const uint lane = subgroupBallotExclusiveBitCount(present), lanes = subgroupBallotBitCount(present);
   vec3 entry_lo[kLeaves], entry_hi[kLeaves];
   const uint full = (1u << k) - 1u;
   for (uint i = 0u; i < k; ++i) {
     entry_lo[i] = lo_of(entries[i]);
     entry_hi[i] = hi_of(entries[i]);
-    set_best(1u << i, cost_of(entries[i]));
   }
-  for (uint s = 3u; s <= full; ++s) {
-    if ((s & (s - 1u)) == 0u) continue;
-    vec3 lo = vec3(uintBitsToFloat(0x7F800000u)), hi = -lo;  // +-infinity
-    for (uint i = 0u; i < k; ++i) {
-      if ((s & (1u << i)) == 0u) continue;
-      lo = box_min(lo, entry_lo[i]);
-      hi = box_max(hi, entry_hi[i]);
+  for (uint i = lane; i < k; i += lanes) set_best(1u << i, cost_of(entries[i]));
+  for (uint size = 2u; size <= k; ++size) {
+    sync_lanes();  // every subset of `size` entries needs only smaller ones, all final
+    uint s = (1u << size) - 1u;
+    for (uint j = 0u; j < lane && s <= full; ++j) s = next_of_same_size(s);
+    while (s <= full) {
+      vec3 lo = vec3(uintBitsToFloat(0x7F800000u)), hi = -lo;  // +-infinity
+      for (uint i = 0u; i < k; ++i) {
+        if ((s & (1u << i)) == 0u) continue;
+        lo = box_min(lo, entry_lo[i]);
+        hi = box_max(hi, entry_hi[i]);
+      }
+      float cheapest;
+      best_split(s, cheapest);
+      precise float total = box_area(lo, hi) + cheapest;
+      set_best(s, total);
+      for (uint j = 0u; j < lanes && s <= full; ++j) s = next_of_same_size(s);
     }
-    float cheapest;
-    best_split(s, cheapest);
-    precise float total = box_area(lo, hi) + cheapest;
-    set_best(s, total);
   }
+  sync_lanes();
   if (!(best(full) < costs[root - p.leaf_count])) return;
+  if (!subgroupElect()) return;
 
   // Breadth-first from the root: (subset, node), children in order.
   uvec2 queue[kLeaves - 1u];
@@ -145,15 +181,32 @@ void restructure(uint root) {
 void main() {
   if (!ploc_finished(g[WBVH_PG_PLOC_ITERATIONS], g[WBVH_PG_PLOC_COUNT], g[WBVH_PG_PLOC_COUNT + 1u])) return;
   const uint s = global_index();
-  if (s >= p.leaf_count) return;
+  bool walking = s < p.leaf_count;
   uint node = s;
-  while (node != p.root) {
-    const uint parent = parents[node];
-    memoryBarrierBuffer();
-    if (atomicAdd(visits[parent - p.leaf_count], 1u) == 0u) return;  // the sibling finishes it
-    memoryBarrierBuffer();
-    update(parent);
-    restructure(parent);
-    node = parent;
+  // Subgroup-uniform: every lane takes part in its lanes' restructuring.
+  while (subgroupAny(walking)) {
+    bool arrived = false;
+    if (walking && node == p.root) walking = false;
+    if (walking) {
+      const uint parent = parents[node];
+      memoryBarrierBuffer();
+      if (atomicAdd(visits[parent - p.leaf_count], 1u) == 0u) {
+        walking = false;  // the sibling finishes it
+      } else {
+        memoryBarrierBuffer();
+        update(parent);
+        node = parent;
+        arrived = true;
+      }
+    }
+    // The nodes reached this step, one at a time (no two on one path: each
+    // waits for its whole subtree).
+    sync_lanes();
+    while (subgroupAny(arrived)) {
+      const uint root = subgroupMin(arrived ? node : 0xFFFFFFFFu);
+      if (arrived && node == root) arrived = false;
+      restructure(root);
+      sync_lanes();
+    }
   }
 }

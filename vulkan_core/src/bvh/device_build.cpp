@@ -236,14 +236,21 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   auto record_treelets = [&] {
     if (!treelet_costs) return;
     const gpu::TreeletParams params{n, node_total - 1, config.ct, config.ci, config.max_leaf_size,
-                                    config.treelet_leaves};
+                                    config.treelet_leaves, config.treelet_min_triangles};
     const auto gi = groups(n - 1);
-    const auto gt = groups_for(context, n, WBVH_TREELET_WORKGROUP);
+    // A workgroup per subgroup, whose lanes share each treelet's work through
+    // shared memory. A CPU driver runs a subgroup as one SIMD instruction
+    // stream, lanes in lockstep, so the lanes' writes are ordered by the
+    // memory barriers alone; its execution barrier suspends a coroutine and
+    // made the restructuring 2-3x slower on lavapipe.
+    const std::uint32_t treelet_workgroup = std::min(context.capabilities().subgroup_size, WBVH_TREELET_MAX_WORKGROUP);
+    const std::uint32_t lanes_in_lockstep = cpu_driver && !options.treelet_barriers ? 1 : 0;
+    const auto gt = groups_for(context, n, treelet_workgroup);
     commands.fill(*treelet_visits, 0);
     commands.dispatch(pipelines.get<gpu::TreeletParams>("bvh/treelet_parents", 3),
                       {&nodes, &*treelet_parents, &*ploc_globals}, params, gi.x, gi.y);
     commands.barrier();
-    commands.dispatch(pipelines.get<gpu::TreeletParams>("bvh/treelet", 6),
+    commands.dispatch(cache.get({"bvh/treelet", {treelet_workgroup, lanes_in_lockstep}, 6, sizeof(gpu::TreeletParams)}),
                       {&nodes, &*treelet_parents, &*treelet_visits, &collapse, &*treelet_costs, &*ploc_globals},
                       params, gt.x, gt.y);
     commands.barrier();

@@ -80,6 +80,9 @@ struct DeviceBuildOptions {
   // Also encode the CWBVH of the 8-wide tree (bvh/cwbvh_encode.h), stage
   // "cwbvh_encode", in the wide conversion's submission.
   bool encode_cwbvh = false;
+  // The treelet restructuring's subgroup barriers, which CPU drivers skip
+  // (their lanes run in lockstep; device_build.cpp): tests run them there too.
+  bool treelet_barriers = false;
 };
 
 // Builds the BVH of `triangles` on the device of `context`.

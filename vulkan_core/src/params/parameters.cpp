@@ -108,9 +108,16 @@ std::vector<Parameter> make_table() {
   t.push_back(integer("max_leaf_size", "--max-leaf-size", S::kBuild,
                       "Most triangles in a leaf (the leaf reference has 4 count bits)", 1, gpu::kMaxLeafSize,
                       [](auto& v) -> auto& { return v.build.max_leaf_size; }));
-  t.push_back(integer("treelet_leaves", "--treelet-leaves", S::kBuild,
-                      "PLOC++: entries per restructured treelet (0: none, as the paper)", 0,
-                      WBVH_TREELET_MAX_LEAVES, [](auto& v) -> auto& { return v.build.treelet_leaves; }));
+  // A treelet of 2 entries has one topology: 1 and 2 would silently mean 0.
+  static_assert(WBVH_TREELET_MAX_LEAVES == 7);
+  auto& treelet = t.emplace_back(choice("treelet_leaves", "--treelet-leaves", S::kBuild,
+                                        "PLOC++: entries per restructured treelet (0: none, as the paper)",
+                                        {0, 3, 4, 5, 6, 7}));
+  treelet.get = [](const RunParameters& v) { return Value(v.build.treelet_leaves); };
+  treelet.put = [](RunParameters& v, const Value& x) { v.build.treelet_leaves = x.get<std::uint32_t>(); };
+  t.push_back(integer("treelet_min_triangles", "--treelet-min-triangles", S::kBuild,
+                      "PLOC++: restructure only the treelets whose root has at least this many triangles below it", 1,
+                      gpu::kLeafFirstMask + 1.0, [](auto& v) -> auto& { return v.build.treelet_min_triangles; }));
   for (Parameter& p : t) p.commands = build_commands, p.json_key = "build." + p.name;
 
   // --- Traversal -------------------------------------------------------------

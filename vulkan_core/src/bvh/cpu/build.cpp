@@ -18,7 +18,7 @@ BuildOutput build(std::span<const gpu::Triangle> triangles, const BuildConfig& c
   out.sort = sort_by_code(out.morton.codes);
   if (config.builder == Builder::kPloc) {
     out.binary = build_ploc(triangles, out.sort, config.ploc_radius);
-    restructure_treelets(out.binary, config.treelet_leaves);
+    restructure_treelets(out.binary, config.treelet_leaves, config.treelet_min_triangles);
   } else {
     out.binary = build_lbvh(triangles, out.morton, out.sort);
   }

@@ -19,8 +19,9 @@ BinaryBvh build_lbvh(std::span<const gpu::Triangle> triangles, const MortonResul
                      const SortResult& sort);                                  // lbvh.cpp
 BinaryBvh build_ploc(std::span<const gpu::Triangle> triangles, const SortResult& sort,
                      std::uint32_t radius);                                    // ploc.cpp
-// In place; PLOC++ trees only (README "Treelet restructuring").
-void restructure_treelets(BinaryBvh& bvh, std::uint32_t leaves);             // treelet.cpp
+// In place; PLOC++ trees only (README "Treelet restructuring"): treelets of
+// `leaves` entries at the nodes with at least `min_triangles` triangles below.
+void restructure_treelets(BinaryBvh& bvh, std::uint32_t leaves, std::uint32_t min_triangles);  // treelet.cpp
 CollapseResult collapse(const BinaryBvh& bvh, float ct, float ci,
                         std::uint32_t max_leaf_size);                          // collapse.cpp
 WideBvh widen(const BinaryBvh& bvh, const CollapseResult& collapsed,

@@ -16,7 +16,9 @@ constexpr std::uint32_t kSubsets = 1u << kLeaves;
 
 class TreeletOptimizer {
  public:
-  TreeletOptimizer(BinaryBvh& bvh, std::uint32_t leaves) : bvh_(bvh), leaves_(leaves), cost_(bvh.nodes.size(), 0.0f) {}
+  TreeletOptimizer(BinaryBvh& bvh, std::uint32_t leaves, std::uint32_t min_triangles)
+      : bvh_(bvh), leaves_(leaves), min_triangles_(min_triangles), cost_(bvh.nodes.size(), 0.0f),
+        triangles_(bvh.nodes.size(), 1) {}
 
   void run() {
     // Children before parents: every node below the one restructured is final.
@@ -24,7 +26,8 @@ class TreeletOptimizer {
       if (node < bvh_.leaf_count) continue;  // cost 0
       const gpu::BinaryNode& b = bvh_.nodes[node];
       cost_[node] = area(box(node)) + (cost_[b.left] + cost_[b.right]);
-      restructure(node);
+      triangles_[node] = triangles_[b.left] + triangles_[b.right];  // the same after restructuring below
+      if (triangles_[node] >= min_triangles_) restructure(node);
     }
   }
 
@@ -115,14 +118,15 @@ class TreeletOptimizer {
   }
 
   BinaryBvh& bvh_;
-  std::uint32_t leaves_;
+  std::uint32_t leaves_, min_triangles_;
   std::vector<float> cost_;  // sum of the internal nodes' areas below and at each node
+  std::vector<std::uint32_t> triangles_;  // below each node
 };
 
 }  // namespace
 
-void restructure_treelets(BinaryBvh& bvh, std::uint32_t leaves) {
-  if (leaves >= 3) TreeletOptimizer(bvh, leaves).run();
+void restructure_treelets(BinaryBvh& bvh, std::uint32_t leaves, std::uint32_t min_triangles) {
+  if (leaves >= 3) TreeletOptimizer(bvh, leaves, min_triangles).run();
 }
 
 }  // namespace wbvh::cpu
