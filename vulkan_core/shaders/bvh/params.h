@@ -115,6 +115,9 @@ struct LeafParams {
 // at most WBVH_TREELET_MAX_WORKGROUP (16 KiB of tables, the least that Vulkan
 // guarantees).
 #define WBVH_TREELET_MAX_WORKGROUP 32u
+#ifndef WBVH_TREELET_CPU_STRIPE
+#define WBVH_TREELET_CPU_STRIPE 64u
+#endif
 struct PlocParams {
   uint count;  // N: the first list's clusters
   uint discovery_window, discovery_target;  // persistent only
@@ -130,6 +133,7 @@ struct TreeletParams {
   uint max_leaf_size;
   uint leaves;      // entries per treelet, 3..WBVH_TREELET_MAX_LEAVES
   uint min_triangles;  // treelets only at nodes with at least this many triangles below
+  uint stripe;      // treelet.comp: leaves per lane
 };
 
 struct CollapseParams {

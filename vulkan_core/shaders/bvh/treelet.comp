@@ -83,6 +83,39 @@ uint best_split(uint s, out float cheapest) {
   return chosen;
 }
 
+// The low bits of `bits` deposited into the set bits of `mask`, in order.
+uint deposit(uint bits, uint mask) {
+  uint deposited = 0u;
+  for (uint m = mask; m != 0u; m &= m - 1u, bits >>= 1u)
+    if ((bits & 1u) != 0u) deposited |= m & (~m + 1u);
+  return deposited;
+}
+
+// best_split by the whole subgroup (lanes ranked 0..lanes-1): the lanes take
+// the q of the decreasing order in turn, and the first minimum is the least
+// (cost, position) over the lanes' own first minima.
+uint subgroup_best_split(uint s, uint lane, uint lanes, out float cheapest) {
+  const uint lowest = s & (~s + 1u), rest = s ^ lowest;
+  const uint count = (1u << bitCount(rest)) - 1u;  // the subsets of rest but rest itself
+  float mine = uintBitsToFloat(0x7F800000u);  // +infinity
+  uint at = 0xFFFFFFFFu;
+  // r: the t-th largest subset of rest, stepping down `lanes` places at a
+  // time (a subtraction within rest's bits: the borrows pass its gaps).
+  const uint step = deposit(lanes, rest);
+  uint r = deposit(count - 1u - min(lane, count - 1u), rest);
+  for (uint t = lane; t < count; t += lanes, r = (r - step) & rest) {
+    const uint q = r | lowest;
+    precise float c = best(q) + best(s ^ q);
+    if (c < mine) {
+      mine = c;
+      at = t;
+    }
+  }
+  cheapest = subgroupMin(mine);
+  const uint first = subgroupMin(mine == cheapest ? at : 0xFFFFFFFFu);
+  return first == 0xFFFFFFFFu ? 0u : deposit(count - 1u - first, rest) | lowest;  // none below +infinity: 0
+}
+
 // The next larger subset with as many entries as s (Gosper's hack).
 uint next_of_same_size(uint s) {
   const uint lowest = s & (~s + 1u), carried = s + lowest;
@@ -94,7 +127,6 @@ uint next_of_same_size(uint s) {
 // each subset's split searched by one lane in the reference's order, so the
 // costs are the reference's whatever the subgroup size.
 void restructure(uint root) {
-  if ((collapse[root].y & ~WBVH_COLLAPSIBLE) < p.min_triangles) return;
   uint entries[kLeaves];
   uint internals[kLeaves - 1u];
   entries[0] = nodes[2u * root].w;
@@ -131,7 +163,7 @@ void restructure(uint root) {
     entry_hi[i] = hi_of(entries[i]);
   }
   for (uint i = lane; i < k; i += lanes) set_best(1u << i, cost_of(entries[i]));
-  for (uint size = 2u; size <= k; ++size) {
+  for (uint size = 2u; size < k; ++size) {
     sync_lanes();  // every subset of `size` entries needs only smaller ones, all final
     uint s = (1u << size) - 1u;
     for (uint j = 0u; j < lane && s <= full; ++j) s = next_of_same_size(s);
@@ -149,18 +181,27 @@ void restructure(uint root) {
       for (uint j = 0u; j < lanes && s <= full; ++j) s = next_of_same_size(s);
     }
   }
+  // All entries: one subset, its splits spread over the lanes.
   sync_lanes();
-  if (!(best(full) < costs[root - p.leaf_count])) return;
-  if (!subgroupElect()) return;
+  vec3 lo = vec3(uintBitsToFloat(0x7F800000u)), hi = -lo;  // +-infinity
+  for (uint i = 0u; i < k; ++i) {
+    lo = box_min(lo, entry_lo[i]);
+    hi = box_max(hi, entry_hi[i]);
+  }
+  float cheapest;
+  subgroup_best_split(full, lane, lanes, cheapest);
+  precise float total = box_area(lo, hi) + cheapest;
+  if (!(total < costs[root - p.leaf_count])) return;
 
   // Breadth-first from the root: (subset, node), children in order.
+  const bool writer = subgroupElect();
   uvec2 queue[kLeaves - 1u];
   queue[0] = uvec2(full, root);
   uint queued = 1u, used = 1u;
   for (uint front = 0u; front < queued; ++front) {
     const uint s = queue[front].x, node = queue[front].y;
-    float cheapest;
-    const uint q = best_split(s, cheapest);
+    float unused;
+    const uint q = subgroup_best_split(s, lane, lanes, unused);
     const uint parts[2] = uint[2](q, s ^ q);
     uint children[2];
     for (uint c = 0u; c < 2u; ++c) {
@@ -171,20 +212,30 @@ void restructure(uint root) {
         queue[queued++] = uvec2(parts[c], children[c]);
       }
     }
-    nodes[2u * node].w = children[0];
-    nodes[2u * node + 1u].w = children[1];
+    if (writer) {
+      nodes[2u * node].w = children[0];
+      nodes[2u * node + 1u].w = children[1];
+    }
   }
   // The queue reversed has children first.
-  for (uint i = queued; i-- > 0u;) update(queue[i].y);
+  if (writer)
+    for (uint i = queued; i-- > 0u;) update(queue[i].y);
 }
 
 void main() {
   if (!ploc_finished(g[WBVH_PG_PLOC_ITERATIONS], g[WBVH_PG_PLOC_COUNT], g[WBVH_PG_PLOC_COUNT + 1u])) return;
-  const uint s = global_index();
-  bool walking = s < p.leaf_count;
-  uint node = s;
+  // Each lane walks up from its stripe's leaves in turn, starting the next
+  // as soon as a walk ends.
+  const uint first = min(global_index() * p.stripe, p.leaf_count);
+  const uint end = min(first + p.stripe, p.leaf_count);
+  uint next = first, node = 0u;
+  bool walking = false;
   // Subgroup-uniform: every lane takes part in its lanes' restructuring.
-  while (subgroupAny(walking)) {
+  while (subgroupAny(walking || next < end)) {
+    if (!walking && next < end) {
+      node = next++;
+      walking = true;
+    }
     bool arrived = false;
     if (walking && node == p.root) walking = false;
     if (walking) {
@@ -196,11 +247,12 @@ void main() {
         memoryBarrierBuffer();
         update(parent);
         node = parent;
-        arrived = true;
+        // Fewer than 3 triangles: a treelet of 2 entries, one topology.
+        arrived = (collapse[node].y & ~WBVH_COLLAPSIBLE) >= max(p.min_triangles, 3u);
       }
     }
-    // The nodes reached this step, one at a time (no two on one path: each
-    // waits for its whole subtree).
+    // The nodes reached this step that have treelets, one at a time (no two
+    // on one path: each waits for its whole subtree).
     sync_lanes();
     while (subgroupAny(arrived)) {
       const uint root = subgroupMin(arrived ? node : 0xFFFFFFFFu);

@@ -122,6 +122,8 @@ constexpr std::uint32_t kPlocBatch = 96;
 constexpr std::uint32_t kWidenBatch = 32;
 // Workgroups per CPU driver thread in the recorded loops' dispatches.
 constexpr std::uint32_t kCpuGroupsPerThread = 8;
+// Leaves per lane of the treelet restructuring's walk on CPU drivers.
+constexpr std::uint32_t kTreeletCpuStripe = WBVH_TREELET_CPU_STRIPE;
 
 }  // namespace
 
@@ -235,8 +237,11 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   std::optional<Buffer> treelet_parents, treelet_visits, treelet_costs;
   auto record_treelets = [&] {
     if (!treelet_costs) return;
+    // A stripe of leaves per lane on CPU drivers, which pay for every
+    // workgroup launched; one on GPUs.
+    const std::uint32_t stripe = cpu_driver ? kTreeletCpuStripe : 1;
     const gpu::TreeletParams params{n, node_total - 1, config.ct, config.ci, config.max_leaf_size,
-                                    config.treelet_leaves, config.treelet_min_triangles};
+                                    config.treelet_leaves, config.treelet_min_triangles, stripe};
     const auto gi = groups(n - 1);
     // A workgroup per subgroup, whose lanes share each treelet's work through
     // shared memory. A CPU driver runs a subgroup as one SIMD instruction
@@ -245,7 +250,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     // made the restructuring 2-3x slower on lavapipe.
     const std::uint32_t treelet_workgroup = std::min(context.capabilities().subgroup_size, WBVH_TREELET_MAX_WORKGROUP);
     const std::uint32_t lanes_in_lockstep = cpu_driver && !options.treelet_barriers ? 1 : 0;
-    const auto gt = groups_for(context, n, treelet_workgroup);
+    const auto gt = groups_for(context, (n + stripe - 1) / stripe, treelet_workgroup);
     commands.fill(*treelet_visits, 0);
     commands.dispatch(pipelines.get<gpu::TreeletParams>("bvh/treelet_parents", 3),
                       {&nodes, &*treelet_parents, &*ploc_globals}, params, gi.x, gi.y);

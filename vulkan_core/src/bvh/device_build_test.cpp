@@ -155,12 +155,24 @@ TEST_F(DeviceBuild, PlocRadiusChangesTheTreeAndStillMatches) {
 TEST_F(DeviceBuild, TreeletSizesChangeTheTreeAndStillMatch) {
   const auto triangles = test::random_triangles(5000, 6);
   for (DeviceLoop loop : {DeviceLoop::kPersistent, DeviceLoop::kRecorded})
-    for (std::uint32_t leaves : {3u, 5u, 7u}) {
-      BuildConfig config;
-      config.treelet_leaves = leaves;
-      run(triangles, config, "treelet " + std::to_string(leaves) + " " + to_string(loop), loop);
-      if (HasFatalFailure()) return;
-    }
+    for (std::uint32_t leaves : {3u, 5u, 6u, 7u})
+      for (std::uint32_t min_triangles : {1u, 8u}) {
+        BuildConfig config;
+        config.treelet_leaves = leaves;
+        config.treelet_min_triangles = min_triangles;
+        run(triangles, config,
+            "treelet " + std::to_string(leaves) + " from " + std::to_string(min_triangles) + " " + to_string(loop),
+            loop);
+        if (HasFatalFailure()) return;
+      }
+  // The subgroup barriers that GPUs need (and CPU drivers skip) give the same tree.
+  for (std::uint32_t leaves : {4u, 7u}) {
+    BuildConfig config;
+    config.treelet_leaves = leaves;
+    expect_equal(build_on_device(*context_, *pipelines_, triangles, config,
+                                 {.keep_intermediates = true, .treelet_barriers = true}),
+                 cpu::build(triangles, config), "treelet " + std::to_string(leaves) + " with subgroup barriers");
+  }
   // Recorded in batches: it runs behind the batch in which PLOC++ ends.
   BuildConfig config;
   config.treelet_leaves = 7;

@@ -38,6 +38,14 @@ TEST(BuildConfig, ErrorsNameTheField) {
             "--max-leaf-size 16: must be between 1 and 15");
   EXPECT_EQ(error_of([](BuildConfig& c) { c.max_leaf_size = 0; }),
             "--max-leaf-size 0: must be between 1 and 15");
+  // A treelet of 1 or 2 entries has one topology: refused, not taken as 0.
+  EXPECT_EQ(error_of([](BuildConfig& c) { c.treelet_leaves = 2; }),
+            "--treelet-leaves 2: must be 0, 3, 4, 5, 6 or 7");
+  EXPECT_EQ(error_of([](BuildConfig& c) { c.treelet_leaves = 8; }),
+            "--treelet-leaves 8: must be 0, 3, 4, 5, 6 or 7");
+  for (std::uint32_t leaves : {0u, 3u, 7u}) EXPECT_EQ(error_of([&](BuildConfig& c) { c.treelet_leaves = leaves; }), "");
+  EXPECT_EQ(error_of([](BuildConfig& c) { c.treelet_min_triangles = 0; }).substr(0, 28),
+            "--treelet-min-triangles 0: m");
   for (std::uint32_t arity : {2u, 4u, 6u, 8u}) {
     EXPECT_EQ(error_of([&](BuildConfig& c) { c.arity = arity; }), "");
   }

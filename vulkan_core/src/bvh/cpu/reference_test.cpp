@@ -209,9 +209,14 @@ TEST(CpuTreelet, HandBuiltRestructure) {
   bvh.nodes.push_back(make_node(box_union(triangle_box(triangles[0]), triangle_box(triangles[1])), 0, 1));
   bvh.nodes.push_back(make_node(box_union(node_box(bvh.nodes[3]), triangle_box(triangles[2])), 3, 2));
   BinaryBvh unchanged = bvh;
-  restructure_treelets(unchanged, 0);
+  restructure_treelets(unchanged, 0, 1);
   EXPECT_EQ(unchanged.nodes[3].right, 1u);
-  restructure_treelets(bvh, 7);
+  restructure_treelets(unchanged, 7, 4);  // the root has 3 triangles below it
+  EXPECT_EQ(unchanged.nodes[3].right, 1u);
+  BinaryBvh at_three = bvh;
+  restructure_treelets(at_three, 7, 3);
+  EXPECT_EQ(at_three.nodes[3].right, 2u);
+  restructure_treelets(bvh, 7, 1);
   EXPECT_EQ(bvh.nodes[4].left, 3u);
   EXPECT_EQ(bvh.nodes[4].right, 1u);
   EXPECT_EQ(bvh.nodes[3].left, 0u);
@@ -228,7 +233,7 @@ TEST(CpuTreelet, ValidTreesOfNoMoreArea) {
         build_ploc(mesh.triangles, sort_by_code(compute_morton(mesh.triangles).codes), 16);
     for (std::uint32_t leaves : {3u, 5u, 7u}) {
       BinaryBvh restructured = ploc;
-      restructure_treelets(restructured, leaves);
+      restructure_treelets(restructured, leaves, 1);
       EXPECT_EQ(check_binary_bvh(restructured, mesh.triangles), std::nullopt) << leaves;
       EXPECT_EQ(restructured.root, ploc.root);
       EXPECT_LE(internal_area(restructured), internal_area(ploc) * (1 + 1e-6)) << leaves;
@@ -238,8 +243,28 @@ TEST(CpuTreelet, ValidTreesOfNoMoreArea) {
   const auto triangles = test::random_triangles(10000, 3);
   const BinaryBvh ploc = build_ploc(triangles, sort_by_code(compute_morton(triangles).codes), 16);
   BinaryBvh restructured = ploc;
-  restructure_treelets(restructured, 7);
+  restructure_treelets(restructured, 7, 1);
   EXPECT_LT(internal_area(restructured), internal_area(ploc) * 0.999);
+}
+
+bool same_topology(const BinaryBvh& a, const BinaryBvh& b) {
+  for (std::size_t i = a.leaf_count; i < a.nodes.size(); ++i)
+    if (a.nodes[i].left != b.nodes[i].left || a.nodes[i].right != b.nodes[i].right) return false;
+  return true;
+}
+
+TEST(CpuTreelet, MinTrianglesSkipsTheSmallTreelets) {
+  const auto triangles = test::random_triangles(10000, 3);
+  const BinaryBvh ploc = build_ploc(triangles, sort_by_code(compute_morton(triangles).codes), 16);
+  BinaryBvh none = ploc, all = ploc, large = ploc;
+  restructure_treelets(none, 7, 10001);  // more than the tree holds: no treelet
+  EXPECT_TRUE(same_topology(none, ploc));
+  restructure_treelets(all, 7, 1);
+  restructure_treelets(large, 7, 16);
+  EXPECT_EQ(check_binary_bvh(large, triangles), std::nullopt);
+  EXPECT_FALSE(same_topology(large, ploc));
+  EXPECT_FALSE(same_topology(large, all));
+  EXPECT_LT(internal_area(large), internal_area(ploc));
 }
 
 TEST(CpuCollapse, HandBuiltCosts) {
