@@ -1,5 +1,6 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
+#extension GL_EXT_control_flow_attributes : require
 // Treelet restructuring of the finished PLOC++ tree (bvh/README.md, after
 // step 3; Karras & Aila 2013): bottom-up, one invocation per leaf, the second
 // child to arrive at a node processes it (no waiting, as collapse.comp), so
@@ -38,6 +39,8 @@ const uint kSubsets = 1u << kLeaves;
 
 vec3 lo_of(uint n) { return uintBitsToFloat(nodes[2u * n].xyz); }
 vec3 hi_of(uint n) { return uintBitsToFloat(nodes[2u * n + 1u].xyz); }
+// The area by which a treelet entry is opened; -1 for a triangle, never opened.
+float opening_area(uint n) { return n < p.leaf_count ? -1.0 : box_area(lo_of(n), hi_of(n)); }
 // Sum of the internal nodes' areas at and below n (0 for a triangle).
 float cost_of(uint n) { return n < p.leaf_count ? 0.0 : costs[n - p.leaf_count]; }
 
@@ -126,29 +129,44 @@ uint next_of_same_size(uint s) {
 // treelet on a warp): the subsets of each size are spread over the lanes,
 // each subset's split searched by one lane in the reference's order, so the
 // costs are the reference's whatever the subgroup size.
+// Arrays are indexed only in loops of constant bounds, unrolled: CPU drivers
+// keep them in registers then, not in per-lane memory.
 void restructure(uint root) {
   uint entries[kLeaves];
+  float opening[kLeaves];  // an entry's area, -1 for a triangle (never opened)
   uint internals[kLeaves - 1u];
   entries[0] = nodes[2u * root].w;
   entries[1] = nodes[2u * root + 1u].w;
+  opening[0] = opening_area(entries[0]);
+  opening[1] = opening_area(entries[1]);
   internals[0] = root;
   uint k = 2u;
   while (k < p.leaves) {
     uint largest = k;
-    float largest_area = 0.0;
-    for (uint e = 0u; e < k; ++e) {
-      if (entries[e] < p.leaf_count) continue;
-      const float a = box_area(lo_of(entries[e]), hi_of(entries[e]));
-      if (largest == k || a > largest_area) {
+    float largest_area = -1.0;
+    [[unroll]] for (uint e = 0u; e < kLeaves; ++e) {
+      if (e < k && opening[e] > largest_area) {  // the first of the largest
         largest = e;
-        largest_area = a;
+        largest_area = opening[e];
       }
     }
     if (largest == k) break;
-    const uint opened = entries[largest];
-    internals[k - 1u] = opened;
-    entries[largest] = nodes[2u * opened].w;
-    entries[k] = nodes[2u * opened + 1u].w;
+    uint opened = 0u;
+    [[unroll]] for (uint e = 0u; e < kLeaves; ++e)
+      if (e == largest) opened = entries[e];
+    [[unroll]] for (uint e = 1u; e < kLeaves - 1u; ++e)
+      if (e == k - 1u) internals[e] = opened;
+    const uint left = nodes[2u * opened].w, right = nodes[2u * opened + 1u].w;
+    const float left_area = opening_area(left), right_area = opening_area(right);
+    [[unroll]] for (uint e = 0u; e < kLeaves; ++e) {
+      if (e == largest) {
+        entries[e] = left;
+        opening[e] = left_area;
+      } else if (e == k) {
+        entries[e] = right;
+        opening[e] = right_area;
+      }
+    }
     ++k;
   }
   if (k < 3u) return;
@@ -158,18 +176,19 @@ void restructure(uint root) {
   const uint lane = subgroupBallotExclusiveBitCount(present), lanes = subgroupBallotBitCount(present);
   vec3 entry_lo[kLeaves], entry_hi[kLeaves];
   const uint full = (1u << k) - 1u;
-  for (uint i = 0u; i < k; ++i) {
+  [[unroll]] for (uint i = 0u; i < kLeaves; ++i) {
+    if (i >= k) break;
     entry_lo[i] = lo_of(entries[i]);
     entry_hi[i] = hi_of(entries[i]);
+    if (i % lanes == lane) set_best(1u << i, cost_of(entries[i]));
   }
-  for (uint i = lane; i < k; i += lanes) set_best(1u << i, cost_of(entries[i]));
   for (uint size = 2u; size < k; ++size) {
     sync_lanes();  // every subset of `size` entries needs only smaller ones, all final
     uint s = (1u << size) - 1u;
     for (uint j = 0u; j < lane && s <= full; ++j) s = next_of_same_size(s);
     while (s <= full) {
       vec3 lo = vec3(uintBitsToFloat(0x7F800000u)), hi = -lo;  // +-infinity
-      for (uint i = 0u; i < k; ++i) {
+      [[unroll]] for (uint i = 0u; i < kLeaves; ++i) {
         if ((s & (1u << i)) == 0u) continue;
         lo = box_min(lo, entry_lo[i]);
         hi = box_max(hi, entry_hi[i]);
@@ -184,7 +203,8 @@ void restructure(uint root) {
   // All entries: one subset, its splits spread over the lanes.
   sync_lanes();
   vec3 lo = vec3(uintBitsToFloat(0x7F800000u)), hi = -lo;  // +-infinity
-  for (uint i = 0u; i < k; ++i) {
+  [[unroll]] for (uint i = 0u; i < kLeaves; ++i) {
+    if (i >= k) break;
     lo = box_min(lo, entry_lo[i]);
     hi = box_max(hi, entry_hi[i]);
   }
@@ -206,9 +226,13 @@ void restructure(uint root) {
     uint children[2];
     for (uint c = 0u; c < 2u; ++c) {
       if ((parts[c] & (parts[c] - 1u)) == 0u) {
-        children[c] = entries[findLSB(parts[c])];
+        const uint entry = findLSB(parts[c]);
+        [[unroll]] for (uint e = 0u; e < kLeaves; ++e)
+          if (e == entry) children[c] = entries[e];
       } else {
-        children[c] = internals[used++];
+        [[unroll]] for (uint e = 1u; e < kLeaves - 1u; ++e)
+          if (e == used) children[c] = internals[e];
+        ++used;
         queue[queued++] = uvec2(parts[c], children[c]);
       }
     }
