@@ -133,7 +133,7 @@ struct TreeletParams {
   uint max_leaf_size;
   uint leaves;      // entries per treelet, 3..WBVH_TREELET_MAX_LEAVES
   uint min_triangles;  // treelets only at nodes with at least this many triangles below
-  uint stripe;      // treelet.comp: leaves per lane
+  uint stripe;      // treelet.comp: nodes per lane
 };
 
 struct CollapseParams {

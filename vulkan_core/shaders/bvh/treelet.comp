@@ -21,8 +21,8 @@ layout(std430, binding = 0) coherent buffer Nodes { uvec4 nodes[]; };
 layout(std430, binding = 1) readonly buffer Parents { uint parents[]; };
 layout(std430, binding = 2) coherent buffer Visits { uint visits[]; };  // per internal node, zeroed
 layout(std430, binding = 3) coherent buffer Collapse { uvec2 collapse[]; };
-layout(std430, binding = 4) coherent buffer Costs { float costs[]; };  // per internal node
-layout(std430, binding = 5) coherent buffer Globals { uint g[]; };
+layout(std430, binding = 4) coherent buffer Globals { uint g[]; };
+layout(std430, binding = 5) readonly buffer Starts { uint starts[]; };  // treelet_parents.comp
 layout(push_constant) uniform Push { TreeletParams p; };
 
 // Lanes that run in lockstep (CPU drivers) need no execution barrier
@@ -41,18 +41,14 @@ vec3 lo_of(uint n) { return uintBitsToFloat(nodes[2u * n].xyz); }
 vec3 hi_of(uint n) { return uintBitsToFloat(nodes[2u * n + 1u].xyz); }
 // The area by which a treelet entry is opened; -1 for a triangle, never opened.
 float opening_area(uint n) { return n < p.leaf_count ? -1.0 : box_area(lo_of(n), hi_of(n)); }
-// Sum of the internal nodes' areas at and below n (0 for a triangle).
-float cost_of(uint n) { return n < p.leaf_count ? 0.0 : costs[n - p.leaf_count]; }
 
-// Box, cost and collapse values of internal node n from its children.
+// Box and collapse values of internal node n from its children.
 void update(uint n) {
   const uint left = nodes[2u * n].w, right = nodes[2u * n + 1u].w;
   const vec3 lo = box_min(lo_of(left), lo_of(right)), hi = box_max(hi_of(left), hi_of(right));
   nodes[2u * n] = uvec4(floatBitsToUint(lo), left);
   nodes[2u * n + 1u] = uvec4(floatBitsToUint(hi), right);
   const float a = box_area(lo, hi);
-  precise float cost = a + (cost_of(left) + cost_of(right));
-  costs[n - p.leaf_count] = cost;
   const uvec2 before = collapse[n];
   const uvec2 values = collapse_values(a, collapse[left], collapse[right], p.ct, p.ci, p.max_leaf_size);
   collapse[n] = values;
@@ -180,7 +176,7 @@ void restructure(uint root) {
     if (i >= k) break;
     entry_lo[i] = lo_of(entries[i]);
     entry_hi[i] = hi_of(entries[i]);
-    if (i % lanes == lane) set_best(1u << i, cost_of(entries[i]));
+    if (i % lanes == lane) set_best(1u << i, 0.0);
   }
   for (uint size = 2u; size < k; ++size) {
     sync_lanes();  // every subset of `size` entries needs only smaller ones, all final
@@ -211,7 +207,10 @@ void restructure(uint root) {
   float cheapest;
   subgroup_best_split(full, lane, lanes, cheapest);
   precise float total = box_area(lo, hi) + cheapest;
-  if (!(total < costs[root - p.leaf_count])) return;
+  precise float built = 0.0;  // the treelet's internal areas as it stands
+  [[unroll]] for (uint i = 0u; i < kLeaves - 1u; ++i)
+    if (i + 1u < k) built += box_area(lo_of(internals[i]), hi_of(internals[i]));
+  if (!(total < built)) return;
 
   // Breadth-first from the root: (subset, node), children in order.
   const bool writer = subgroupElect();
@@ -248,20 +247,23 @@ void restructure(uint root) {
 
 void main() {
   if (!ploc_finished(g[WBVH_PG_PLOC_ITERATIONS], g[WBVH_PG_PLOC_COUNT], g[WBVH_PG_PLOC_COUNT + 1u])) return;
-  // Each lane walks up from its stripe's leaves in turn, starting the next
-  // as soon as a walk ends.
-  const uint first = min(global_index() * p.stripe, p.leaf_count);
-  const uint end = min(first + p.stripe, p.leaf_count);
+  // Treelets at the nodes of `least` triangles or more, all of whose
+  // ancestors have as many. A walk starts at each node below `least` whose
+  // parent is not (listed before any treelet changed the tree): the others
+  // are as PLOC++ built them, unless a treelet above rebuilds them. Each
+  // lane walks from its stripe of the starts in turn.
+  const uint start_count = starts[0];
+  const uint first = min(global_index() * p.stripe, start_count);
+  const uint end = min(first + p.stripe, start_count);
   uint next = first, node = 0u;
   bool walking = false;
   // Subgroup-uniform: every lane takes part in its lanes' restructuring.
   while (subgroupAny(walking || next < end)) {
     if (!walking && next < end) {
-      node = next++;
+      node = starts[1u + next++];
       walking = true;
     }
     bool arrived = false;
-    if (walking && node == p.root) walking = false;
     if (walking) {
       const uint parent = parents[node];
       memoryBarrierBuffer();
@@ -271,12 +273,12 @@ void main() {
         memoryBarrierBuffer();
         update(parent);
         node = parent;
-        // Fewer than 3 triangles: a treelet of 2 entries, one topology.
-        arrived = (collapse[node].y & ~WBVH_COLLAPSIBLE) >= max(p.min_triangles, 3u);
+        arrived = true;
+        walking = node != p.root;
       }
     }
-    // The nodes reached this step that have treelets, one at a time (no two
-    // on one path: each waits for its whole subtree).
+    // The nodes reached this step, one at a time (no two on one path: each
+    // waits for its whole subtree).
     sync_lanes();
     while (subgroupAny(arrived)) {
       const uint root = subgroupMin(arrived ? node : 0xFFFFFFFFu);

@@ -122,7 +122,7 @@ constexpr std::uint32_t kPlocBatch = 96;
 constexpr std::uint32_t kWidenBatch = 32;
 // Workgroups per CPU driver thread in the recorded loops' dispatches.
 constexpr std::uint32_t kCpuGroupsPerThread = 8;
-// Leaves per lane of the treelet restructuring's walk on CPU drivers.
+// Nodes per lane of the treelet restructuring on CPU drivers.
 constexpr std::uint32_t kTreeletCpuStripe = WBVH_TREELET_CPU_STRIPE;
 
 }  // namespace
@@ -234,10 +234,10 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   commands.fill(counters, 0);
   // PLOC++'s treelet restructuring, recorded behind its iterations (in each
   // batch: it does nothing until the list has one cluster left).
-  std::optional<Buffer> treelet_parents, treelet_visits, treelet_costs;
+  std::optional<Buffer> treelet_parents, treelet_visits, treelet_starts;
   auto record_treelets = [&] {
-    if (!treelet_costs) return;
-    // A stripe of leaves per lane on CPU drivers, which pay for every
+    if (!treelet_visits) return;
+    // A stripe of nodes per lane on CPU drivers, which pay for every
     // workgroup launched; one on GPUs.
     const std::uint32_t stripe = cpu_driver ? kTreeletCpuStripe : 1;
     const gpu::TreeletParams params{n, node_total - 1, config.ct, config.ci, config.max_leaf_size,
@@ -250,20 +250,22 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
     // made the restructuring 2-3x slower on lavapipe.
     const std::uint32_t treelet_workgroup = std::min(context.capabilities().subgroup_size, WBVH_TREELET_MAX_WORKGROUP);
     const std::uint32_t lanes_in_lockstep = cpu_driver && !options.treelet_barriers ? 1 : 0;
-    const auto gt = groups_for(context, (n + stripe - 1) / stripe, treelet_workgroup);
+    const auto gt = groups_for(context, (n + stripe - 1) / stripe, treelet_workgroup);  // at most n starts
     commands.fill(*treelet_visits, 0);
-    commands.dispatch(pipelines.get<gpu::TreeletParams>("bvh/treelet_parents", 3),
-                      {&nodes, &*treelet_parents, &*ploc_globals}, params, gi.x, gi.y);
+    commands.fill(*treelet_starts, 0);
+    commands.barrier();
+    commands.dispatch(pipelines.get<gpu::TreeletParams>("bvh/treelet_parents", 5),
+                      {&nodes, &*treelet_parents, &*ploc_globals, &collapse, &*treelet_starts}, params, gi.x, gi.y);
     commands.barrier();
     commands.dispatch(cache.get({"bvh/treelet", {treelet_workgroup, lanes_in_lockstep}, 6, sizeof(gpu::TreeletParams)}),
-                      {&nodes, &*treelet_parents, &*treelet_visits, &collapse, &*treelet_costs, &*ploc_globals},
+                      {&nodes, &*treelet_parents, &*treelet_visits, &collapse, &*ploc_globals, &*treelet_starts},
                       params, gt.x, gt.y);
     commands.barrier();
   };
   if (n > 1 && config.builder == Builder::kPloc && config.treelet_leaves >= 3) {
     treelet_parents.emplace(context, std::uint64_t(node_total) * 4, "treelet parents");
     treelet_visits.emplace(context, std::uint64_t(n - 1) * 4, "treelet visit counters");
-    treelet_costs.emplace(context, std::uint64_t(n - 1) * 4, "treelet costs");
+    treelet_starts.emplace(context, (std::uint64_t(n) + 1) * 4, "treelet walk starts");  // count, at most n nodes
   }
   if (n > 1 && config.builder == Builder::kLbvh) {
     Buffer parents(context, std::uint64_t(node_total) * 4, "parents");

@@ -17,15 +17,13 @@ constexpr std::uint32_t kSubsets = 1u << kLeaves;
 class TreeletOptimizer {
  public:
   TreeletOptimizer(BinaryBvh& bvh, std::uint32_t leaves, std::uint32_t min_triangles)
-      : bvh_(bvh), leaves_(leaves), min_triangles_(min_triangles), cost_(bvh.nodes.size(), 0.0f),
-        triangles_(bvh.nodes.size(), 1) {}
+      : bvh_(bvh), leaves_(leaves), min_triangles_(min_triangles), triangles_(bvh.nodes.size(), 1) {}
 
   void run() {
     // Children before parents: every node below the one restructured is final.
     for (std::uint32_t node : postorder(bvh_)) {
-      if (node < bvh_.leaf_count) continue;  // cost 0
+      if (node < bvh_.leaf_count) continue;
       const gpu::BinaryNode& b = bvh_.nodes[node];
-      cost_[node] = area(box(node)) + (cost_[b.left] + cost_[b.right]);
       triangles_[node] = triangles_[b.left] + triangles_[b.right];  // the same after restructuring below
       if (triangles_[node] >= min_triangles_) restructure(node);
     }
@@ -63,7 +61,7 @@ class TreeletOptimizer {
     const std::uint32_t full = (1u << k) - 1;
     std::array<float, kSubsets> best;
     std::array<std::uint32_t, kSubsets> split{};
-    for (std::uint32_t i = 0; i < k; ++i) best[1u << i] = cost_[entries[i]];
+    for (std::uint32_t i = 0; i < k; ++i) best[1u << i] = 0.0f;
     for (std::uint32_t s = 3; s <= full; ++s) {
       if ((s & (s - 1)) == 0) continue;
       // q holds the lowest entry of s; decreasing q, the first minimum.
@@ -81,7 +79,9 @@ class TreeletOptimizer {
       }
       best[s] = area(subset_box(entries, s)) + cheapest;
     }
-    if (!(best[full] < cost_[root])) return;
+    float built = 0.0f;  // the treelet's internal areas as it stands
+    for (std::uint32_t i = 0; i + 1 < k; ++i) built += area(box(internals[i]));
+    if (!(best[full] < built)) return;
 
     // Breadth-first from the root: (subset, node) pairs, children in order.
     std::array<std::pair<std::uint32_t, std::uint32_t>, kLeaves - 1> queue{{{full, root}}};
@@ -100,13 +100,11 @@ class TreeletOptimizer {
       }
       bvh_.nodes[node] = make_node(box(node), children[0], children[1]);
     }
-    // Boxes and costs bottom-up: the queue reversed has children first.
+    // Boxes bottom-up: the queue reversed has children first.
     for (std::uint32_t i = queued; i-- > 0;) {
       const std::uint32_t node = queue[i].second;
       const gpu::BinaryNode& b = bvh_.nodes[node];
-      const gpu::Aabb merged = box_union(box(b.left), box(b.right));
-      bvh_.nodes[node] = make_node(merged, b.left, b.right);
-      cost_[node] = area(merged) + (cost_[b.left] + cost_[b.right]);
+      bvh_.nodes[node] = make_node(box_union(box(b.left), box(b.right)), b.left, b.right);
     }
   }
 
@@ -119,7 +117,6 @@ class TreeletOptimizer {
 
   BinaryBvh& bvh_;
   std::uint32_t leaves_, min_triangles_;
-  std::vector<float> cost_;  // sum of the internal nodes' areas below and at each node
   std::vector<std::uint32_t> triangles_;  // below each node
 };
 
