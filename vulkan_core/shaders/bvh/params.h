@@ -106,18 +106,17 @@ struct LeafParams {
 // radius is their specialization constant WBVH_SPEC_PLOC_RADIUS.
 #define WBVH_PLOC_MAX_RADIUS 64u
 // PLOC++'s treelet restructuring (bvh/README.md; bvh/treelet.comp): entries
-// per treelet, at most 7 (a lane keeps a cost per subset of them).
+// per treelet, at most 7 (a subgroup keeps a cost per subset of them).
 #define WBVH_TREELET_MAX_LEAVES 7u
-#define WBVH_DEFAULT_TREELET_LEAVES 0u  // off: the paper's PLOC++ (7 costs 4-7x the build on lavapipe)
-#define WBVH_DEFAULT_TREELET_MIN_TRIANGLES 1u
+// Defaults: bvh/README.md, "Treelet restructuring" (the dragon's SAH within
+// 10% of binned SAH's at about 1.2x the unrestructured build's time).
+#define WBVH_DEFAULT_TREELET_LEAVES 7u
+#define WBVH_DEFAULT_TREELET_MIN_TRIANGLES 32u
 // A subgroup restructures one treelet at a time, its cost table (2^7 floats)
 // in shared memory; the workgroup is a subgroup of the device's default size,
 // at most WBVH_TREELET_MAX_WORKGROUP (16 KiB of tables, the least that Vulkan
 // guarantees).
 #define WBVH_TREELET_MAX_WORKGROUP 32u
-#ifndef WBVH_TREELET_CPU_STRIPE
-#define WBVH_TREELET_CPU_STRIPE 64u
-#endif
 struct PlocParams {
   uint count;  // N: the first list's clusters
   uint discovery_window, discovery_target;  // persistent only
@@ -133,7 +132,7 @@ struct TreeletParams {
   uint max_leaf_size;
   uint leaves;      // entries per treelet, 3..WBVH_TREELET_MAX_LEAVES
   uint min_triangles;  // treelets only at nodes with at least this many triangles below
-  uint stripe;      // treelet.comp: nodes per lane
+  uint stripe;      // treelet.comp: walks per lane
 };
 
 struct CollapseParams {

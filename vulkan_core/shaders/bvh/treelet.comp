@@ -2,12 +2,12 @@
 #extension GL_GOOGLE_include_directive : require
 #extension GL_EXT_control_flow_attributes : require
 // Treelet restructuring of the finished PLOC++ tree (bvh/README.md, after
-// step 3; Karras & Aila 2013): bottom-up, one invocation per leaf, the second
-// child to arrive at a node processes it (no waiting, as collapse.comp), so
-// every node below it is final. Each node's treelet of up to p.leaves
-// entries (at nodes of at least p.min_triangles triangles) gets the topology
-// of least area (dynamic programming over its subsets, by the whole
-// subgroup); the leaf-collapse values of the nodes it rewrites are
+// step 3; Karras & Aila 2013): bottom-up walks from the starts that
+// treelet_parents.comp listed, the second walk to arrive at a node processes
+// it (no waiting, as collapse.comp), so every node below it is final. Each
+// node's treelet of up to p.leaves entries gets the topology of least area
+// (dynamic programming over its subsets, by the whole subgroup); the boxes
+// and leaf-collapse values of the nodes it rewrites and walks are
 // recomputed, and PLOC++'s openable count corrected by the changes.
 #define WBVH_WORKGROUP_SPECIALIZED  // a subgroup (device_build.cpp)
 #extension GL_KHR_shader_subgroup_basic : require
@@ -57,7 +57,8 @@ void update(uint n) {
 }
 
 // Per subset of the treelet entries (bit i: entry i), its least cost: a
-// table per subgroup (the workgroup is meant to be one; room for one per lane).
+// table per subgroup (the workgroup is meant to be one; room for a subgroup
+// per invocation).
 shared float best_table[kSubsets * WBVH_WORKGROUP];
 float best(uint s) { return best_table[gl_SubgroupID * kSubsets + s]; }
 void set_best(uint s, float cost) { best_table[gl_SubgroupID * kSubsets + s] = cost; }

@@ -122,8 +122,8 @@ constexpr std::uint32_t kPlocBatch = 96;
 constexpr std::uint32_t kWidenBatch = 32;
 // Workgroups per CPU driver thread in the recorded loops' dispatches.
 constexpr std::uint32_t kCpuGroupsPerThread = 8;
-// Nodes per lane of the treelet restructuring on CPU drivers.
-constexpr std::uint32_t kTreeletCpuStripe = WBVH_TREELET_CPU_STRIPE;
+// Walks per lane of the treelet restructuring on CPU drivers.
+constexpr std::uint32_t kTreeletCpuStripe = 64;
 
 }  // namespace
 
@@ -237,7 +237,7 @@ DeviceBuildResult build_on_device(const Context& context, PipelineCache& cache,
   std::optional<Buffer> treelet_parents, treelet_visits, treelet_starts;
   auto record_treelets = [&] {
     if (!treelet_visits) return;
-    // A stripe of nodes per lane on CPU drivers, which pay for every
+    // A stripe of walks per lane on CPU drivers, which pay for every
     // workgroup launched; one on GPUs.
     const std::uint32_t stripe = cpu_driver ? kTreeletCpuStripe : 1;
     const gpu::TreeletParams params{n, node_total - 1, config.ct, config.ci, config.max_leaf_size,

@@ -19,9 +19,10 @@ struct BuildConfig {
   float ci = 2.0f;                  // SAH intersection cost c_i per triangle
   std::uint32_t ploc_radius = WBVH_DEFAULT_PLOC_RADIUS;  // PLOC++ search radius r
   std::uint32_t max_leaf_size = 15; // at most 15: the leaf reference has 4 count bits
-  // PLOC++ trees' treelet restructuring: entries per treelet, 3 to 7, or 0
-  // for none (the tree as PLOC++ built it, the paper's); only at the nodes
-  // with at least treelet_min_triangles triangles below them.
+  // PLOC++ trees' treelet restructuring (bvh/README.md): entries per treelet,
+  // 3 to 7, or 0 for none (the tree as PLOC++ built it, the paper's); only at
+  // the nodes with at least treelet_min_triangles triangles below them. The
+  // defaults, 7 from 32, keep the SAH within 10% of a binned SAH build's.
   std::uint32_t treelet_leaves = WBVH_DEFAULT_TREELET_LEAVES;
   std::uint32_t treelet_min_triangles = WBVH_DEFAULT_TREELET_MIN_TRIANGLES;
 
