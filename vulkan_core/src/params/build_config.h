@@ -10,7 +10,8 @@ namespace wbvh {
 enum class Builder { kPloc, kLbvh };
 inline constexpr EnumName<Builder> kBuilderNames[] = {{Builder::kPloc, "ploc"}, {Builder::kLbvh, "lbvh"}};
 
-// Parameters of one BVH build. Defaults are the paper's; the allowed values
+// Parameters of one BVH build. Defaults are the paper's (but for the treelet
+// restructuring, bvh/README.md); the allowed values
 // are in the parameter table (params/parameters.h).
 struct BuildConfig {
   Builder builder = Builder::kPloc;
