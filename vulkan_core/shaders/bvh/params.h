@@ -109,9 +109,9 @@ struct LeafParams {
 // per treelet, at most 7 (a subgroup keeps a cost per subset of them).
 #define WBVH_TREELET_MAX_LEAVES 7u
 // Defaults: bvh/README.md, "Treelet restructuring" (the dragon's SAH within
-// 10% of binned SAH's at about 1.2x the unrestructured build's time).
+// 10% of binned SAH's at 1.05-1.25x the unrestructured build's time).
 #define WBVH_DEFAULT_TREELET_LEAVES 7u
-#define WBVH_DEFAULT_TREELET_MIN_TRIANGLES 32u
+#define WBVH_DEFAULT_TREELET_MIN_TRIANGLES 64u
 // A subgroup restructures one treelet at a time, its cost table (2^7 floats)
 // in shared memory; the workgroup is a subgroup of the device's default size,
 // at most WBVH_TREELET_MAX_WORKGROUP (16 KiB of tables, the least that Vulkan

@@ -23,7 +23,7 @@ struct BuildConfig {
   // PLOC++ trees' treelet restructuring (bvh/README.md): entries per treelet,
   // 3 to 7, or 0 for none (the tree as PLOC++ built it, the paper's); only at
   // the nodes with at least treelet_min_triangles triangles below them. The
-  // defaults, 7 from 32, keep the SAH within 10% of a binned SAH build's.
+  // defaults, 7 from 64, keep the SAH within 10% of a binned SAH build's.
   std::uint32_t treelet_leaves = WBVH_DEFAULT_TREELET_LEAVES;
   std::uint32_t treelet_min_triangles = WBVH_DEFAULT_TREELET_MIN_TRIANGLES;
 
