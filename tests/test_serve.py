@@ -103,3 +103,26 @@ def test_a_bad_request_is_answered_with_a_clear_error_and_the_process_goes_on(wb
     assert "no timed sample" in replies[7]["error"]  # finish before any sample: nothing to report, still prepared
     assert "prepared already" in replies[9]["error"]
     assert replies[10]["document"]["trace"]["repeat"] == 1
+
+
+def test_renders_per_sample_given_at_prepare_fix_every_view_s_samples(wbvh, scene):
+    replies = serve(wbvh, [
+        {"request": "prepare", "run": "judged", "arguments": arguments(scene, "--arity", "4")},
+        {"request": "prepare", "run": "fixed", "arguments": arguments(scene, "--arity", "4"),
+         "renders_per_sample": [3, 2]},
+        {"request": "prepare", "run": "short", "arguments": arguments(scene, "--arity", "4"), "renders_per_sample": [3]},
+        {"request": "prepare", "run": "zero", "arguments": arguments(scene, "--arity", "4"),
+         "renders_per_sample": [0, 1]},
+        {"request": "sample", "run": "fixed"},
+        {"request": "finish", "run": "fixed"},
+        {"request": "quit"}])
+    judged, fixed, short, zero, sample, finished = replies
+    assert judged["ok"] and len(judged["renders_per_sample"]) == 2 and min(judged["renders_per_sample"]) >= 1
+    assert fixed["ok"] and fixed["renders_per_sample"] == [3, 2]
+    assert not short["ok"] and "1 renders per sample given for 2 views" in short["error"] and short["exit_code"] == 2
+    assert not zero["ok"] and "renders_per_sample" in zero["error"] and zero["exit_code"] == 2
+    assert [view["renders_per_sample"] for view in finished["document"]["trace"]["views"]] == [3, 2]
+    one_render = [view["primary"]["rays"] // view["renders_per_sample"] for view in finished["document"]["trace"]["views"]]
+    assert [view["primary"]["rays"] for view in finished["document"]["trace"]["views"]] == [3 * one_render[0],
+                                                                                           2 * one_render[1]]
+    assert sample["ok"]

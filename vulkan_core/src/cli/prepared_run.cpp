@@ -194,8 +194,20 @@ PreparedRun::PreparedRun(RunResources& resources, RunInputs inputs)
   const RenderCheck check = [config](const RenderResult& result, const RenderSummary& summary, const View& view) {
     check_render(result, summary, view, config);
   };
-  for (const View& view : views_)
-    samplers_.emplace_back(render, check, view, config.bounces, t.timing, t.min_sample_ms);
+  const std::vector<std::uint32_t>& renders = inputs_.renders_per_sample;
+  if (!renders.empty() && renders.size() != views_.size())
+    throw Error(std::to_string(renders.size()) + " renders per sample given for " + std::to_string(views_.size()) +
+                    " views (one per view)",
+                ExitCode::kUsage);
+  for (std::size_t v = 0; v < views_.size(); ++v)
+    samplers_.emplace_back(render, check, views_[v], config.bounces, t.timing, t.min_sample_ms,
+                           renders.empty() ? std::nullopt : std::optional<std::uint32_t>(renders[v]));
+}
+
+std::vector<std::uint32_t> PreparedRun::renders_per_sample() const {
+  std::vector<std::uint32_t> renders;
+  for (const ViewSampler& sampler : samplers_) renders.push_back(sampler.renders_per_sample());
+  return renders;
 }
 
 PreparedRun::~PreparedRun() = default;

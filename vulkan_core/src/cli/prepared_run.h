@@ -28,6 +28,9 @@ namespace wbvh::cli {
 struct RunInputs {
   std::string scene, views, image, image_dir;
   RunParameters parameters;
+  // Renders per sample, one per view (`wbvh serve`'s prepare, so that one run
+  // prepared in several processes renders alike); empty: each view's probe judges.
+  std::vector<std::uint32_t> renders_per_sample;
 };
 
 // What the runs of one process share, made on first use and kept: the device
@@ -72,6 +75,7 @@ class PreparedRun {
   // One timed sample of every view, in view order.
   RunSample sample();
   std::size_t samples() const { return interference_.size(); }
+  std::vector<std::uint32_t> renders_per_sample() const;
   // Counters, images and the document `wbvh run --json` prints (without its
   // schema_version), over every sample taken.
   nlohmann::ordered_json finish();

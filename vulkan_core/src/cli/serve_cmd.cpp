@@ -3,7 +3,8 @@
 // of the runs it compares (docs/measurement.md, "Interleaved rounds"). The
 // device, the meshes, the built BVHs and the pipelines stay cached between
 // runs (cli/prepared_run.h). Requests (docs/json.md, "wbvh serve"):
-//   {"request": "prepare", "run": ID, "arguments": [the flags of `wbvh run`]}
+//   {"request": "prepare", "run": ID, "arguments": [the flags of `wbvh run`],
+//    "renders_per_sample": [N per view, optional]} -> {"ok": true, "run": ID, "renders_per_sample": [...]}
 //   {"request": "sample", "run": ID}   -> {"ok": true, "run": ID, "sample": {...}}
 //   {"request": "finish", "run": ID}   -> {"ok": true, "run": ID, "document": what `wbvh run --json` prints}
 //   {"request": "quit"}
@@ -49,6 +50,15 @@ RunInputs parse_arguments(const nlohmann::json& arguments) {
   return inputs;
 }
 
+std::vector<std::uint32_t> parse_renders(const nlohmann::json& renders) {
+  if (!renders.is_array() || !std::all_of(renders.begin(), renders.end(), [](const auto& n) {
+        return n.is_number_unsigned() && n.template get<std::uint64_t>() >= 1 && n.template get<std::uint64_t>() <= 1u << 16;
+      }))
+    throw Error("prepare: \"renders_per_sample\" must be a list of integers from 1 to 65536, one per view",
+                ExitCode::kUsage);
+  return renders.get<std::vector<std::uint32_t>>();
+}
+
 // Answers one request line; returns false on quit.
 bool answer(const std::string& line, RunResources& resources, std::map<std::string, std::unique_ptr<PreparedRun>>& runs) {
   nlohmann::json request;
@@ -65,8 +75,9 @@ bool answer(const std::string& line, RunResources& resources, std::map<std::stri
     if (kind == "prepare") {
       if (runs.count(id)) throw Error("run \"" + id + "\" is prepared already", ExitCode::kUsage);
       RunInputs inputs = parse_arguments(request.value("arguments", nlohmann::json::array()));
-      runs[id] = std::make_unique<PreparedRun>(resources, std::move(inputs));
-      reply({{"ok", true}, {"run", id}});
+      inputs.renders_per_sample = parse_renders(request.value("renders_per_sample", nlohmann::json::array()));
+      const auto& prepared = runs[id] = std::make_unique<PreparedRun>(resources, std::move(inputs));
+      reply({{"ok", true}, {"run", id}, {"renders_per_sample", prepared->renders_per_sample()}});
       return true;
     }
     const auto found = runs.find(id);

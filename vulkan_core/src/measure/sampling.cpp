@@ -5,7 +5,7 @@
 namespace wbvh {
 
 ViewSampler::ViewSampler(RenderFunction render, RenderCheck check, View view, std::uint32_t bounces,
-                         TimingSource timing, std::uint32_t min_sample_ms)
+                         TimingSource timing, std::uint32_t min_sample_ms, std::optional<std::uint32_t> renders)
     : render_(std::move(render)), check_(std::move(check)), view_(std::move(view)), bounces_(bounces),
       timing_(timing) {
   // A sample renders the view as often as it takes to last min_sample_ms,
@@ -13,7 +13,7 @@ ViewSampler::ViewSampler(RenderFunction render, RenderCheck check, View view, st
   const RenderResult probe = render_(view_, 0);
   const RenderSummary probed = summarize(probe, bounces_, timing_);
   check_(probe, probed, view_);
-  renders_ = wbvh::renders_per_sample(probed, min_sample_ms);
+  renders_ = renders ? *renders : wbvh::renders_per_sample(probed, min_sample_ms);
 }
 
 RenderSummary ViewSampler::sample() {

@@ -1,6 +1,7 @@
 #pragma once
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <vector>
 
 #include "measure/ray_timing.h"
@@ -15,13 +16,14 @@ using RenderFunction = std::function<RenderResult(const View& view, std::uint32_
 using RenderCheck = std::function<void(const RenderResult&, const RenderSummary&, const View&)>;
 
 // The timed samples of one view (docs/measurement.md): on construction one
-// untimed render judges how many renders make a sample last `min_sample_ms`;
-// each sample() then renders the view that many times, every render checked.
-// Samples of several views (and of several runs) may interleave.
+// untimed render judges how many renders make a sample last `min_sample_ms`
+// (unless `renders` fixes it: the same run prepared in several processes
+// renders alike); each sample() then renders the view that many times, every
+// render checked. Samples of several views (and of several runs) may interleave.
 class ViewSampler {
  public:
   ViewSampler(RenderFunction render, RenderCheck check, View view, std::uint32_t bounces, TimingSource timing,
-              std::uint32_t min_sample_ms);
+              std::uint32_t min_sample_ms, std::optional<std::uint32_t> renders = std::nullopt);
   RenderSummary sample();
 
   const View& view() const { return view_; }
