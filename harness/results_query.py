@@ -303,17 +303,22 @@ def sample_mrps(rows: pd.DataFrame) -> np.ndarray:
 # the round of each of its samples. Absent or empty: not interleaved (older results, `interleave: false`).
 ROUNDS = "rounds"  # the run document's block (harness.rounds), flattened as rounds_* columns
 ROUND_SET, ROUND_INDICES = f"{ROUNDS}_round_set", f"{ROUNDS}_rounds"
+ROUND_PROCESSES = f"{ROUNDS}_processes"  # the serve process of each sample (absent: results from before, one process)
 
 
-def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int]] | None:
-    """A run's round set and the round of each sample; None when it was not interleaved."""
+def rounds_of(rows: pd.DataFrame) -> tuple[str, list[int], list[int]] | None:
+    """A run's round set, the round of each sample and the serve process of each; None
+    when it was not interleaved."""
     if ROUND_SET not in rows.columns:
         return None
     first = rows.iloc[0]
     round_set, indices = first[ROUND_SET], first[ROUND_INDICES]
     if not isinstance(round_set, str) or indices is None:
         return None
-    return round_set, [int(i) for i in indices]
+    processes = first[ROUND_PROCESSES] if ROUND_PROCESSES in rows.columns else None
+    if not isinstance(processes, (list, np.ndarray)) or len(processes) != len(indices):
+        processes = [0] * len(indices)
+    return round_set, [int(i) for i in indices], [int(p) for p in processes]
 
 
 def run_ratio(run: pd.DataFrame, base: pd.DataFrame, interval: bool = True) -> Ratio:
@@ -325,10 +330,11 @@ def run_ratio(run: pd.DataFrame, base: pd.DataFrame, interval: bool = True) -> R
     if mine is not None and theirs is not None and mine[0] == theirs[0]:
         top = dict(zip(mine[1], sample_mrps(run)))
         bottom = dict(zip(theirs[1], sample_mrps(base)))
+        process_of = dict(zip(mine[1], mine[2]))
         shared = sorted(set(top) & set(bottom))
         top_values, bottom_values = [top[r] for r in shared], [bottom[r] for r in shared]
         if interval:
-            return paired_ratio(top_values, bottom_values)
+            return paired_ratio(top_values, bottom_values, [process_of[r] for r in shared])
         ratios = np.asarray(top_values) / np.asarray(bottom_values)
         ratios = ratios[np.isfinite(ratios)]
         value = float(np.median(ratios)) if ratios.size else float("nan")

@@ -34,27 +34,31 @@ import numpy as np
 from harness import machine_state
 from harness.core_output import RAY_KINDS
 from harness.core_parameters import wbvh_flags
+from harness.merged_document import ProcessesDisagree, merged_document
 from harness.results_query import CORE_BACKEND, CPU_BACKEND, PAPER_REFERENCE_METHOD, ROUNDS
 from harness.runner import (EXIT_CODE_NAMES, EXIT_UNSUPPORTED, STDERR_TAIL_CHARS, Outcome, Status, Task,
                             _die_with_parent, _kill_group, device_flags, verify_agreement)
-from harness.stats import paired_ratio, summarize
+from harness.stats import median_interval, paired_ratio
 
 
 
 @dataclass(frozen=True)
 class RoundPolicy:
-    """When a round set stops: at least min_rounds rounds (None: the runs' repetitions),
-    then until every ratio's 95% interval has a half-width of at most precision, or
-    budget_s seconds of rounds beyond the minimum are spent."""
+    """When a round set stops: at least min_rounds rounds (None: the runs' repetitions, and
+    at least one per process), then until every ratio's 95% interval has a half-width of
+    at most precision, or budget_s seconds of rounds beyond the minimum are spent; the
+    runs are prepared in `processes` serve processes, round r sampled in process r mod
+    processes."""
 
     precision: float
     budget_s: float
     seed: int
     min_rounds: int | None = None
+    processes: int = 1
 
     @classmethod
     def of(cls, config: Any) -> "RoundPolicy":
-        return cls(config.precision, config.round_budget_s, config.round_seed)
+        return cls(config.precision, config.round_budget_s, config.round_seed, processes=config.round_processes)
 
 
 def round_order(count: int, round_index: int, seed: int) -> list[int]:
@@ -82,18 +86,19 @@ def compared_pairs(tasks: Sequence[Task]) -> list[tuple[int, int]]:
     return pairs
 
 
-def reached_half_widths(mrps: dict[int, dict[str, list[float]]],
-                        pairs: Sequence[tuple[int, int]]) -> dict[int, float]:
+def reached_half_widths(mrps: dict[int, dict[str, list[float]]], pairs: Sequence[tuple[int, int]],
+                        processes: Sequence[int] | None = None) -> dict[int, float]:
     """Per run, the widest relative half-width of the 95% intervals of the ratios it is
     the numerator of (0 where it is none's), over both ray kinds; nan while a ratio has
-    no interval."""
+    no interval. processes: the serve process of each round (the runs' samples are of
+    the same rounds), resampled as clusters (stats.paired_ratio)."""
     widths = {index: 0.0 for index in mrps}
     for numerator, denominator in pairs:
         for kind in RAY_KINDS:
             top, bottom = mrps[numerator][kind], mrps[denominator][kind]
             if not any(np.isfinite(top)) or not any(np.isfinite(bottom)):
                 continue  # a ray kind the runs do not trace (no bounces)
-            width = paired_ratio(top, bottom).half_width
+            width = paired_ratio(top, bottom, processes).half_width
             widths[numerator] = max(widths[numerator], width) if np.isfinite(width) else float("nan")
             widths[numerator] = float(widths[numerator])
     return widths
@@ -120,17 +125,21 @@ def drift_free_samples(samples: Sequence[Sequence[float]], rounds: Sequence[Sequ
 
 def own_half_widths(members: Sequence["_Member"]) -> list[dict[str, float | None]]:
     """Per run and ray kind, the relative half-width of the 95% interval of the median of
-    its drift-free samples (drift_free_samples): how well the round set knows the run's
-    own speed, the figure its instability is judged by (docs/measurement.md); None for a
-    ray kind it did not time."""
+    its drift-free samples (drift_free_samples; the serve processes resampled as clusters,
+    stats.median_interval): how well the round set knows the run's own speed, the figure
+    its instability is judged by (docs/measurement.md); None for a ray kind it did not time."""
     widths: list[dict[str, float | None]] = [{} for _ in members]
     rounds = [m.rounds for m in members]
     for kind in RAY_KINDS:
         for i, values in enumerate(drift_free_samples([m.mrps[kind] for m in members], rounds)):
-            finite = values[np.isfinite(values)]
-            summary = summarize(finite) if finite.size else None
-            widths[i][kind] = (float((summary.ci_high - summary.ci_low) / 2 / summary.median)
-                               if summary is not None and summary.median > 0 else None)
+            finite = np.isfinite(values)
+            if not finite.any():
+                widths[i][kind] = None
+                continue
+            processes = np.asarray(members[i].processes)[finite]
+            median = float(np.median(values[finite]))
+            low, high = median_interval(values[finite], processes)
+            widths[i][kind] = float((high - low) / 2 / median) if median > 0 else None
     return widths
 
 
@@ -234,28 +243,43 @@ def _now() -> str:
 
 @dataclass
 class _Member:
-    index: int  # in the round set's tasks (its run's id in the serve process)
+    index: int  # in the round set's tasks
     task: Task
+    run_id: str  # its run's id in the serve processes
     mrps: dict[str, list[float]] = field(default_factory=lambda: {kind: [] for kind in RAY_KINDS})
     rounds: list[int] = field(default_factory=list)
     positions: list[int] = field(default_factory=list)
+    processes: list[int] = field(default_factory=list)  # the serve process of each sample
 
 
 class ServePool:
-    """The serve processes of a sweep, one per device selector and time limit, started on
-    first use and started again after one died; their caches (scenes, BVHs, pipelines)
-    serve every round set of the sweep."""
+    """The serve processes of a sweep: per device selector and time limit, as many as a
+    round set asks for (numbered from 0), each started on first use and started again
+    after it died; their caches (scenes, BVHs, pipelines) serve every round set of the
+    sweep."""
 
     def __init__(self, wbvh: Path):
         self.wbvh = wbvh
-        self.processes: dict[tuple[str, str, float], ServeProcess] = {}
+        self.processes: dict[tuple[str, str, float, int], ServeProcess] = {}
 
-    def get(self, task: Task) -> ServeProcess:
-        key = (str(task.run.device), str(task.run.device_type), float(task.run.timeout_s))
-        process = self.processes.get(key)
-        if process is None or not process.alive:
-            process = self.processes[key] = ServeProcess(self.wbvh, device_flags(task.run), task.run.timeout_s)
-        return process
+    @staticmethod
+    def _key(task: Task, process: int) -> tuple[str, str, float, int]:
+        return str(task.run.device), str(task.run.device_type), float(task.run.timeout_s), process
+
+    def get(self, task: Task, process: int = 0) -> ServeProcess:
+        key = self._key(task, process)
+        serve = self.processes.get(key)
+        if serve is None or not serve.alive:
+            serve = self.processes[key] = ServeProcess(self.wbvh, device_flags(task.run), task.run.timeout_s)
+        return serve
+
+    def end_others(self, task: Task, count: int) -> None:
+        """Ends the task's device's processes 0..count-1 (after one of them died: the
+        round set's runs in the others are measured again from scratch)."""
+        for process in range(count):
+            serve = self.processes.pop(self._key(task, process), None)
+            if serve is not None:
+                serve.close()
 
     def close(self) -> None:
         for process in self.processes.values():
@@ -269,43 +293,73 @@ class ServePool:
 
 def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -> Iterator[Outcome]:
     """Outcomes of the tasks (runs of one scene on one device) measured in rounds: the
-    failed ones as they fail, the done ones when the round set finished."""
+    failed ones as they fail, the done ones when the round set finished. Each run is
+    prepared in every one of the policy's processes (the first judges its renders per
+    sample, the others take them); round r samples every run in process r mod processes,
+    and a run's document is its processes' documents merged (harness.merged_document)."""
     tasks = list(tasks)
     if not tasks:
         return
+    count = policy.processes
     started = time.monotonic(), _now()
     before = machine_state.record()
+    attempt = round_set_id(tasks)  # the runs' ids: a round set measured again after a death prepares anew
     members: list[_Member] = []
+
+    def drop(member: _Member, processes: Iterable[int]) -> None:
+        for process in processes:
+            try:
+                pool.get(member.task, process).request({"request": "drop", "run": member.run_id},
+                                                       member.task.run.timeout_s)
+            except ServeFailed:
+                pass  # a process that cannot drop it has ended (with its runs)
+
+    def again(remaining: list[Task]) -> Iterator[Outcome]:
+        """After a serve process died: every process of the round set ended, the
+        remaining runs measured again."""
+        pool.end_others(tasks[0], count)
+        yield from run_round_set(pool, remaining, policy)
+
     for index, task in enumerate(tasks):
-        try:
-            pool.get(task).request({"request": "prepare", "run": str(index), "arguments": prepare_arguments(task)},
-                                   task.run.timeout_s)
-            members.append(_Member(index, task))
-        except ServeFailed as failure:
-            yield _failed(task, failure, started)
-            if failure.died:  # the others prepared so far are gone with it
-                yield from run_round_set(pool, [m.task for m in members] + tasks[index + 1:], policy)
-                return
-    min_rounds = policy.min_rounds or max((m.task.run.repetitions for m in members), default=1)
+        member = _Member(index, task, f"{attempt}:{index}")
+        renders = None
+        for process in range(count):
+            request = {"request": "prepare", "run": member.run_id, "arguments": prepare_arguments(task)}
+            if renders is not None:
+                request["renders_per_sample"] = renders
+            try:
+                renders = pool.get(task, process).request(request, task.run.timeout_s)["renders_per_sample"]
+            except ServeFailed as failure:
+                yield _failed(task, failure, started)
+                if failure.died:  # the others prepared so far are measured again
+                    yield from again([m.task for m in members] + tasks[index + 1:])
+                    return
+                drop(member, range(process))
+                break
+        else:
+            members.append(member)
+    min_rounds = max(policy.min_rounds or max((m.task.run.repetitions for m in members), default=1), count)
     pairs = compared_pairs([m.task for m in members])
     orders: list[list[int]] = []
     widths: dict[int, float] = {}
     minimum_reached_at: float | None = None
     round_index = 0
     while members:
+        process = round_index % count
         order = round_order(len(members), round_index, policy.seed)
         orders.append([members[i].index for i in order])
         dropped = []
         for position, i in enumerate(order):
             member = members[i]
             try:
-                reply = pool.get(member.task).request({"request": "sample", "run": str(member.index)},
-                                                      member.task.run.timeout_s)
+                reply = pool.get(member.task, process).request({"request": "sample", "run": member.run_id},
+                                                               member.task.run.timeout_s)
             except ServeFailed as failure:
                 yield _failed(member.task, failure, started)
                 if failure.died:  # the others' samples are gone with the process: measured again
-                    yield from run_round_set(pool, [m.task for m in members if m is not member], policy)
+                    yield from again([m.task for m in members if m is not member])
                     return
+                drop(member, (p for p in range(count) if p != process))
                 dropped.append(member)
                 continue
             sample = reply["sample"]
@@ -314,13 +368,15 @@ def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -
                 member.mrps[kind].append(rays / (ms * 1e3) if ms else float("nan"))
             member.rounds.append(round_index)
             member.positions.append(position)
+            member.processes.append(process)
         if dropped:  # its ratios go with it; the others' rounds stay paired
             members = [m for m in members if m not in dropped]
             pairs = compared_pairs([m.task for m in members])
         round_index += 1
         if round_index == min_rounds:
             minimum_reached_at = time.monotonic()
-        widths = reached_half_widths({i: m.mrps for i, m in enumerate(members)}, pairs)
+        widths = reached_half_widths({i: m.mrps for i, m in enumerate(members)}, pairs,
+                                     [r % count for r in range(round_index)])
         beyond = 0.0 if minimum_reached_at is None else time.monotonic() - minimum_reached_at
         if should_stop(round_index, min_rounds, widths, policy.precision, beyond, policy.budget_s):
             break
@@ -329,17 +385,27 @@ def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -
     own_widths = own_half_widths(members)
     for i, member in enumerate(members):
         task = member.task
+        documents, rounds_of_documents = [], []
         try:
-            reply = pool.get(task).request({"request": "finish", "run": str(member.index)}, task.run.timeout_s)
+            for process in range(count):
+                reply = pool.get(task, process).request({"request": "finish", "run": member.run_id}, task.run.timeout_s)
+                documents.append(reply["document"])
+                rounds_of_documents.append([r for r, p in zip(member.rounds, member.processes) if p == process])
         except ServeFailed as failure:
             yield _failed(task, failure, started)
+            drop(member, range(process + 1, count))
             continue
-        document = reply["document"]
+        try:
+            document = merged_document(documents, rounds_of_documents)
+        except ProcessesDisagree as disagreement:
+            yield _outcome(task, Status.FAILED, 0, f"serve processes: {disagreement}", "", None, started)
+            continue
         document[machine_state.MACHINE] = {"before": before, "after": after}
         width = widths.get(i, float("nan"))
         document[ROUNDS] = {
             "round_set": round_set_id(tasks), "members": [t.run.run_key for t in tasks], "seed": policy.seed,
-            "rounds": member.rounds, "positions": member.positions, "orders": orders,
+            "rounds": member.rounds, "positions": member.positions, "processes": member.processes,
+            "process_count": count, "orders": orders,
             "reference": members[reference[i]].task.run.run_key if i in reference else None,
             "precision": policy.precision, "budget_s": policy.budget_s, "min_rounds": min_rounds,
             "half_width": width if np.isfinite(width) else None,

@@ -97,26 +97,54 @@ class Ratio:
         return bool(self.low <= value <= self.high)
 
 
-def paired_ratio(samples: Sequence[float], reference: Sequence[float]) -> Ratio:
+def median_interval(values: Sequence[float], clusters: Sequence[int] | None = None) -> tuple[float, float]:
+    """A percentile-bootstrap 95% interval of the median of values. With clusters (the
+    serve process each value was measured in: harness.rounds), a two-stage bootstrap:
+    the clusters resampled, then the values within each cluster drawn, so that the
+    interval also covers how much the processes differ (docs/measurement.md,
+    "Per-process offsets"); one cluster, or none: the values resampled."""
+    values = np.asarray(values, dtype=np.float64)
+    rng = np.random.Generator(np.random.PCG64(BOOTSTRAP_SEED))
+    tail = (1 - CONFIDENCE) / 2 * 100
+    labels = np.unique(clusters) if clusters is not None else np.empty(0)
+    if labels.size < 2:
+        resampled = np.median(rng.choice(values, size=(BOOTSTRAP_RESAMPLES, values.size)), axis=1)
+    else:
+        groups = [values[np.asarray(clusters) == label] for label in labels]
+        sizes = np.array([group.size for group in groups])
+        padded = np.full((len(groups), sizes.max()), np.nan)
+        for row, group in enumerate(groups):
+            padded[row, :group.size] = group
+        chosen = rng.integers(0, len(groups), size=(BOOTSTRAP_RESAMPLES, len(groups)))
+        # Within a chosen cluster, its own number of draws (the rest of its row left out as nan).
+        draws = (rng.random((BOOTSTRAP_RESAMPLES, len(groups), sizes.max())) * sizes[chosen][..., None]).astype(np.int64)
+        picked = padded[chosen[..., None], draws]
+        picked[np.arange(sizes.max()) >= sizes[chosen][..., None]] = np.nan
+        resampled = np.nanmedian(picked.reshape(BOOTSTRAP_RESAMPLES, -1), axis=1)
+    low, high = np.percentile(resampled, [tail, 100 - tail])
+    return float(low), float(high)
+
+
+def paired_ratio(samples: Sequence[float], reference: Sequence[float], clusters: Sequence[int] | None = None) -> Ratio:
     """The median over rounds of samples[i] / reference[i] (both taken in round i, so
     that interference of that round falls on both), with a percentile-bootstrap 95%
-    interval resampling whole rounds; rounds where either is not a finite number are left
-    out."""
+    interval resampling whole rounds (within clusters: the serve process of each round,
+    median_interval); rounds where either is not a finite number are left out."""
     values, base = np.asarray(samples, dtype=np.float64), np.asarray(reference, dtype=np.float64)
     if values.shape != base.shape:
         raise ValueError(f"paired samples of different lengths ({values.size} and {base.size})")
+    if clusters is not None and len(clusters) != values.size:
+        raise ValueError(f"{len(clusters)} clusters for {values.size} paired samples")
     ratios = values / base
-    ratios = ratios[np.isfinite(ratios)]
+    finite = np.isfinite(ratios)
+    ratios = ratios[finite]
     nan = float("nan")
     if ratios.size == 0:
         return Ratio(nan, nan, nan, True, 0)
     median = float(np.median(ratios))
     if ratios.size == 1:
         return Ratio(median, median, median, True, 1)
-    rng = np.random.Generator(np.random.PCG64(BOOTSTRAP_SEED))
-    resampled = np.median(rng.choice(ratios, size=(BOOTSTRAP_RESAMPLES, ratios.size)), axis=1)
-    tail = (1 - CONFIDENCE) / 2 * 100
-    low, high = (float(x) for x in np.percentile(resampled, [tail, 100 - tail]))
+    low, high = median_interval(ratios, None if clusters is None else np.asarray(clusters)[finite])
     return Ratio(median, low, high, True, int(ratios.size))
 
 

@@ -73,8 +73,12 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
                       "workgroup": [int(x) for x in args.workgroup.split("x")], "stack_size": int(args.stack_size),
                       "spp": int(args.spp), "bounces": int(args.bounces),
                       "resolution": [int(x) for x in args.resolution.split("x")],
-                      "views": [{"view": v, "primary": kind(1.0 + arity / 10), "secondary": kind(2.0 + arity / 10)}
-                                for v in views],
+                      "views": [{"view": v, "renders_per_sample": 1, "total_ms": [5.0] * repeat, "primary": kind(1.0 + arity / 10),
+                                 "secondary": kind(2.0 + arity / 10)} for v in views],
+                      "repeat": repeat,
+                      "primary": {"rays": 4096 * len(views), "mrps_per_repeat": [1.0] * repeat},
+                      "secondary": {"rays": 4096 * len(views), "mrps_per_repeat": [1.0] * repeat},
+                      "images_identical_across_repeats": True,
                       "rays_issued": 8192 * len(views) * repeat, "rays_finished": 8192 * len(views) * repeat,
                       "counters": {"primary": {"nodes_visited": 10, "boxes_tested": 40, "triangles_tested": 20},
                                    "secondary": {"nodes_visited": 30, "boxes_tested": 90, "triangles_tested": 50}}},
@@ -109,19 +113,28 @@ FAKE_WBVH_SOURCE = textwrap.dedent('''
             if request["request"] == "prepare":
                 run_args = parser.parse_args([*request["arguments"], "run"])
                 run_args.device, run_args.device_type, run_args.timeout_s = args.device, args.device_type, args.timeout_s
-                with open(here / "calls.jsonl", "a") as log:
-                    call = sum(1 for _ in open(here / "calls.jsonl")) + 1 if (here / "calls.jsonl").exists() else 1
+                # A run prepared again in another process of its round set (given the first's
+                # renders per sample) is a replica, logged apart: calls are the runs.
+                replica = "renders_per_sample" in request
+                log_file = here / ("replicas.jsonl" if replica else "calls.jsonl")
+                with open(log_file, "a") as log:
+                    call = sum(1 for _ in open(log_file)) + 1 if log_file.exists() else 1
                     log.write(json.dumps({"call": call, "pid": os.getpid(), **vars(run_args)}) + "\\n")
+                call = None if replica else call
                 code = plan.get("exit_by_arity", {}).get(run_args.arity)
                 if code is not None:
                     print(json.dumps({"ok": False, "run": run_id, "exit_code": code,
                                       "error": f"arity {run_args.arity} refused by the plan"}), flush=True)
                     continue
                 prepared[run_id] = {"args": run_args, "call": call, "samples": 0}
+                renders = request.get("renders_per_sample") or [1] * len(json.loads(pathlib.Path(run_args.views).read_text())["views"])
+                print(json.dumps({"ok": True, "run": run_id, "renders_per_sample": renders}), flush=True)
+            elif request["request"] == "drop":
+                prepared.pop(run_id)
                 print(json.dumps({"ok": True, "run": run_id}), flush=True)
             elif request["request"] == "sample":
                 run = prepared[run_id]
-                if plan.get("hang_on_call") == run["call"] or plan.get("hang"):
+                if (run["call"] is not None and plan.get("hang_on_call") == run["call"]) or plan.get("hang"):
                     time.sleep(3600)
                 run["samples"] += 1
                 arity = int(run["args"].arity)
@@ -182,9 +195,11 @@ class FakeWbvh:
         {} behaves."""
         (self.path.parent / "plan.json").write_text(json.dumps(plan))
 
-    def calls(self) -> list[dict]:
-        log = self.path.parent / "calls.jsonl"
-        return [json.loads(line) for line in log.read_text().splitlines()] if log.exists() else []
+    def calls(self, log: str = "calls") -> list[dict]:
+        """The runs asked for (log="replicas": their preparations in the other serve
+        processes of their round sets)."""
+        file = self.path.parent / f"{log}.jsonl"
+        return [json.loads(line) for line in file.read_text().splitlines()] if file.exists() else []
 
 
 @pytest.fixture

@@ -95,7 +95,9 @@ def test_an_interleaved_dask_sweep_measures_a_round_set_on_one_worker(wbvh, tmp_
     runs = dask.drop_duplicates("run_key")
     assert len(runs) == 5 and runs["rounds_round_set"].nunique() == 1  # one scene: one round set, one task
     assert runs["host"].nunique() == 1
-    assert all(list(rounds) == [0, 1] for rounds in runs["rounds_rounds"])  # the 2 repetitions, as rounds
+    # The 2 repetitions as rounds, and at least one round in each of the 3 serve processes.
+    assert all(list(rounds) == [0, 1, 2] for rounds in runs["rounds_rounds"])
+    assert all(list(processes) == [0, 1, 2] for processes in runs["rounds_processes"])
     binary = runs.loc[runs["method"] == "Binary", "run_key"].item()
     assert set(runs.loc[runs["method"] != "Binary", "rounds_reference"]) == {binary}
     assert runs["rounds_own_half_width_primary"].notna().all()

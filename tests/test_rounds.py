@@ -88,9 +88,10 @@ def test_own_half_widths_shrink_with_rounds_and_grow_with_a_runs_own_scatter():
         drift = rng.uniform(0.6, 1.4, rounds)
         out = []
         for i, own in enumerate((0.01,) * 6 + (scatter,)):  # the median level of six steady runs
-            member = _Member(i, None)
+            member = _Member(i, None, str(i))
             member.mrps = {"primary": list(10 * drift * rng.normal(1, own, rounds)), "secondary": [np.nan] * rounds}
             member.rounds = list(range(rounds))
+            member.processes = [0] * rounds
             out.append(member)
         return out
 

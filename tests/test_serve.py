@@ -92,9 +92,11 @@ def test_a_bad_request_is_answered_with_a_clear_error_and_the_process_goes_on(wb
         {"request": "sample", "run": "c"},
         {"request": "prepare", "run": "c", "arguments": arguments(scene, "--arity", "2")},
         {"request": "finish", "run": "c"},
+        {"request": "drop", "run": "c"},
+        {"request": "sample", "run": "c"},
         {"request": "quit"}])
     assert [reply["ok"] for reply in replies] == [False, False, False, False, False, False, True, False, True, False,
-                                                  True]
+                                                  True, True, False]
     assert "--arity" in replies[0]["error"] and replies[0]["exit_code"] == 1
     assert "--scene is required" in replies[1]["error"] and replies[1]["exit_code"] == 2
     assert "request" in replies[2]["error"]
@@ -103,6 +105,7 @@ def test_a_bad_request_is_answered_with_a_clear_error_and_the_process_goes_on(wb
     assert "no timed sample" in replies[7]["error"]  # finish before any sample: nothing to report, still prepared
     assert "prepared already" in replies[9]["error"]
     assert replies[10]["document"]["trace"]["repeat"] == 1
+    assert "no prepared run \"c\"" in replies[12]["error"]  # dropped: gone
 
 
 def test_renders_per_sample_given_at_prepare_fix_every_view_s_samples(wbvh, scene):

@@ -324,6 +324,11 @@ class Config(BaseModel):
     precision: Annotated[float, Field(gt=0, lt=1)] = 0.03
     round_budget_s: Annotated[float, Field(ge=0)] = 15.0
     round_seed: Annotated[int, Field(ge=0)] = 0
+    # The serve processes a round set's runs are each prepared in, round r sampled in process
+    # r mod round_processes: a run's speed carries an offset of its process (compiled code,
+    # memory layout) that rounds in one process cannot average out (docs/measurement.md,
+    # "Per-process offsets"); the ratios' intervals resample the processes.
+    round_processes: Annotated[int, Field(ge=1, le=16)] = 3
     verify: bool = False  # also check each run's hits against Embree (`wbvh verify`): column verify_passed
     defaults: MethodOverrides = MethodOverrides()  # type: ignore[valid-type]
     methods: Annotated[dict[str, MethodOverrides], Field(min_length=1)]  # type: ignore[valid-type]

@@ -7,6 +7,7 @@
 //    "renders_per_sample": [N per view, optional]} -> {"ok": true, "run": ID, "renders_per_sample": [...]}
 //   {"request": "sample", "run": ID}   -> {"ok": true, "run": ID, "sample": {...}}
 //   {"request": "finish", "run": ID}   -> {"ok": true, "run": ID, "document": what `wbvh run --json` prints}
+//   {"request": "drop", "run": ID}     -> {"ok": true, "run": ID} (the run is gone, unreported)
 //   {"request": "quit"}
 // A failed request answers {"ok": false, "run": ID, "error": TEXT, "exit_code": N}
 // with the code `wbvh run` would exit with; a run whose prepare or sample
@@ -81,10 +82,13 @@ bool answer(const std::string& line, RunResources& resources, std::map<std::stri
       return true;
     }
     const auto found = runs.find(id);
-    if (kind != "sample" && kind != "finish")
-      throw Error("unknown request \"" + kind + "\" (prepare, sample, finish or quit)", ExitCode::kUsage);
+    if (kind != "sample" && kind != "finish" && kind != "drop")
+      throw Error("unknown request \"" + kind + "\" (prepare, sample, finish, drop or quit)", ExitCode::kUsage);
     if (found == runs.end()) throw Error("no prepared run \"" + id + "\"", ExitCode::kUsage);
-    if (kind == "sample") {
+    if (kind == "drop") {
+      runs.erase(found);
+      reply({{"ok", true}, {"run", id}});
+    } else if (kind == "sample") {
       try {
         reply({{"ok", true}, {"run", id}, {"sample", to_json(found->second->sample())}});
       } catch (...) {
