@@ -12,7 +12,7 @@ import pytest
 
 from harness.rounds import (_Member, compared_pairs, drift_free_samples, own_half_widths, reached_half_widths,
                             round_order, should_stop)
-from harness.stats import paired_ratio, unpaired_ratio
+from harness.stats import median_interval, paired_ratio, unpaired_ratio
 
 
 def test_round_order_is_a_permutation_decided_by_seed_and_round_alone():
@@ -51,6 +51,23 @@ def test_paired_ratio_cancels_what_falls_on_both_runs_of_a_round():
         paired_ratio([1, 2], [1, 2, 3])
     gap = paired_ratio([1.0, np.nan, 2.0], [1.0, 1.0, 1.0])  # a round one could not time is left out
     assert gap.rounds == 2
+
+
+def test_a_ratio_s_interval_covers_how_much_its_serve_processes_differ():
+    rng = np.random.default_rng(4)
+    processes = [r % 3 for r in range(36)]
+    noise = rng.normal(1, 0.005, 36)
+    offset = np.array([0.96, 1.0, 1.04])[processes]  # each process's own offset of the run
+    apart = paired_ratio(1.1 * offset * noise, np.ones(36), processes)
+    pooled = paired_ratio(1.1 * offset * noise, np.ones(36))
+    assert apart.value == pooled.value  # the estimate is the same median
+    assert apart.half_width > 2 * pooled.half_width  # the processes resampled: their offsets widen it
+    assert apart.low < 1.1 * 0.97 and apart.high > 1.1 * 1.03
+    alike = paired_ratio(1.1 * noise, np.ones(36), processes)  # processes that agree: no wider than rounds alone
+    assert alike.half_width < 1.5 * paired_ratio(1.1 * noise, np.ones(36)).half_width
+    assert median_interval([1.0, 2.0, 3.0], [0, 0, 0]) == median_interval([1.0, 2.0, 3.0])  # one process
+    with pytest.raises(ValueError):
+        paired_ratio([1, 2], [1, 2], [0])
 
 
 def test_the_stopping_rule_takes_the_minimum_then_precision_or_budget():
@@ -199,9 +216,14 @@ def test_a_sweep_measures_each_scene_in_rounds_whose_order_the_seed_decides(tmp_
     assert runs["rounds_round_set"].nunique() == 2
     for run in runs.itertuples():
         assert list(run.rounds_rounds) == [0, 1, 2]  # the fake's samples do not vary: the minimum converges
+        assert list(run.rounds_processes) == [0, 1, 2] and run.rounds_process_count == 3
         assert run.repetitions_used == 3 and run.rounds_converged
         orders = json.loads(run.rounds_orders)
         assert [sorted(order) for order in orders] == [[0, 1, 2]] * 3
+    # Each run prepared in 3 serve processes of its round set: the first judges its renders, 2 replicas take them.
+    first, replicas = fake_wbvh.calls(), fake_wbvh.calls("replicas")
+    assert len(first) == 6 and len(replicas) == 12
+    assert len({call["pid"] for call in first + replicas}) == 3
     binary = runs[runs["method"] == "Binary"]
     assert binary["rounds_reference"].isna().all()  # the reference method is every other run's reference
     assert set(runs.loc[runs["method"] != "Binary", "rounds_reference"]) == set(binary["run_key"])

@@ -7,8 +7,11 @@ from __future__ import annotations
 import json
 import subprocess
 
+import numpy as np
 import pytest
 import trimesh
+
+from harness.merged_document import ProcessesDisagree, merged_document
 
 SETTINGS = ["--resolution", "24x24", "--spp", "1", "--bounces", "1", "--min-sample-ms", "1", "--build-repeat", "1",
             "--counters"]
@@ -92,11 +95,12 @@ def test_a_bad_request_is_answered_with_a_clear_error_and_the_process_goes_on(wb
         {"request": "sample", "run": "c"},
         {"request": "prepare", "run": "c", "arguments": arguments(scene, "--arity", "2")},
         {"request": "finish", "run": "c"},
-        {"request": "drop", "run": "c"},
-        {"request": "sample", "run": "c"},
+        {"request": "prepare", "run": "d", "arguments": arguments(scene, "--arity", "2")},
+        {"request": "drop", "run": "d"},
+        {"request": "sample", "run": "d"},
         {"request": "quit"}])
     assert [reply["ok"] for reply in replies] == [False, False, False, False, False, False, True, False, True, False,
-                                                  True, True, False]
+                                                  True, True, True, False]
     assert "--arity" in replies[0]["error"] and replies[0]["exit_code"] == 1
     assert "--scene is required" in replies[1]["error"] and replies[1]["exit_code"] == 2
     assert "request" in replies[2]["error"]
@@ -105,7 +109,7 @@ def test_a_bad_request_is_answered_with_a_clear_error_and_the_process_goes_on(wb
     assert "no timed sample" in replies[7]["error"]  # finish before any sample: nothing to report, still prepared
     assert "prepared already" in replies[9]["error"]
     assert replies[10]["document"]["trace"]["repeat"] == 1
-    assert "no prepared run \"c\"" in replies[12]["error"]  # dropped: gone
+    assert "no prepared run \"d\"" in replies[13]["error"]  # dropped: gone
 
 
 def test_renders_per_sample_given_at_prepare_fix_every_view_s_samples(wbvh, scene):
@@ -129,3 +133,41 @@ def test_renders_per_sample_given_at_prepare_fix_every_view_s_samples(wbvh, scen
     assert [view["primary"]["rays"] for view in finished["document"]["trace"]["views"]] == [3 * one_render[0],
                                                                                            2 * one_render[1]]
     assert sample["ok"]
+
+
+def test_one_run_measured_in_two_processes_merges_into_the_document_of_one_run(wbvh, scene):
+    """Rounds 0 and 2 in one serve process, 1 and 3 in another, the second given the
+    first's renders: merged, the document `wbvh run --repeat 4` prints, samples in round order."""
+    first = serve(wbvh, [{"request": "prepare", "run": "w4", "arguments": arguments(scene, "--arity", "4")},
+                         {"request": "sample", "run": "w4"}, {"request": "sample", "run": "w4"},
+                         {"request": "finish", "run": "w4"}, {"request": "quit"}])
+    renders = first[0]["renders_per_sample"]
+    second = serve(wbvh, [{"request": "prepare", "run": "w4", "arguments": arguments(scene, "--arity", "4"),
+                           "renders_per_sample": renders},
+                          {"request": "sample", "run": "w4"}, {"request": "sample", "run": "w4"},
+                          {"request": "finish", "run": "w4"}, {"request": "quit"}])
+    documents = [first[-1]["document"], second[-1]["document"]]
+    merged = merged_document(documents, [[0, 2], [1, 3]])
+    run = subprocess.run([str(wbvh), "--json", "run", *arguments(scene, "--arity", "4", "--repeat", "4")],
+                         capture_output=True, text=True, timeout=240)
+    assert run.returncode == 0, run.stderr
+    alone = json.loads(run.stdout)
+    assert list(merged) == list(alone) and without_times(merged) == without_times(alone)
+    assert merged["trace"]["repeat"] == 4 == len(merged["trace"]["interference"]["wall_ms"])
+    a, b = (document["trace"] for document in documents)
+    for v, view in enumerate(merged["trace"]["views"]):
+        for kind in ("primary", "secondary"):
+            mine, theirs = a["views"][v][kind]["ms"], b["views"][v][kind]["ms"]
+            assert view[kind]["ms"] == [mine[0], theirs[0], mine[1], theirs[1]]
+    per_repeat = merged["trace"]["primary"]["mrps_per_repeat"]
+    assert per_repeat == [a["primary"]["mrps_per_repeat"][0], b["primary"]["mrps_per_repeat"][0],
+                          a["primary"]["mrps_per_repeat"][1], b["primary"]["mrps_per_repeat"][1]]
+    assert merged["trace"]["primary"]["mrps"] == pytest.approx(float(np.median(per_repeat)))
+    assert merged["trace"]["rays_issued"] == a["rays_issued"] + b["rays_issued"]
+    assert merged["build"] == documents[0]["build"]  # the first process's build
+    broken = json.loads(json.dumps(documents[1]))
+    broken["trace"]["counters"]["primary"]["nodes_visited"] += 1
+    with pytest.raises(ProcessesDisagree, match="trace.counters"):
+        merged_document([documents[0], broken], [[0, 2], [1, 3]])
+    with pytest.raises(ValueError, match="2 samples for 3 rounds"):
+        merged_document(documents, [[0, 2, 4], [1, 3]])
