@@ -1,6 +1,8 @@
 """Interleaved rounds (docs/measurement.md, "Interleaved rounds"): the runs of one scene in
-one stage, prepared side by side in one `wbvh serve` process, take their timed samples in
-rounds, each round in an order shuffled with a fixed seed, so that a burst of interference
+one stage, prepared side by side in each of `round_processes` `wbvh serve` processes, take
+their timed samples in rounds, round r in process r mod round_processes (so that the offset
+a run carries in one process, "Per-process offsets", is averaged over several and its
+interval covers it), each round in an order shuffled with a fixed seed, so that a burst of interference
 falls on all of them alike and the ratios between them can be taken round by round
 (stats.paired_ratio). After the config's `repetitions` rounds, rounds go on until every
 ratio the round set feeds has a 95% interval within `precision`, or the round set has spent
@@ -11,9 +13,11 @@ A round set ends as one outcome per run, each with the document `wbvh run --json
 members, each sample's round, the order of every round, the ratio reference, the reached
 half-width and whether it converged, and per ray kind the half-width of the run's own
 drift-free median (own_half_widths, what its instability is judged by). A run that fails
-leaves the round set (its outcome says why); where the serve process died with it, the
-others are prepared again in a new one and measured from their first round. A round set is stored when it finished: a sweep
-interrupted inside one runs it again.
+leaves the round set (its outcome says why); where a serve process died with it, the
+round set's processes start anew and the others are prepared again and measured from
+their first round. A run's document is its processes' documents merged
+(harness.merged_document). A round set is stored when it finished: a sweep interrupted
+inside one runs it again.
 """
 
 from __future__ import annotations

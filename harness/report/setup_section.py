@@ -312,7 +312,10 @@ def _rounds_text(rows: pd.DataFrame) -> str:
     converged = interleaved["rounds_converged"].map(is_true).sum()
     precision = interleaved["rounds_precision"].dropna()
     target = f" to ±{precision.iloc[0]:.0%}" if not precision.empty else ""
-    return (f"{len(interleaved)} of {len(runs)} runs in {interleaved['rounds_round_set'].nunique()} round sets; "
+    counts = interleaved["rounds_process_count"].dropna() if "rounds_process_count" in interleaved else pd.Series(dtype=float)
+    processes = f", each in {_range(counts, lambda v: f'{v:.0f}')} serve processes" if not counts.empty else ""
+    return (f"{len(interleaved)} of {len(runs)} runs in {interleaved['rounds_round_set'].nunique()} round sets"
+            f"{processes}; "
             f"{_range(interleaved['repetitions_used'], lambda v: f'{v:.0f}')} repetitions; {converged} converged{target}")
 
 
