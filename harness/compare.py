@@ -97,8 +97,10 @@ def compare(folder_a: Path, folder_b: Path, tolerance: float = DEFAULT_TOLERANCE
     for side, label in (("a", folder_a), ("b", folder_b)):
         unpaired = (~ratios[f"paired_{side}"].fillna(False).astype(bool)).sum()
         if unpaired:
-            notes.append(f"{label}: {unpaired} of {len(ratios)} ratios unpaired (runs not measured in interleaved "
-                         "rounds: older results); their intervals resample each run on its own")
+            notes.append(f"{label}: {unpaired} of {len(ratios)} ratios unpaired (the method's and the reference's "
+                         "runs at their chosen settings were not measured in one round set: a run an earlier stage "
+                         "measured, reused by a later one, or results from before rounds); their intervals "
+                         "resample each run on its own")
     folders = pd.DataFrame([_folder_summary(folder, frame) for folder, frame in zip((folder_a, folder_b), frames)])
     return Comparison(choices, ratios, folders, tolerance, notes)
 

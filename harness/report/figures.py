@@ -27,9 +27,10 @@ _REPRODUCIBLE = {"svg.hashsalt": "widebvh", "svg.fonttype": "path"}
 ALWAYS_SHOWN = ("backend", "arity", "language", "kernel", "workgroup", "ct", "ci")
 CAPTION = ("The relative MRps (the ratio of MRps to the {reference} variant's of the same scene) of primary and "
            "secondary rays for the wide BVH variants, at each method's best values of the study; error bars: the "
-           "95% bootstrap interval of that ratio: of runs measured in interleaved rounds, the median of per-round "
-           "ratios with the rounds resampled; of others (results from before rounds), the ratio of the medians with "
-           "each run's repetitions resampled on their own; black diamonds: "
+           "95% bootstrap interval of that ratio: of runs measured in one round set, the median of per-round "
+           "ratios with the rounds (and serve processes) resampled; of others (a run an earlier stage measured and a "
+           "later one reused, or results from before rounds), the ratio of the medians with each run's repetitions "
+           "resampled on their own; black diamonds: "
            "the paper's for its scene of the same name. The CPU reference (Embree) has a panel and scale of its own, "
            "so that it does not squeeze the device's bars.")
 
