@@ -10,10 +10,15 @@
 
 namespace wbvh::test {
 
+// Every fence wait of the device tests. CPU drivers compile a kernel at its first dispatch,
+// inside the fence wait: on a cold shader cache, with validation and ASan, the first build
+// (PLOC++ with its treelet restructuring) took over 60 s on a 2-vCPU VM. A hung kernel still
+// ends the run within this.
+inline constexpr double kFenceTimeoutS = 180.0;
+
 template <class Suite>
 class DeviceSuite : public ::testing::Test {
  protected:
-  static constexpr double kFenceTimeoutS = 60.0;  // a hung kernel fails its test, not the run
 
   static void SetUpTestSuite() {
     ContextConfig config;

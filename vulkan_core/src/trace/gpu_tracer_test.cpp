@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "../../tests/device_suite.h"
 #include "../../tests/procedural_meshes.h"
 #include "common/error.h"
 #include "trace/embree_scene.h"
@@ -30,7 +31,7 @@ const View kView{"v", {0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 60.0f};
 
 class GpuTracerTest : public ::testing::Test {
  protected:
-  Context context{{/*validate=*/true, "", 60.0}};
+  Context context{{/*validate=*/true, "", test::kFenceTimeoutS}};
   PipelineCache pipelines{context};
 };
 

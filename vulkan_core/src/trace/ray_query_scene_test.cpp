@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../../tests/device_suite.h"
 #include "common/error.h"
 #include "scene/mesh.h"
 #include "trace/embree_scene.h"
@@ -29,7 +30,7 @@ const View kView{"v", {0, 0, 5}, {0, 0, 0}, {0, 1, 0}, 60.0f};
 
 class RayQuerySceneTest : public ::testing::Test {
  protected:
-  Context context{{/*validate=*/true, "", 60.0, /*ray_query=*/true}};
+  Context context{{/*validate=*/true, "", test::kFenceTimeoutS, /*ray_query=*/true}};
   PipelineCache pipelines{context};
 };
 
@@ -115,11 +116,11 @@ TEST_F(RayQuerySceneTest, RefusesSlangKernels) {
 
 // Runs that do not ask for ray queries create their device as before.
 TEST(RayQueryContext, OnlyEnabledWhenAsked) {
-  const Context plain{{false, "", 60.0}};
+  const Context plain{{false, "", test::kFenceTimeoutS}};
   EXPECT_FALSE(plain.capabilities().ray_query);
   const Mesh mesh = stacked_squares(0);
   EXPECT_THROW(RayQueryScene(plain, mesh.triangles), Error);
-  const Context asked{{false, "", 60.0, /*ray_query=*/true}};
+  const Context asked{{false, "", test::kFenceTimeoutS, /*ray_query=*/true}};
   EXPECT_TRUE(asked.capabilities().ray_query);  // lavapipe (Mesa 25) has it
   EXPECT_EQ(missing_for_ray_query(asked.physical_device()), "");
 }
