@@ -277,7 +277,7 @@ class ServePool:
             serve = self.processes[key] = ServeProcess(self.wbvh, device_flags(task.run), task.run.timeout_s)
         return serve
 
-    def end_others(self, task: Task, count: int) -> None:
+    def end(self, task: Task, count: int) -> None:
         """Ends the task's device's processes 0..count-1 (after one of them died: the
         round set's runs in the others are measured again from scratch)."""
         for process in range(count):
@@ -307,7 +307,7 @@ def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -
     count = policy.processes
     started = time.monotonic(), _now()
     before = machine_state.record()
-    attempt = round_set_id(tasks)  # the runs' ids: a round set measured again after a death prepares anew
+    set_id = round_set_id(tasks)  # in the runs' ids: a round set measured again after a death prepares anew
     members: list[_Member] = []
 
     def drop(member: _Member, processes: Iterable[int]) -> None:
@@ -321,11 +321,11 @@ def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -
     def again(remaining: list[Task]) -> Iterator[Outcome]:
         """After a serve process died: every process of the round set ended, the
         remaining runs measured again."""
-        pool.end_others(tasks[0], count)
+        pool.end(tasks[0], count)
         yield from run_round_set(pool, remaining, policy)
 
     for index, task in enumerate(tasks):
-        member = _Member(index, task, f"{attempt}:{index}")
+        member = _Member(index, task, f"{set_id}:{index}")
         renders = None
         for process in range(count):
             request = {"request": "prepare", "run": member.run_id, "arguments": prepare_arguments(task)}
@@ -407,7 +407,7 @@ def run_round_set(pool: ServePool, tasks: Sequence[Task], policy: RoundPolicy) -
         document[machine_state.MACHINE] = {"before": before, "after": after}
         width = widths.get(i, float("nan"))
         document[ROUNDS] = {
-            "round_set": round_set_id(tasks), "members": [t.run.run_key for t in tasks], "seed": policy.seed,
+            "round_set": set_id, "members": [t.run.run_key for t in tasks], "seed": policy.seed,
             "rounds": member.rounds, "positions": member.positions, "processes": member.processes,
             "process_count": count, "orders": orders,
             "reference": members[reference[i]].task.run.run_key if i in reference else None,

@@ -116,11 +116,14 @@ def median_interval(values: Sequence[float], clusters: Sequence[int] | None = No
         for row, group in enumerate(groups):
             padded[row, :group.size] = group
         chosen = rng.integers(0, len(groups), size=(BOOTSTRAP_RESAMPLES, len(groups)))
-        # Within a chosen cluster, its own number of draws (the rest of its row left out as nan).
+        # Within a chosen cluster, its own number of draws (the rest of its row left out).
         draws = (rng.random((BOOTSTRAP_RESAMPLES, len(groups), sizes.max())) * sizes[chosen][..., None]).astype(np.int64)
         picked = padded[chosen[..., None], draws]
-        picked[np.arange(sizes.max()) >= sizes[chosen][..., None]] = np.nan
-        resampled = np.nanmedian(picked.reshape(BOOTSTRAP_RESAMPLES, -1), axis=1)
+        picked[np.arange(sizes.max()) >= sizes[chosen][..., None]] = np.inf  # sorted last, never counted
+        picked = np.sort(picked.reshape(BOOTSTRAP_RESAMPLES, -1), axis=1)
+        counts = sizes[chosen].sum(axis=1)  # each resample's values (np.nanmedian is several times slower)
+        rows = np.arange(BOOTSTRAP_RESAMPLES)
+        resampled = (picked[rows, (counts - 1) // 2] + picked[rows, counts // 2]) / 2
     low, high = np.percentile(resampled, [tail, 100 - tail])
     return float(low), float(high)
 
